@@ -1,0 +1,344 @@
+//! Streams: timestamps with provenance, numeric values, camera frame references.
+
+use std::path::PathBuf;
+
+use serde::Serialize;
+
+use crate::NANOS_PER_SEC;
+
+/// What a stream measures. Readers infer it from each format's conventions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StreamKind {
+    /// Camera frames (colour or depth).
+    Camera,
+    /// Commanded action.
+    Action,
+    /// Measured joint positions (robot state).
+    JointPosition,
+    /// Measured joint velocities.
+    JointVelocity,
+    /// Gripper opening or command.
+    Gripper,
+    /// End-effector pose or position.
+    EePose,
+    /// Force / torque / effort.
+    ForceTorque,
+    /// Anything else (rewards, flags, simulator state, …).
+    Other,
+}
+
+impl StreamKind {
+    /// The snake-case name used in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Camera => "camera",
+            Self::Action => "action",
+            Self::JointPosition => "joint_position",
+            Self::JointVelocity => "joint_velocity",
+            Self::Gripper => "gripper",
+            Self::EePose => "ee_pose",
+            Self::ForceTorque => "force_torque",
+            Self::Other => "other",
+        }
+    }
+}
+
+/// Where a stream's timestamps come from. Only measured timestamps can prove synchronisation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeProvenance {
+    /// Stamped by the sensor or driver at capture (ROS `header.stamp`).
+    Capture,
+    /// Stamped when the recorder received the sample (ROS bag `log_time`).
+    Receipt,
+    /// Measured and stored by the recorder, but the source does not say at which point
+    /// (e.g. a LeRobot `timestamp` column that departs from the `frame_index / fps` grid).
+    Recorded,
+    /// Derived from `frame_index / fps` or a sample count: carries no timing information.
+    Nominal,
+}
+
+impl TimeProvenance {
+    /// Whether these timestamps were measured (anything but nominal).
+    pub fn is_measured(self) -> bool {
+        !matches!(self, Self::Nominal)
+    }
+
+    /// The snake-case name used in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Capture => "capture",
+            Self::Receipt => "receipt",
+            Self::Recorded => "recorded",
+            Self::Nominal => "nominal",
+        }
+    }
+}
+
+/// A stream's timestamps in integer nanoseconds, relative to any fixed origin.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Timestamps {
+    /// One timestamp per sample, in the order samples were stored (not necessarily sorted).
+    pub nanos: Vec<i64>,
+    /// Where they come from.
+    pub provenance: TimeProvenance,
+}
+
+impl Timestamps {
+    /// Measured timestamps given in seconds (converted here, once).
+    pub fn from_secs(secs: impl IntoIterator<Item = f64>, provenance: TimeProvenance) -> Self {
+        Self {
+            nanos: secs.into_iter().map(secs_to_nanos).collect(),
+            provenance,
+        }
+    }
+
+    /// Nominal timestamps `i / fps` for `count` samples.
+    pub fn nominal(count: usize, fps: f64) -> Self {
+        Self {
+            nanos: (0..count).map(|i| secs_to_nanos(i as f64 / fps)).collect(),
+            provenance: TimeProvenance::Nominal,
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.nanos.len()
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.nanos.is_empty()
+    }
+
+    /// Last minus first timestamp, in seconds (`None` with fewer than two samples).
+    pub fn span_secs(&self) -> Option<f64> {
+        match (self.nanos.first(), self.nanos.last()) {
+            (Some(first), Some(last)) if self.nanos.len() >= 2 => {
+                Some((last - first) as f64 / NANOS_PER_SEC)
+            }
+            _ => None,
+        }
+    }
+}
+
+/// Seconds to integer nanoseconds, rounding to the nearest nanosecond (NaN becomes 0).
+pub(crate) fn secs_to_nanos(secs: f64) -> i64 {
+    (secs * NANOS_PER_SEC).round() as i64
+}
+
+/// A named, timestamped stream.
+#[derive(Debug, Clone)]
+pub struct Stream {
+    /// The name the source uses (`observation.state`, `obs/robot0_eef_pos`, `/joint_states`).
+    pub name: String,
+    /// What it measures.
+    pub kind: StreamKind,
+    /// One timestamp per sample.
+    pub timestamps: Timestamps,
+    /// The source's own frame index per sample, when it stores one (LeRobot `frame_index`).
+    pub frame_index: Option<Vec<i64>>,
+    /// Physical unit of the values, when the source says (`m`, `rad`, `deg`, `mm`).
+    pub unit: Option<String>,
+    /// The values.
+    pub data: StreamData,
+}
+
+impl Stream {
+    /// Number of samples (rows or frames).
+    pub fn len(&self) -> usize {
+        match &self.data {
+            StreamData::Numeric(numeric) => numeric.rows(),
+            StreamData::Frames(frames) => frames.count,
+        }
+    }
+
+    /// Whether the stream holds no samples.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// A stream's values.
+#[derive(Debug, Clone)]
+pub enum StreamData {
+    /// `[T, D]` numbers.
+    Numeric(NumericData),
+    /// Camera frames, referenced, not loaded.
+    Frames(FrameData),
+}
+
+/// `[T, D]` numbers stored row-major, with a name per column.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NumericData {
+    dims: usize,
+    values: Vec<f64>,
+    names: Vec<String>,
+}
+
+/// Numeric data whose parts do not fit together.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum NumericDataError {
+    /// The value count is not a multiple of the column count.
+    #[error("{values} values do not fill whole rows of {dims} columns")]
+    RaggedRows {
+        /// Number of values.
+        values: usize,
+        /// Number of columns.
+        dims: usize,
+    },
+    /// A stream with no columns.
+    #[error("a numeric stream needs at least one column")]
+    NoColumns,
+}
+
+impl NumericData {
+    /// Builds `[T, D]` data from row-major values. Missing column names become `"0"`, `"1"`, ….
+    pub fn new(
+        dims: usize,
+        values: Vec<f64>,
+        names: Vec<String>,
+    ) -> Result<Self, NumericDataError> {
+        if dims == 0 {
+            return Err(NumericDataError::NoColumns);
+        }
+        if values.len() % dims != 0 {
+            return Err(NumericDataError::RaggedRows {
+                values: values.len(),
+                dims,
+            });
+        }
+        let names = if names.len() == dims {
+            names
+        } else {
+            (0..dims).map(|dim| dim.to_string()).collect()
+        };
+        Ok(Self {
+            dims,
+            values,
+            names,
+        })
+    }
+
+    /// Number of columns `D`.
+    pub fn dims(&self) -> usize {
+        self.dims
+    }
+
+    /// Number of rows `T`.
+    pub fn rows(&self) -> usize {
+        self.values.len() / self.dims
+    }
+
+    /// Column names, one per dimension.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// All values, row-major.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// Row `t`.
+    pub fn row(&self, t: usize) -> Option<&[f64]> {
+        self.values.get(t * self.dims..(t + 1) * self.dims)
+    }
+
+    /// Column `dim`, copied out (columns are not contiguous).
+    pub fn column(&self, dim: usize) -> Vec<f64> {
+        if dim >= self.dims {
+            return Vec::new();
+        }
+        self.values
+            .iter()
+            .skip(dim)
+            .step_by(self.dims)
+            .copied()
+            .collect()
+    }
+}
+
+/// Camera frames, referenced by where they live.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameData {
+    /// Where the pixels are.
+    pub source: FrameSource,
+    /// Number of frames found (0 when the source is missing).
+    pub count: usize,
+    /// Frame width and height in pixels, when known.
+    pub size: Option<(u32, u32)>,
+    /// Codec or pixel encoding (`av1`, `h264`, `jpeg`, `rgb8`), when known.
+    pub encoding: Option<String>,
+}
+
+/// Where a camera's pixels are.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FrameSource {
+    /// A span of a video file (LeRobot v3 concatenates episodes; v2 has one file each).
+    Video {
+        /// The video file.
+        path: PathBuf,
+        /// Start of the episode in the file, seconds.
+        from_secs: f64,
+        /// End of the episode in the file, seconds (exclusive), if bounded.
+        to_secs: Option<f64>,
+    },
+    /// An array of images in an HDF5 dataset (`[T, H, W, C]`, raw or compressed per frame).
+    Hdf5 {
+        /// The HDF5 file.
+        path: PathBuf,
+        /// The dataset path inside the file.
+        dataset: String,
+    },
+    /// Images stored inside the data table itself (LeRobot `image` features: PNG bytes per row).
+    Table {
+        /// The table file.
+        path: PathBuf,
+        /// The column holding the images.
+        column: String,
+    },
+    /// The source names a file that is not there.
+    Missing {
+        /// The expected location.
+        path: PathBuf,
+    },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numeric_columns_and_rows() {
+        let data = NumericData::new(2, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0], vec![]).unwrap();
+        assert_eq!(data.rows(), 3);
+        assert_eq!(data.column(1), vec![2.0, 4.0, 6.0]);
+        assert_eq!(data.row(2), Some(&[5.0, 6.0][..]));
+        assert_eq!(data.row(3), None);
+        assert_eq!(data.names(), ["0", "1"]);
+        assert!(data.column(2).is_empty());
+    }
+
+    #[test]
+    fn numeric_rejects_ragged() {
+        assert_eq!(
+            NumericData::new(2, vec![1.0; 3], vec![]),
+            Err(NumericDataError::RaggedRows { values: 3, dims: 2 })
+        );
+        assert_eq!(
+            NumericData::new(0, vec![], vec![]),
+            Err(NumericDataError::NoColumns)
+        );
+    }
+
+    #[test]
+    fn nominal_timestamps_follow_the_grid() {
+        let ts = Timestamps::nominal(4, 30.0);
+        assert_eq!(ts.nanos, vec![0, 33_333_333, 66_666_667, 100_000_000]);
+        assert_eq!(ts.provenance, TimeProvenance::Nominal);
+        assert!((ts.span_secs().unwrap() - 0.1).abs() < 1e-9);
+        assert_eq!(Timestamps::nominal(1, 30.0).span_secs(), None);
+    }
+}
