@@ -1,0 +1,334 @@
+//! Reads LeRobot datasets into the roboqc episode model.
+//!
+//! What it does: detects the layout from `meta/info.json` (`codebase_version` v2.0, v2.1 or
+//! v3.0), lists the episodes from the meta files without touching the data, and reads one
+//! episode on demand: every numeric feature becomes a stream (values as `f64`, dimension names
+//! from `names`), every video feature a camera stream whose frame count and times come from the
+//! MP4 sample table (no decoding), and whatever the meta files declare (length, shapes, per-episode
+//! min/max, video fps) is kept beside the data so that checks can compare the two. Missing or
+//! misplaced videos, absent or mistyped columns and empty episodes become [`ReadIssue`]s; an
+//! unreadable data file becomes an [`EpisodeReadError`]. Nothing here panics on bad input.
+//!
+//! What it does not: decode video or PNG pixels, write anything, download missing files, or read
+//! pre-v2 datasets (HF `datasets` arrow + `meta_data/`), which it refuses with a hint on how to
+//! convert them. It runs no checks: it only says what the files hold.
+//!
+//! [`ReadIssue`]: roboqc_model::ReadIssue
+
+mod episode;
+mod info;
+mod meta;
+mod table;
+mod video;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
+
+use crate::info::{Info, InfoProblem, Layout, TemplateValue, fill_template, parse_info};
+use crate::meta::EpisodeRecord;
+
+/// Pre-v2 datasets cannot be read; LeRobot's own scripts upgrade them step by step.
+const CONVERT_V1_HINT: &str = "convert it with LeRobot's conversion scripts: \
+     `convert_dataset_v1_to_v2.py` (lerobot/common/datasets/v2/ in LeRobot releases before v3.0), \
+     then `convert_dataset_v20_to_v21.py` (…/datasets/v21/), and optionally \
+     `lerobot/datasets/v30/convert_dataset_v21_to_v30.py`";
+
+/// A dataset-level failure: the dataset cannot be listed at all.
+#[derive(Debug, thiserror::Error)]
+pub enum LeRobotError {
+    /// Neither `meta/info.json` nor `meta_data/info.json` is there.
+    #[error(
+        "not a LeRobot dataset (no meta/info.json): {}\nhint: point roboqc at the dataset's root folder, the one holding `meta/`",
+        path.display()
+    )]
+    NotADataset {
+        /// The folder given.
+        path: PathBuf,
+    },
+    /// `info.json` cannot be read from disk.
+    #[error("cannot read the dataset description: {source}: {}", path.display())]
+    ReadInfo {
+        /// The `info.json` file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// `info.json` is not JSON.
+    #[error(
+        "the dataset description is not valid JSON ({source}): {}\nhint: the file is damaged; restore it from the dataset's source",
+        path.display()
+    )]
+    ParseInfo {
+        /// The `info.json` file.
+        path: PathBuf,
+        /// The parse error.
+        source: serde_json::Error,
+    },
+    /// `info.json` lacks something the reader needs, or holds a template it cannot fill.
+    #[error("{message}: {}\nhint: {hint}", path.display())]
+    InvalidInfo {
+        /// The `info.json` file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+        /// What to do.
+        hint: String,
+    },
+    /// The dataset is a LeRobot version this reader does not read.
+    #[error("unsupported LeRobot dataset version {version} (roboqc reads v2.0, v2.1 and v3.0): {}\nhint: {hint}", path.display())]
+    UnsupportedVersion {
+        /// `codebase_version`, or a description when the file has none.
+        version: String,
+        /// The `info.json` that says so.
+        path: PathBuf,
+        /// What to do.
+        hint: String,
+    },
+    /// The per-episode meta files cannot be read.
+    #[error("cannot list the episodes: {message}: {}\nhint: {hint}", path.display())]
+    Meta {
+        /// The meta file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+        /// What to do.
+        hint: String,
+    },
+}
+
+impl LeRobotError {
+    /// What the user can do about it, when there is something.
+    pub fn hint(&self) -> Option<&str> {
+        match self {
+            Self::NotADataset { .. } => {
+                Some("point roboqc at the dataset's root folder, the one holding `meta/`")
+            }
+            Self::ParseInfo { .. } => Some("the file is damaged; restore it from the dataset's source"),
+            Self::InvalidInfo { hint, .. }
+            | Self::UnsupportedVersion { hint, .. }
+            | Self::Meta { hint, .. } => Some(hint),
+            Self::ReadInfo { .. } => None,
+        }
+    }
+}
+
+/// An opened LeRobot dataset: its description and episode list, read once; episodes are read on
+/// demand and independently, so `read_episode` may run on several threads at once.
+#[derive(Debug)]
+pub struct LeRobotDataset {
+    root: PathBuf,
+    name: String,
+    info: Info,
+    fps: f64,
+    records: Vec<EpisodeRecord>,
+    entries: Vec<EpisodeEntry>,
+    tasks: BTreeMap<u64, String>,
+    /// Every `.mp4` under the root (relative), to say where a video is when it is not where
+    /// `video_path` puts it.
+    videos_on_disk: Vec<PathBuf>,
+}
+
+impl LeRobotDataset {
+    /// Whether `path` looks like a LeRobot dataset root (including pre-v2 ones, so that they get
+    /// the "unsupported version" message rather than "unknown format"). Only checks two files.
+    pub fn looks_like(path: &Path) -> bool {
+        path.join("meta/info.json").is_file() || path.join("meta_data/info.json").is_file()
+    }
+
+    /// Reads `meta/info.json` and the episode list.
+    pub fn open(root: &Path, options: &ReadOptions) -> Result<Self, LeRobotError> {
+        let info_path = root.join("meta/info.json");
+        if !info_path.is_file() {
+            let legacy = root.join("meta_data/info.json");
+            if legacy.is_file() {
+                return Err(LeRobotError::UnsupportedVersion {
+                    version: "before v2.0 (HF `datasets` arrow files with meta_data/)".to_owned(),
+                    path: legacy,
+                    hint: CONVERT_V1_HINT.to_owned(),
+                });
+            }
+            return Err(LeRobotError::NotADataset {
+                path: root.to_path_buf(),
+            });
+        }
+        let text = std::fs::read_to_string(&info_path).map_err(|source| LeRobotError::ReadInfo {
+            path: info_path.clone(),
+            source,
+        })?;
+        let json: serde_json::Value =
+            serde_json::from_str(&text).map_err(|source| LeRobotError::ParseInfo {
+                path: info_path.clone(),
+                source,
+            })?;
+        let info = parse_info(&json).map_err(|problem| match problem {
+            InfoProblem::Unsupported(version) => {
+                let hint = if version.starts_with("v1.") || version.starts_with("(no") {
+                    CONVERT_V1_HINT.to_owned()
+                } else {
+                    "this dataset is newer than this roboqc: update roboqc, or convert the dataset to v3.0 with LeRobot".to_owned()
+                };
+                LeRobotError::UnsupportedVersion {
+                    version,
+                    path: info_path.clone(),
+                    hint,
+                }
+            }
+            InfoProblem::Invalid(message) => LeRobotError::InvalidInfo {
+                path: info_path.clone(),
+                message,
+                hint: "compare the file with the info.json LeRobot writes for this codebase_version".to_owned(),
+            },
+        })?;
+        let Some(fps) = info.fps.or(options.fps).filter(|fps| *fps > 0.0) else {
+            return Err(LeRobotError::InvalidInfo {
+                path: info_path,
+                message: "`fps` is missing or not positive".to_owned(),
+                hint: "set `fps` in roboqc.toml to the rate the dataset was recorded at".to_owned(),
+            });
+        };
+
+        let (records, tasks) = match info.layout {
+            Layout::V2 => (meta::read_v2(root), meta::read_v2_tasks(root)),
+            Layout::V3 => (meta::read_v3(root), meta::read_v3_tasks(root)),
+        };
+        let mut records = records.map_err(|(path, message)| LeRobotError::Meta {
+            path,
+            message,
+            hint: "the dataset's meta files are incomplete or damaged; restore them from the dataset's source".to_owned(),
+        })?;
+        records.sort_by_key(|record| record.index);
+        records.dedup_by_key(|record| record.index);
+
+        let mut dataset = Self {
+            root: root.to_path_buf(),
+            name: root
+                .file_name()
+                .map_or_else(|| root.to_string_lossy().into_owned(), |name| name.to_string_lossy().into_owned()),
+            info,
+            fps,
+            records: Vec::new(),
+            entries: Vec::new(),
+            tasks,
+            videos_on_disk: Vec::new(),
+        };
+        let mut entries = Vec::with_capacity(records.len());
+        for record in &records {
+            let file = dataset
+                .data_path(record)
+                .map_err(|message| LeRobotError::InvalidInfo {
+                    path: info_path.clone(),
+                    message,
+                    hint: "fix `data_path` in meta/info.json".to_owned(),
+                })?;
+            entries.push(EpisodeEntry {
+                index: record.index,
+                id: episode_id(record.index),
+                task: dataset.task_of(record),
+                declared_length: record.length,
+                file,
+            });
+        }
+        dataset.records = records;
+        dataset.entries = entries;
+        dataset.videos_on_disk = find_videos(root);
+        Ok(dataset)
+    }
+
+    /// The format family and `codebase_version`.
+    pub fn format(&self) -> FormatInfo {
+        FormatInfo {
+            format: "lerobot".to_owned(),
+            version: self.info.version.clone(),
+        }
+    }
+
+    /// The episodes listed by the meta files, sorted by `episode_index`.
+    pub fn entries(&self) -> &[EpisodeEntry] {
+        &self.entries
+    }
+
+    /// Reads one episode's table and video indexes.
+    pub fn read_episode(&self, entry: &EpisodeEntry) -> Result<Episode, EpisodeReadError> {
+        let record = self
+            .records
+            .binary_search_by_key(&entry.index, |record| record.index)
+            .ok()
+            .and_then(|position| self.records.get(position))
+            .ok_or_else(|| EpisodeReadError {
+                path: entry.file.clone(),
+                stream: None,
+                message: format!("episode {} is not listed in this dataset's meta files", entry.index),
+                hint: "read only entries returned by this dataset's `entries()`".to_owned(),
+            })?;
+        episode::read(self, record)
+    }
+
+    /// The episode's data file, from `data_path`.
+    fn data_path(&self, record: &EpisodeRecord) -> Result<PathBuf, String> {
+        let relative = match &record.v3 {
+            None => fill_template(
+                &self.info.data_path,
+                &[
+                    ("episode_chunk", TemplateValue::Int(record.index / self.info.chunks_size)),
+                    ("episode_index", TemplateValue::Int(record.index)),
+                ],
+            )?,
+            Some(location) => fill_template(
+                &self.info.data_path,
+                &[
+                    ("chunk_index", TemplateValue::Int(location.data_chunk)),
+                    ("file_index", TemplateValue::Int(location.data_file)),
+                ],
+            )?,
+        };
+        Ok(self.root.join(relative))
+    }
+
+    fn task_of(&self, record: &EpisodeRecord) -> Option<String> {
+        record.task.clone().or_else(|| {
+            // With a single task, LeRobot's meta may omit it per episode; it is still the task.
+            (self.tasks.len() == 1)
+                .then(|| self.tasks.values().next().cloned())
+                .flatten()
+        })
+    }
+}
+
+/// LeRobot's own episode naming (`episode_000042`).
+fn episode_id(index: u64) -> String {
+    format!("episode_{index:06}")
+}
+
+/// Lists `.mp4` files under `root` (relative, sorted), skipping `data/` and `meta/` and going no
+/// deeper than LeRobot layouts do, so that a stray huge tree costs little.
+fn find_videos(root: &Path) -> Vec<PathBuf> {
+    const MAX_DEPTH: usize = 5;
+    let mut found = Vec::new();
+    let mut stack = vec![(root.to_path_buf(), 0_usize)];
+    while let Some((dir, depth)) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            let Ok(kind) = entry.file_type() else { continue };
+            if kind.is_dir() {
+                let skip = depth == 0
+                    && path
+                        .file_name()
+                        .is_some_and(|name| name == "data" || name == "meta");
+                if !skip && depth < MAX_DEPTH {
+                    stack.push((path, depth + 1));
+                }
+            } else if path.extension().is_some_and(|ext| ext == "mp4")
+                && let Ok(relative) = path.strip_prefix(root)
+            {
+                found.push(relative.to_path_buf());
+            }
+        }
+    }
+    found.sort();
+    found
+}

@@ -1,0 +1,357 @@
+//! Per-episode metadata: `meta/episodes.jsonl` (+ `tasks.jsonl`, `episodes_stats.jsonl`) in v2,
+//! `meta/episodes/chunk-*/file-*.parquet` (+ `tasks.parquet`) in v3.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+use crate::table::{cell_numbers, cell_strings, cell_text, primitive_f64, read_batches};
+
+/// Everything the meta files say about one episode.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct EpisodeRecord {
+    pub index: u64,
+    pub task: Option<String>,
+    pub length: Option<u64>,
+    /// Scalar keys that are not LeRobot bookkeeping (operator, success, …), as text.
+    pub extra: Vec<(String, String)>,
+    /// Feature → per-dimension (min, max).
+    pub ranges: BTreeMap<String, (Vec<f64>, Vec<f64>)>,
+    /// The file the row came from, relative to the root (`meta/episodes.jsonl`).
+    pub meta_source: String,
+    /// The file the ranges came from.
+    pub ranges_source: String,
+    /// v3 only: where the episode's rows and videos are.
+    pub v3: Option<V3Location>,
+}
+
+/// Where a v3 episode lives inside the shared files.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct V3Location {
+    pub data_chunk: u64,
+    pub data_file: u64,
+    pub from_index: Option<u64>,
+    pub to_index: Option<u64>,
+    /// Video key → its span.
+    pub videos: BTreeMap<String, VideoSpan>,
+}
+
+/// A v3 episode's span inside a concatenated video file.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct VideoSpan {
+    pub chunk: u64,
+    pub file: u64,
+    pub from_secs: f64,
+    pub to_secs: Option<f64>,
+}
+
+/// Keys of an episode row that are LeRobot bookkeeping, not user metadata.
+pub(crate) fn is_bookkeeping_key(key: &str) -> bool {
+    matches!(
+        key,
+        "dataset_from_index" | "dataset_to_index" | "length" | "tasks" | "episode_index"
+    ) || ["stats/", "data/", "videos/", "meta/"]
+        .iter()
+        .any(|prefix| key.starts_with(prefix))
+}
+
+/// A meta file that could not be read: `(path, message)`.
+pub(crate) type MetaProblem = (PathBuf, String);
+
+/// Reads `meta/episodes.jsonl`, `meta/tasks.jsonl` and, when present,
+/// `meta/episodes_stats.jsonl` (v2.1; v2.0 has only dataset-wide `stats.json`).
+pub(crate) fn read_v2(root: &Path) -> Result<Vec<EpisodeRecord>, MetaProblem> {
+    let episodes_path = root.join("meta/episodes.jsonl");
+    let tasks = read_v2_tasks(root);
+    let mut records = Vec::new();
+    for row in read_jsonl(&episodes_path)? {
+        let Some(index) = row.get("episode_index").and_then(Value::as_u64) else {
+            return Err((
+                episodes_path,
+                format!("a line has no integer `episode_index`: {row}"),
+            ));
+        };
+        let task = match row.get("tasks") {
+            Some(Value::Array(items)) => items.first().and_then(Value::as_str).map(str::to_owned),
+            Some(Value::String(task)) => Some(task.clone()),
+            _ => None,
+        }
+        .or_else(|| {
+            row.get("task_index")
+                .and_then(Value::as_u64)
+                .and_then(|task| tasks.get(&task).cloned())
+        });
+        let extra = match &row {
+            Value::Object(map) => map
+                .iter()
+                .filter(|(key, _)| !is_bookkeeping_key(key))
+                .filter_map(|(key, value)| Some((key.clone(), scalar_text(value)?)))
+                .collect(),
+            _ => Vec::new(),
+        };
+        records.push(EpisodeRecord {
+            index,
+            task,
+            length: row.get("length").and_then(Value::as_u64),
+            extra,
+            meta_source: "meta/episodes.jsonl".to_owned(),
+            ..EpisodeRecord::default()
+        });
+    }
+    let stats_path = root.join("meta/episodes_stats.jsonl");
+    if stats_path.is_file() {
+        // Stats are declarations to compare with, not needed to read: a broken stats file
+        // leaves the ranges empty instead of failing the dataset.
+        let stats = read_jsonl(&stats_path).unwrap_or_default();
+        let mut by_episode: BTreeMap<u64, BTreeMap<String, (Vec<f64>, Vec<f64>)>> =
+            BTreeMap::new();
+        for row in stats {
+            let (Some(index), Some(Value::Object(features))) = (
+                row.get("episode_index").and_then(Value::as_u64),
+                row.get("stats"),
+            ) else {
+                continue;
+            };
+            let ranges = features
+                .iter()
+                .filter_map(|(feature, stat)| {
+                    Some((
+                        feature.clone(),
+                        (flat_numbers(stat.get("min")?)?, flat_numbers(stat.get("max")?)?),
+                    ))
+                })
+                .collect();
+            by_episode.insert(index, ranges);
+        }
+        for record in &mut records {
+            if let Some(ranges) = by_episode.remove(&record.index) {
+                record.ranges = ranges;
+                record.ranges_source = "meta/episodes_stats.jsonl".to_owned();
+            }
+        }
+    }
+    Ok(records)
+}
+
+/// Reads every `meta/episodes/chunk-*/file-*.parquet` in order.
+pub(crate) fn read_v3(root: &Path) -> Result<Vec<EpisodeRecord>, MetaProblem> {
+    let files = episodes_files(root);
+    if files.is_empty() {
+        return Err((
+            root.join("meta/episodes"),
+            "no `chunk-*/file-*.parquet` episode metadata files".to_owned(),
+        ));
+    }
+    let mut records = Vec::new();
+    for path in files {
+        let relative = relative_text(root, &path);
+        let batches = read_batches(&path).map_err(|message| (path.clone(), message))?;
+        for batch in batches {
+            let schema = batch.schema();
+            let column = |name: &str| batch.column_by_name(name).map(AsRef::as_ref);
+            let number = |name: &str, row: usize| {
+                column(name)
+                    .and_then(primitive_f64)
+                    .and_then(|values| values.get(row).copied())
+                    .filter(|value| value.is_finite())
+            };
+            let video_keys: Vec<String> = schema
+                .fields()
+                .iter()
+                .filter_map(|field| {
+                    field
+                        .name()
+                        .strip_prefix("videos/")?
+                        .strip_suffix("/file_index")
+                        .map(str::to_owned)
+                })
+                .collect();
+            for row in 0..batch.num_rows() {
+                let Some(index) = number("episode_index", row) else {
+                    return Err((path, format!("row {row} has no `episode_index`")));
+                };
+                let mut record = EpisodeRecord {
+                    index: index as u64,
+                    task: column("tasks").and_then(|tasks| cell_strings(tasks, row).into_iter().next()),
+                    length: number("length", row).map(|length| length as u64),
+                    meta_source: relative.clone(),
+                    ..EpisodeRecord::default()
+                };
+                let mut location = V3Location {
+                    data_chunk: number("data/chunk_index", row).unwrap_or(0.0) as u64,
+                    data_file: number("data/file_index", row).unwrap_or(0.0) as u64,
+                    from_index: number("dataset_from_index", row).map(|v| v as u64),
+                    to_index: number("dataset_to_index", row).map(|v| v as u64),
+                    videos: BTreeMap::new(),
+                };
+                for key in &video_keys {
+                    let field = |name: &str| number(&format!("videos/{key}/{name}"), row);
+                    location.videos.insert(
+                        key.clone(),
+                        VideoSpan {
+                            chunk: field("chunk_index").unwrap_or(0.0) as u64,
+                            file: field("file_index").unwrap_or(0.0) as u64,
+                            from_secs: field("from_timestamp").unwrap_or(0.0),
+                            to_secs: field("to_timestamp"),
+                        },
+                    );
+                }
+                record.v3 = Some(location);
+                for (field, array) in schema.fields().iter().zip(batch.columns()) {
+                    let name = field.name();
+                    if let Some(stat) = name.strip_prefix("stats/") {
+                        let Some((feature, "min")) = stat.rsplit_once('/') else {
+                            continue;
+                        };
+                        let max = column(&format!("stats/{feature}/max"))
+                            .and_then(|max| cell_numbers(max, row));
+                        if let (Some(min), Some(max)) = (cell_numbers(array.as_ref(), row), max) {
+                            record.ranges.insert(feature.to_owned(), (min, max));
+                            record.ranges_source.clone_from(&relative);
+                        }
+                    } else if !is_bookkeeping_key(name)
+                        && let Some(text) = cell_text(array.as_ref(), row)
+                    {
+                        record.extra.push((name.clone(), text));
+                    }
+                }
+                records.push(record);
+            }
+        }
+    }
+    Ok(records)
+}
+
+/// `meta/tasks.parquet`: task index → task. LeRobot writes it from a pandas frame indexed by
+/// the task text, so the text is in `__index_level_0__` (or `task` in other writers).
+pub(crate) fn read_v3_tasks(root: &Path) -> BTreeMap<u64, String> {
+    let Ok(batches) = read_batches(&root.join("meta/tasks.parquet")) else {
+        return BTreeMap::new();
+    };
+    let mut tasks = BTreeMap::new();
+    for batch in batches {
+        let text = batch
+            .column_by_name("task")
+            .or_else(|| batch.column_by_name("__index_level_0__"));
+        let (Some(text), Some(index)) = (
+            text,
+            batch
+                .column_by_name("task_index")
+                .and_then(|column| primitive_f64(column.as_ref())),
+        ) else {
+            continue;
+        };
+        for (row, value) in index.iter().enumerate() {
+            if let Some(task) = cell_text(text.as_ref(), row) {
+                tasks.insert(*value as u64, task);
+            }
+        }
+    }
+    tasks
+}
+
+/// `meta/tasks.jsonl`: task index → task (v2).
+pub(crate) fn read_v2_tasks(root: &Path) -> BTreeMap<u64, String> {
+    read_jsonl(&root.join("meta/tasks.jsonl"))
+        .unwrap_or_default()
+        .into_iter()
+        .filter_map(|task| {
+            Some((
+                task.get("task_index")?.as_u64()?,
+                task.get("task")?.as_str()?.to_owned(),
+            ))
+        })
+        .collect()
+}
+
+fn episodes_files(root: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    for chunk in sorted_dir(&root.join("meta/episodes")) {
+        if chunk.is_dir() {
+            files.extend(
+                sorted_dir(&chunk)
+                    .into_iter()
+                    .filter(|file| file.extension().is_some_and(|ext| ext == "parquet")),
+            );
+        }
+    }
+    files
+}
+
+fn sorted_dir(path: &Path) -> Vec<PathBuf> {
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(path)
+        .map(|entries| entries.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    entries.sort();
+    entries
+}
+
+pub(crate) fn relative_text(root: &Path, path: &Path) -> String {
+    path.strip_prefix(root)
+        .unwrap_or(path)
+        .to_string_lossy()
+        .into_owned()
+}
+
+fn read_jsonl(path: &Path) -> Result<Vec<Value>, MetaProblem> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|error| (path.to_path_buf(), format!("cannot read: {error}")))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, line)| !line.trim().is_empty())
+        .map(|(number, line)| {
+            serde_json::from_str(line).map_err(|error| {
+                (
+                    path.to_path_buf(),
+                    format!("line {} is not JSON: {error}", number + 1),
+                )
+            })
+        })
+        .collect()
+}
+
+fn scalar_text(value: &Value) -> Option<String> {
+    match value {
+        Value::String(text) => Some(text.clone()),
+        Value::Bool(flag) => Some(flag.to_string()),
+        Value::Number(number) => Some(number.to_string()),
+        _ => None,
+    }
+}
+
+fn flat_numbers(value: &Value) -> Option<Vec<f64>> {
+    match value {
+        Value::Array(items) => items.iter().map(Value::as_f64).collect(),
+        Value::Number(number) => number.as_f64().map(|n| vec![n]),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bookkeeping_keys_are_not_metadata() {
+        for key in [
+            "stats/action/min",
+            "data/chunk_index",
+            "videos/cam/from_timestamp",
+            "meta/episodes/file_index",
+            "dataset_from_index",
+            "length",
+            "tasks",
+        ] {
+            assert!(is_bookkeeping_key(key), "{key}");
+        }
+        assert!(!is_bookkeeping_key("operator"));
+        assert!(!is_bookkeeping_key("success"));
+    }
+
+    #[test]
+    fn stats_must_be_flat_numbers() {
+        assert_eq!(flat_numbers(&serde_json::json!([1, 2.5])), Some(vec![1.0, 2.5]));
+        assert_eq!(flat_numbers(&serde_json::json!([[[1]]])), None);
+    }
+}

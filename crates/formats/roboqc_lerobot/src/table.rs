@@ -1,0 +1,437 @@
+//! Reading LeRobot parquet tables into `f64` columns, and Arrow cells into text.
+
+use std::fs::File;
+use std::path::Path;
+
+use arrow_array::cast::AsArray;
+use arrow_array::types::{
+    Float16Type, Float32Type, Float64Type, Int8Type, Int16Type, Int32Type, Int64Type, UInt8Type,
+    UInt16Type, UInt32Type, UInt64Type,
+};
+use arrow_array::{Array, RecordBatch};
+use arrow_schema::DataType;
+use parquet::arrow::ProjectionMask;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::file::statistics::Statistics;
+
+/// A column read as `[rows, dims]` row-major `f64`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct Column {
+    pub dims: usize,
+    pub values: Vec<f64>,
+}
+
+/// What came out of reading some columns of a table.
+#[derive(Debug, Default)]
+pub(crate) struct Table {
+    pub rows: usize,
+    /// Column name → values, or why the column could not be used.
+    pub columns: Vec<(String, Result<Column, String>)>,
+    /// Columns of the file, all of them (also those not read).
+    pub present: Vec<String>,
+}
+
+impl Table {
+    pub fn column(&self, name: &str) -> Option<&Result<Column, String>> {
+        self.columns
+            .iter()
+            .find(|(column, _)| column == name)
+            .map(|(_, result)| result)
+    }
+}
+
+/// A column to read and how many values each row must hold (`None`: take what is there).
+pub(crate) struct Request<'a> {
+    pub name: &'a str,
+    pub dims: Option<usize>,
+}
+
+/// Which rows of a shared v3 file belong to the episode.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Selection {
+    /// Rows whose `episode_index` equals this.
+    pub episode: i64,
+    /// `[dataset_from_index, dataset_to_index)` of the global `index` column, used when a file
+    /// has no `episode_index` column.
+    pub index_range: Option<(u64, u64)>,
+}
+
+/// Reads `requests` from the parquet file at `path`. With a selection, only the episode's rows
+/// are kept (v3 files hold many episodes).
+///
+/// Row groups whose `episode_index` statistics exclude the episode are never decoded: LeRobot v3
+/// writes episodes in order, so the min/max per row group prune well. Inside the remaining row
+/// groups rows are filtered after decoding, which costs at most one row group per file side.
+/// Columns not requested (PNG image columns above all) are not decoded either.
+pub(crate) fn read_table(
+    path: &Path,
+    requests: &[Request<'_>],
+    selection: Option<Selection>,
+) -> Result<Table, String> {
+    let file = File::open(path).map_err(|error| format!("cannot open: {error}"))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
+        .map_err(|error| format!("not a readable parquet file: {error}"))?;
+    let schema = builder.schema().clone();
+    let present: Vec<String> = schema.fields().iter().map(|f| f.name().clone()).collect();
+
+    let mut wanted: Vec<usize> = requests
+        .iter()
+        .filter_map(|request| schema.index_of(request.name).ok())
+        .collect();
+    if selection.is_some() {
+        wanted.extend(schema.index_of("episode_index").ok());
+        wanted.extend(schema.index_of("index").ok());
+    }
+    wanted.sort_unstable();
+    wanted.dedup();
+    // Arrow fields of a parquet-written schema are the parquet root columns, in order.
+    let mask = ProjectionMask::roots(builder.parquet_schema(), wanted.iter().copied());
+
+    let mut builder = builder.with_projection(mask);
+    if let Some(selection) = selection {
+        let groups = row_groups_for(builder.metadata(), selection.episode);
+        builder = builder.with_row_groups(groups);
+    }
+    let reader = builder
+        .build()
+        .map_err(|error| format!("not a readable parquet file: {error}"))?;
+
+    let mut accumulators: Vec<(String, Result<Column, String>)> = requests
+        .iter()
+        .map(|request| {
+            let start = if present.iter().any(|name| name == request.name) {
+                Ok(Column {
+                    dims: request.dims.unwrap_or(0),
+                    values: Vec::new(),
+                })
+            } else {
+                Err("absent".to_owned())
+            };
+            (request.name.to_owned(), start)
+        })
+        .collect();
+    let mut rows = 0;
+    for batch in reader {
+        let batch = batch.map_err(|error| format!("corrupt data: {error}"))?;
+        let selected = selected_rows(&batch, selection)?;
+        rows += selected.len();
+        for (name, accumulator) in &mut accumulators {
+            let Ok(column) = accumulator else { continue };
+            let Some(array) = batch.column_by_name(name) else {
+                continue;
+            };
+            if let Err(error) = append_rows(array.as_ref(), &selected, column) {
+                *accumulator = Err(error);
+            }
+        }
+    }
+    Ok(Table {
+        rows,
+        columns: accumulators,
+        present,
+    })
+}
+
+/// Row groups that may hold `episode` according to their `episode_index` min/max.
+fn row_groups_for(metadata: &parquet::file::metadata::ParquetMetaData, episode: i64) -> Vec<usize> {
+    let column = metadata
+        .file_metadata()
+        .schema_descr()
+        .columns()
+        .iter()
+        .position(|column| column.path().string() == "episode_index");
+    (0..metadata.num_row_groups())
+        .filter(|&group| {
+            let Some(column) = column else { return true };
+            let stats = metadata
+                .row_groups()
+                .get(group)
+                .and_then(|group| group.columns().get(column))
+                .and_then(|chunk| chunk.statistics());
+            match stats {
+                Some(Statistics::Int64(stats)) => match (stats.min_opt(), stats.max_opt()) {
+                    (Some(&min), Some(&max)) => min <= episode && episode <= max,
+                    _ => true,
+                },
+                Some(Statistics::Int32(stats)) => match (stats.min_opt(), stats.max_opt()) {
+                    (Some(&min), Some(&max)) => {
+                        i64::from(min) <= episode && episode <= i64::from(max)
+                    }
+                    _ => true,
+                },
+                // No usable statistics: read the group and filter its rows.
+                _ => true,
+            }
+        })
+        .collect()
+}
+
+fn selected_rows(batch: &RecordBatch, selection: Option<Selection>) -> Result<Vec<usize>, String> {
+    let Some(selection) = selection else {
+        return Ok((0..batch.num_rows()).collect());
+    };
+    let rows_where = |name: &str, keep: &dyn Fn(f64) -> bool| -> Option<Result<Vec<usize>, String>> {
+        let column = batch.column_by_name(name)?;
+        Some(
+            primitive_f64(column.as_ref())
+                .map(|values| {
+                    values
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, value)| keep(**value))
+                        .map(|(row, _)| row)
+                        .collect()
+                })
+                .ok_or_else(|| format!("the `{name}` column is not an integer column")),
+        )
+    };
+    let episode = selection.episode as f64;
+    if let Some(rows) = rows_where("episode_index", &|value| value == episode) {
+        return rows;
+    }
+    if let Some((from, to)) = selection.index_range
+        && let Some(rows) = rows_where("index", &|value| (from as f64..to as f64).contains(&value))
+    {
+        return rows;
+    }
+    Err("the table has neither an `episode_index` nor an `index` column to select the episode by".to_owned())
+}
+
+/// Appends the selected rows of `array` to `column`, checking that every row holds
+/// `column.dims` values (0 means "not known yet": the first row decides).
+fn append_rows(array: &dyn Array, rows: &[usize], column: &mut Column) -> Result<(), String> {
+    if let Some(values) = primitive_f64(array) {
+        check_dims(column, 1)?;
+        column
+            .values
+            .extend(rows.iter().filter_map(|&row| values.get(row).copied()));
+        return Ok(());
+    }
+    let (child, offsets): (&dyn Array, Vec<(usize, usize)>) = match array.data_type() {
+        DataType::List(_) => {
+            let list = array.as_list::<i32>();
+            let offsets = list.value_offsets();
+            let spans = offsets
+                .windows(2)
+                .map(|w| (w[0] as usize, w[1] as usize))
+                .collect();
+            (list.values().as_ref(), spans)
+        }
+        DataType::LargeList(_) => {
+            let list = array.as_list::<i64>();
+            let offsets = list.value_offsets();
+            let spans = offsets
+                .windows(2)
+                .map(|w| (w[0] as usize, w[1] as usize))
+                .collect();
+            (list.values().as_ref(), spans)
+        }
+        DataType::FixedSizeList(_, _) => {
+            let list = array.as_fixed_size_list();
+            let length = list.value_length() as usize;
+            let spans = (0..list.len())
+                .map(|row| {
+                    let start = list.value_offset_at(row);
+                    (start, start + length)
+                })
+                .collect();
+            (list.values().as_ref(), spans)
+        }
+        other => return Err(format!("column type {other} is not numeric")),
+    };
+    let child_values = primitive_f64(child)
+        .ok_or_else(|| format!("list items of type {} are not numeric", child.data_type()))?;
+    for &row in rows {
+        let Some(&(start, end)) = offsets.get(row) else {
+            continue;
+        };
+        if array.is_null(row) {
+            // A null row keeps its place as NaNs so rows stay aligned with the timestamps.
+            let dims = if column.dims == 0 { 1 } else { column.dims };
+            column.dims = dims;
+            column.values.extend(std::iter::repeat_n(f64::NAN, dims));
+            continue;
+        }
+        check_dims(column, end.saturating_sub(start))?;
+        let Some(slice) = child_values.get(start..end) else {
+            return Err("list offsets point outside the values".to_owned());
+        };
+        column.values.extend_from_slice(slice);
+    }
+    Ok(())
+}
+
+fn check_dims(column: &mut Column, found: usize) -> Result<(), String> {
+    if column.dims == 0 {
+        column.dims = found;
+        return Ok(());
+    }
+    if column.dims == found {
+        Ok(())
+    } else {
+        Err(format!(
+            "rows hold {found} values where {} are declared",
+            column.dims
+        ))
+    }
+}
+
+/// A primitive numeric or boolean array as `f64`, nulls as NaN; `None` for other types.
+pub(crate) fn primitive_f64(array: &dyn Array) -> Option<Vec<f64>> {
+    fn collect<T, F>(array: &arrow_array::PrimitiveArray<T>, convert: F) -> Vec<f64>
+    where
+        T: arrow_array::ArrowPrimitiveType,
+        F: Fn(T::Native) -> f64,
+    {
+        (0..array.len())
+            .map(|row| {
+                if array.is_null(row) {
+                    f64::NAN
+                } else {
+                    convert(array.value(row))
+                }
+            })
+            .collect()
+    }
+    Some(match array.data_type() {
+        DataType::Float16 => collect(array.as_primitive::<Float16Type>(), |v| v.to_f64()),
+        DataType::Float32 => collect(array.as_primitive::<Float32Type>(), f64::from),
+        DataType::Float64 => collect(array.as_primitive::<Float64Type>(), |v| v),
+        DataType::Int8 => collect(array.as_primitive::<Int8Type>(), f64::from),
+        DataType::Int16 => collect(array.as_primitive::<Int16Type>(), f64::from),
+        DataType::Int32 => collect(array.as_primitive::<Int32Type>(), f64::from),
+        DataType::Int64 => collect(array.as_primitive::<Int64Type>(), |v| v as f64),
+        DataType::UInt8 => collect(array.as_primitive::<UInt8Type>(), f64::from),
+        DataType::UInt16 => collect(array.as_primitive::<UInt16Type>(), f64::from),
+        DataType::UInt32 => collect(array.as_primitive::<UInt32Type>(), f64::from),
+        DataType::UInt64 => collect(array.as_primitive::<UInt64Type>(), |v| v as f64),
+        DataType::Boolean => {
+            let array = array.as_boolean();
+            (0..array.len())
+                .map(|row| {
+                    if array.is_null(row) {
+                        f64::NAN
+                    } else {
+                        f64::from(u8::from(array.value(row)))
+                    }
+                })
+                .collect()
+        }
+        _ => return None,
+    })
+}
+
+/// One cell of a scalar column as text (strings unquoted), `None` for nulls and non-scalars.
+pub(crate) fn cell_text(array: &dyn Array, row: usize) -> Option<String> {
+    if row >= array.len() || array.is_null(row) {
+        return None;
+    }
+    match array.data_type() {
+        DataType::Utf8 => Some(array.as_string::<i32>().value(row).to_owned()),
+        DataType::LargeUtf8 => Some(array.as_string::<i64>().value(row).to_owned()),
+        DataType::Utf8View => Some(array.as_string_view().value(row).to_owned()),
+        DataType::Boolean => Some(array.as_boolean().value(row).to_string()),
+        DataType::Int8
+        | DataType::Int16
+        | DataType::Int32
+        | DataType::Int64
+        | DataType::UInt8
+        | DataType::UInt16
+        | DataType::UInt32
+        | DataType::UInt64 => {
+            let value = *primitive_f64(array)?.get(row)?;
+            Some(format!("{value}"))
+        }
+        DataType::Float16 | DataType::Float32 | DataType::Float64 => {
+            let value = *primitive_f64(array)?.get(row)?;
+            Some(value.to_string())
+        }
+        _ => None,
+    }
+}
+
+/// One cell of a list-of-strings column (v3 `tasks`), or of a plain string column.
+pub(crate) fn cell_strings(array: &dyn Array, row: usize) -> Vec<String> {
+    if row >= array.len() || array.is_null(row) {
+        return Vec::new();
+    }
+    match array.data_type() {
+        DataType::List(_) => {
+            let item = array.as_list::<i32>().value(row);
+            (0..item.len())
+                .filter_map(|i| cell_text(item.as_ref(), i))
+                .collect()
+        }
+        DataType::LargeList(_) => {
+            let item = array.as_list::<i64>().value(row);
+            (0..item.len())
+                .filter_map(|i| cell_text(item.as_ref(), i))
+                .collect()
+        }
+        _ => cell_text(array, row).into_iter().collect(),
+    }
+}
+
+/// One cell of a flat numeric list column (v3 `stats/<feature>/min`), `None` for anything
+/// nested deeper (image stats are `[[[..]]]`).
+pub(crate) fn cell_numbers(array: &dyn Array, row: usize) -> Option<Vec<f64>> {
+    let mut column = Column::default();
+    append_rows(array, &[row], &mut column).ok()?;
+    (!column.values.is_empty()).then_some(column.values)
+}
+
+/// Reads a whole (small) metadata parquet file into record batches.
+pub(crate) fn read_batches(path: &Path) -> Result<Vec<RecordBatch>, String> {
+    let file = File::open(path).map_err(|error| format!("cannot open: {error}"))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+        .and_then(ParquetRecordBatchReaderBuilder::build)
+        .map_err(|error| format!("not a readable parquet file: {error}"))?;
+    reader
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|error| format!("corrupt data: {error}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arrow_array::builder::{FixedSizeListBuilder, Float32Builder, ListBuilder};
+    use arrow_array::{Float32Array, Int64Array};
+
+    #[test]
+    fn primitive_and_list_columns_become_rows() {
+        let plain = Int64Array::from(vec![Some(3), None, Some(5)]);
+        let mut column = Column::default();
+        append_rows(&plain, &[0, 2], &mut column).unwrap();
+        assert_eq!(column, Column { dims: 1, values: vec![3.0, 5.0] });
+
+        let mut fixed = FixedSizeListBuilder::new(Float32Builder::new(), 2);
+        for row in [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]] {
+            fixed.values().append_slice(&row);
+            fixed.append(true);
+        }
+        let fixed = fixed.finish();
+        let mut column = Column { dims: 2, values: vec![] };
+        append_rows(&fixed, &[1, 2], &mut column).unwrap();
+        assert_eq!(column.values, vec![3.0, 4.0, 5.0, 6.0]);
+
+        let mut ragged = ListBuilder::new(Float32Builder::new());
+        ragged.values().append_slice(&[1.0, 2.0]);
+        ragged.append(true);
+        ragged.values().append_slice(&[3.0]);
+        ragged.append(true);
+        let ragged = ragged.finish();
+        let mut column = Column { dims: 2, values: vec![] };
+        let error = append_rows(&ragged, &[0, 1], &mut column).unwrap_err();
+        assert!(error.contains("1 values where 2"), "{error}");
+    }
+
+    #[test]
+    fn non_numeric_is_refused() {
+        let strings = arrow_array::StringArray::from(vec!["a"]);
+        let mut column = Column::default();
+        assert!(append_rows(&strings, &[0], &mut column).is_err());
+        assert_eq!(cell_text(&strings, 0).as_deref(), Some("a"));
+        assert_eq!(cell_text(&Float32Array::from(vec![0.5]), 0).as_deref(), Some("0.5"));
+        assert_eq!(cell_text(&Int64Array::from(vec![7]), 0).as_deref(), Some("7"));
+    }
+}

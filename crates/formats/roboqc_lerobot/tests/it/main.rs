@@ -1,0 +1,3 @@
+//! Integration tests of the LeRobot reader.
+
+mod real_data;
