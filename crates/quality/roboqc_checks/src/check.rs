@@ -1,0 +1,234 @@
+//! What a check is: a stable code, a name, a category, its documentation, and a function from
+//! an in-memory episode to findings. Checks never touch files.
+
+use std::collections::BTreeMap;
+
+use roboqc_model::Episode;
+use serde::Serialize;
+
+use crate::finding::Finding;
+use crate::score::Component;
+use crate::spec::Settings;
+
+/// The families checks are grouped in; the first letter of each code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Category {
+    /// `I`: can the episode be read, does it match what it declares.
+    Integrity,
+    /// `T`: frame completeness, timestamps, synchronisation.
+    Timing,
+    /// `V`: sensor and action values.
+    Values,
+    /// `M`: demonstration quality (motion, gripper, pauses, duration).
+    Motion,
+    /// `A`: labels and instructions.
+    Annotation,
+}
+
+impl Category {
+    /// The snake-case name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Integrity => "integrity",
+            Self::Timing => "timing",
+            Self::Values => "values",
+            Self::Motion => "motion",
+            Self::Annotation => "annotation",
+        }
+    }
+}
+
+/// Static description of a check.
+#[derive(Debug, Serialize)]
+pub struct CheckInfo {
+    /// Stable code, never reused: `T001`.
+    pub code: &'static str,
+    /// The defect it detects, snake case: `dropped_frames`.
+    pub name: &'static str,
+    /// Its family.
+    pub category: Category,
+    /// One line for `roboqc checks`.
+    pub summary: &'static str,
+    /// Full documentation (What it checks / Why it matters / Thresholds / How to fix), the same
+    /// text as the check's rustdoc.
+    pub doc: &'static str,
+}
+
+/// Everything a check may look at for one episode.
+#[derive(Debug, Clone, Copy)]
+pub struct EpisodeContext<'a> {
+    /// The episode.
+    pub episode: &'a Episode,
+    /// The resolved settings (thresholds, limits, roles).
+    pub settings: &'a Settings,
+}
+
+/// What running the checks on one episode produced.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct CheckOutput {
+    /// Findings, in check order.
+    pub findings: Vec<Finding>,
+    /// Score components in [0, 1] that could be computed.
+    pub components: BTreeMap<Component, f64>,
+    /// Components that could not be computed, with the reason.
+    pub unavailable: BTreeMap<Component, String>,
+    /// Named measurements worth storing even when they pass (`max_desync_ms`, `max_jerk`, …).
+    pub metrics: BTreeMap<String, f64>,
+}
+
+impl CheckOutput {
+    /// Records a finding.
+    pub fn push(&mut self, finding: Finding) {
+        self.findings.push(finding);
+    }
+
+    /// Records a score component (the lowest value wins when several checks report one).
+    pub fn component(&mut self, component: Component, score: f64) {
+        let score = score.clamp(0.0, 1.0);
+        self.unavailable.remove(&component);
+        self.components
+            .entry(component)
+            .and_modify(|existing| *existing = existing.min(score))
+            .or_insert(score);
+    }
+
+    /// Records why a component cannot be computed (ignored if another check computed it).
+    pub fn unavailable(&mut self, component: Component, reason: impl Into<String>) {
+        if !self.components.contains_key(&component) {
+            self.unavailable
+                .entry(component)
+                .or_insert_with(|| reason.into());
+        }
+    }
+
+    /// Records a measurement.
+    pub fn metric(&mut self, name: impl Into<String>, value: f64) {
+        if value.is_finite() {
+            self.metrics.insert(name.into(), value);
+        }
+    }
+}
+
+/// A per-episode check.
+pub trait Check: Send + Sync {
+    /// Its static description.
+    fn info(&self) -> &'static CheckInfo;
+    /// Runs on one episode, appending to `out`.
+    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput);
+}
+
+/// Declares a check: a unit struct whose rustdoc and whose [`CheckInfo::doc`] are the same text,
+/// so `roboqc explain` and the API docs cannot drift apart.
+macro_rules! declare_check {
+    (
+        $(#[doc = $doc:expr])*
+        $vis:vis struct $name:ident {
+            code: $code:literal,
+            name: $check:literal,
+            category: $category:ident,
+            summary: $summary:literal $(,)?
+        }
+    ) => {
+        $(#[doc = $doc])*
+        #[derive(Debug, Clone, Copy, Default)]
+        $vis struct $name;
+
+        impl $name {
+            /// The check's static description.
+            pub const INFO: $crate::check::CheckInfo = $crate::check::CheckInfo {
+                code: $code,
+                name: $check,
+                category: $crate::check::Category::$category,
+                summary: $summary,
+                doc: concat!($($doc, "\n"),*),
+            };
+        }
+    };
+}
+pub(crate) use declare_check;
+
+impl EpisodeContext<'_> {
+    /// The nominal rate of a stream in Hz: a camera's declared video fps, else the episode's fps,
+    /// else the median step of its measured timestamps.
+    pub fn rate_hz(&self, stream: &roboqc_model::Stream) -> Option<f64> {
+        self.episode
+            .declared
+            .video_fps
+            .get(&stream.name)
+            .copied()
+            .or(self.episode.meta.fps)
+            .or(self.settings.spec.dataset.fps)
+            .or_else(|| {
+                let steps: Vec<f64> = crate::series::steps(&stream.timestamps.nanos)
+                    .into_iter()
+                    .filter(|s| *s > 0)
+                    .map(|s| s as f64)
+                    .collect();
+                crate::series::median(&steps).map(|step| roboqc_model::NANOS_PER_SEC / step)
+            })
+            .filter(|hz| hz.is_finite() && *hz > 0.0)
+    }
+
+    /// The episode's table duration in seconds: the span of the action stream, else of the
+    /// longest numeric stream.
+    pub fn table_duration_secs(&self) -> Option<f64> {
+        let episode = self.episode;
+        episode
+            .roles
+            .action
+            .as_ref()
+            .and_then(|action| episode.stream(&action.stream))
+            .and_then(|stream| stream.timestamps.span_secs())
+            .or_else(|| {
+                episode
+                    .numeric_streams()
+                    .filter_map(|(stream, _)| stream.timestamps.span_secs())
+                    .reduce(f64::max)
+            })
+    }
+}
+
+/// Streams that share one timeline (all columns of one table do), checked once.
+#[derive(Debug)]
+pub struct Timeline<'a> {
+    /// The first stream on it.
+    pub stream: &'a roboqc_model::Stream,
+    /// Names of every stream on it.
+    pub names: Vec<&'a str>,
+}
+
+impl Timeline<'_> {
+    /// `action` or `action (+2 streams sharing its timestamps)`.
+    pub fn label(&self) -> String {
+        match self.names.len() {
+            0 | 1 => self.stream.name.clone(),
+            n => format!(
+                "{} (+{} streams sharing its timestamps)",
+                self.stream.name,
+                n - 1
+            ),
+        }
+    }
+}
+
+impl<'a> EpisodeContext<'a> {
+    /// The episode's distinct timelines: streams grouped by identical timestamps and frame indices.
+    pub fn timelines(&self) -> Vec<Timeline<'a>> {
+        let mut timelines: Vec<Timeline<'a>> = Vec::new();
+        for stream in &self.episode.streams {
+            if let Some(timeline) = timelines.iter_mut().find(|t| {
+                t.stream.timestamps == stream.timestamps
+                    && t.stream.frame_index == stream.frame_index
+            }) {
+                timeline.names.push(&stream.name);
+            } else {
+                timelines.push(Timeline {
+                    stream,
+                    names: vec![&stream.name],
+                });
+            }
+        }
+        timelines
+    }
+}

@@ -1,0 +1,167 @@
+use roboqc_model::TimeProvenance;
+
+use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
+use crate::finding::{Finding, Severity};
+use crate::score::{Component, zone_score};
+use crate::series::{median, nearest_offsets};
+
+declare_check! {
+    /// **What it checks.** For every camera frame, the distance to the nearest action timestamp:
+    /// the maximum and median |Δ|. A drift whose sign is consistent (at least
+    /// `constant_sign_share` of frames) and whose spread is small is a constant offset, which is
+    /// fixable by shifting timestamps; otherwise it is jitter, which is not. When either stream's
+    /// timestamps are nominal (derived from `frame_index / fps`), sync cannot be verified and an
+    /// info finding says so: it is never reported as a pass.
+    ///
+    /// **Why it matters.** The evaluation guide ranks desynchronisation as the most damaging
+    /// defect: 50 ms of drift costs 10–20% policy success, because the policy learns the wrong
+    /// observation for each action.
+    ///
+    /// **Thresholds.** `[checks.camera_action_desync]` `warn_ms` / `fail_ms`. By default warn
+    /// above 10 ms, or 100 ms ÷ control rate when lower (10 ms at 10 Hz, 5 ms at 20 Hz), and fail
+    /// above twice that, at most 20 ms (the pipeline guide: 20+ ms is problematic at 30 Hz video).
+    ///
+    /// **How to fix.** A constant offset below 20 ms: shift the action timestamps by the reported
+    /// offset (re-interpolate actions onto frame times). Larger or jittery drift: the sync
+    /// hardware or clock failed for this episode; restart the recording node and re-record.
+    pub struct CameraActionDesync {
+        code: "T006",
+        name: "camera_action_desync",
+        category: Timing,
+        summary: "camera frame vs nearest action timestamp (constant offset vs jitter)",
+    }
+}
+
+impl Check for CameraActionDesync {
+    fn info(&self) -> &'static CheckInfo {
+        &Self::INFO
+    }
+
+    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
+        let thresholds = &cx.settings.spec.checks.camera_action_desync;
+        let episode = cx.episode;
+        let Some(action) = episode
+            .roles
+            .action
+            .as_ref()
+            .and_then(|a| episode.stream(&a.stream))
+        else {
+            if episode.cameras().next().is_some() {
+                out.unavailable(Component::Sync, "no action stream identified");
+            }
+            return;
+        };
+        let control_hz = cx.rate_hz(action);
+        let warn_ms = thresholds
+            .warn_ms
+            .unwrap_or_else(|| control_hz.map_or(10.0, |hz| (100.0 / hz).min(10.0)));
+        let fail_ms = thresholds
+            .fail_ms
+            .unwrap_or_else(|| (2.0 * warn_ms).min(20.0));
+        let mut action_nanos = action.timestamps.nanos.clone();
+        action_nanos.sort_unstable();
+        for camera in episode.cameras() {
+            if camera.timestamps.is_empty() {
+                continue; // missing video: unreadable_episode reports it
+            }
+            let nominal: Vec<&str> = [
+                (camera, camera.timestamps.provenance),
+                (action, action.timestamps.provenance),
+            ]
+            .iter()
+            .filter(|(_, p)| *p == TimeProvenance::Nominal)
+            .map(|(s, _)| s.name.as_str())
+            .collect();
+            if !nominal.is_empty() {
+                out.push(
+                    Finding::new(
+                        &Self::INFO,
+                        Severity::Info,
+                        format!(
+                            "sync of camera {} with {} cannot be verified: the timestamps of {} are nominal (derived from frame index and fps), not measured",
+                            camera.name,
+                            action.name,
+                            nominal.join(" and ")
+                        ),
+                    )
+                    .stream(&camera.name)
+                    .hint("record capture timestamps per frame and per action (e.g. ROS header.stamp) to make sync checkable"),
+                );
+                out.unavailable(Component::Sync, "timestamps are nominal");
+                continue;
+            }
+            let offsets = nearest_offsets(&camera.timestamps.nanos, &action_nanos);
+            let offsets_ms: Vec<f64> = offsets.iter().map(|o| *o as f64 / 1e6).collect();
+            let abs_ms: Vec<f64> = offsets_ms.iter().map(|o| o.abs()).collect();
+            let max_ms = abs_ms.iter().copied().fold(0.0, f64::max);
+            let median_abs = median(&abs_ms).unwrap_or(0.0);
+            let median_signed = median(&offsets_ms).unwrap_or(0.0);
+            let same_sign = offsets_ms
+                .iter()
+                .filter(|o| o.signum() == median_signed.signum() && **o != 0.0)
+                .count();
+            let share = same_sign as f64 / offsets_ms.len().max(1) as f64;
+            let deviations: Vec<f64> = offsets_ms
+                .iter()
+                .map(|o| (o - median_signed).abs())
+                .collect();
+            let spread = median(&deviations).unwrap_or(0.0);
+            let constant = share >= thresholds.constant_sign_share
+                && spread <= 0.25 * median_signed.abs().max(1e-9);
+            out.metric(format!("desync_ms_max.{}", camera.name), max_ms);
+            out.metric(format!("desync_ms_median.{}", camera.name), median_abs);
+            out.component(Component::Sync, zone_score(max_ms, warn_ms, fail_ms));
+            let severity = if max_ms > fail_ms {
+                Severity::Fail
+            } else if max_ms > warn_ms {
+                Severity::Warn
+            } else {
+                continue;
+            };
+            let worst = abs_ms.iter().position(|v| *v == max_ms).unwrap_or(0);
+            let (kind, hint) = if constant {
+                (
+                    format!(
+                        "a constant offset of {median_signed:+.1} ms (camera {} action; fixable)",
+                        if median_signed > 0.0 {
+                            "after"
+                        } else {
+                            "before"
+                        }
+                    ),
+                    if median_signed.abs() < 20.0 {
+                        format!(
+                            "shift the action timestamps by {median_signed:+.1} ms (re-interpolate actions onto frame times); if every episode shows it, fix the offset in the recorder"
+                        )
+                    } else {
+                        format!(
+                            "an offset of {median_signed:+.1} ms is too large to trust a shift: restart the recording node, check clock sync between hosts, and re-record"
+                        )
+                    },
+                )
+            } else {
+                (
+                    format!("random jitter (median |Δ| {median_abs:.1} ms, spread {spread:.1} ms; not fixable)"),
+                    "the synchronisation failed for this episode: check hardware triggering and clock sync, restart the recording node, and re-record".to_owned(),
+                )
+            };
+            out.push(
+                Finding::new(
+                    &Self::INFO,
+                    severity,
+                    format!(
+                        "camera {} is up to {max_ms:.1} ms away from the nearest {} timestamp (limit {}: {:.1} ms): {kind}",
+                        camera.name,
+                        action.name,
+                        if severity == Severity::Fail { "fail" } else { "warn" },
+                        if severity == Severity::Fail { fail_ms } else { warn_ms }
+                    ),
+                )
+                .stream(&camera.name)
+                .measured(max_ms, Some(if severity == Severity::Fail { fail_ms } else { warn_ms }), "ms")
+                .range(crate::series::frame_range(&camera.timestamps.nanos, worst, worst))
+                .hint(hint),
+            );
+        }
+    }
+}

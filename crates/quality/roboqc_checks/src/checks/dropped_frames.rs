@@ -1,0 +1,93 @@
+use roboqc_model::{FrameSource, StreamData};
+
+use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
+use crate::finding::{Finding, Severity};
+
+declare_check! {
+    /// **What it checks.** Per camera, the frames present against the frames the episode's
+    /// duration implies: `expected = round(duration × fps) + 1`, where the duration is the span of
+    /// the action (or longest numeric) stream and fps is the camera's declared rate.
+    ///
+    /// **Why it matters.** A camera that drops frames pairs the wrong image with each action and
+    /// usually means a saturated USB bus or an overloaded recorder.
+    ///
+    /// **Thresholds.** `[checks.dropped_frames]`: warn above `warn` (1%) missing, fail above
+    /// `fail` (2%, the pipeline guide's frame-completeness threshold). More frames than expected
+    /// is reported as info (the video may hold frames beyond the episode).
+    ///
+    /// **How to fix.** Check the camera's USB connection and bandwidth (one camera per USB
+    /// controller, lower resolution or fps), and the recorder's CPU load; re-record the episode.
+    pub struct DroppedFrames {
+        code: "T001",
+        name: "dropped_frames",
+        category: Timing,
+        summary: "camera frames present vs duration × fps",
+    }
+}
+
+impl Check for DroppedFrames {
+    fn info(&self) -> &'static CheckInfo {
+        &Self::INFO
+    }
+
+    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
+        let thresholds = &cx.settings.spec.checks.dropped_frames;
+        let Some(duration) = cx.table_duration_secs() else {
+            return;
+        };
+        for camera in cx.episode.cameras() {
+            let StreamData::Frames(frames) = &camera.data else {
+                continue;
+            };
+            if matches!(frames.source, FrameSource::Missing { .. }) {
+                continue; // unreadable_episode reports the missing file
+            }
+            let Some(fps) = cx.rate_hz(camera) else {
+                continue;
+            };
+            let expected = (duration * fps).round() as usize + 1;
+            let present = frames.count;
+            let missing = expected.saturating_sub(present);
+            let fraction = missing as f64 / expected as f64;
+            out.metric(format!("dropped_frames.{}", camera.name), fraction);
+            if present > expected + 1 {
+                out.push(
+                    Finding::new(
+                        &Self::INFO,
+                        Severity::Info,
+                        format!(
+                            "camera {} has {present} frames, {} more than the episode's {duration:.2} s at {fps} fps implies ({expected})",
+                            camera.name,
+                            present - expected
+                        ),
+                    )
+                    .stream(&camera.name)
+                    .measured(present as f64, Some(expected as f64), "count")
+                    .hint("check that the video's span matches the episode (from/to timestamps) and that the declared fps is right"),
+                );
+                continue;
+            }
+            let severity = if fraction > thresholds.fail {
+                Severity::Fail
+            } else if fraction > thresholds.warn {
+                Severity::Warn
+            } else {
+                continue;
+            };
+            out.push(
+                Finding::new(
+                    &Self::INFO,
+                    severity,
+                    format!(
+                        "camera {} dropped {:.1}% of frames ({missing} of {expected}; {present} present over {duration:.2} s at {fps} fps)",
+                        camera.name,
+                        fraction * 100.0
+                    ),
+                )
+                .stream(&camera.name)
+                .measured(fraction, Some(if severity == Severity::Fail { thresholds.fail } else { thresholds.warn }), "ratio")
+                .hint("check the camera's USB connection and bandwidth (one camera per USB controller, or lower its resolution/fps) and the recorder's CPU load; re-record this episode"),
+            );
+        }
+    }
+}

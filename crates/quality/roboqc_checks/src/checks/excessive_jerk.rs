@@ -1,0 +1,290 @@
+use roboqc_model::{NANOS_PER_SEC, Stream};
+
+use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
+use crate::finding::{Finding, Severity};
+use crate::score::{Component, zone_score};
+use crate::series::{frame_range, median, runs, savgol_jerk};
+
+declare_check! {
+    /// **What it checks.** The jerk (third derivative of position) of the end-effector
+    /// trajectory, estimated with a cubic Savitzky–Golay filter over `window_secs` (raw third
+    /// differences amplify sensor noise by fps³ and would flag every episode). With an
+    /// end-effector position in metres: the maximum jerk magnitude in m/s³, plus the normalised
+    /// jerk (dimensionless, duration- and distance-independent) as a metric. Without one, it
+    /// falls back to the joint trajectory, whose units vary (rad, deg, %), so it looks for
+    /// **jerk spikes**: samples above `spike_factor` × the column's median |jerk|, grouped into
+    /// windows — the signature of teleop glitches (tracking loss, a hand-controller jump).
+    ///
+    /// **Why it matters.** Jerky teleoperation teaches jerky, hesitant policies; spikes are
+    /// usually tracking glitches that no robot should imitate.
+    ///
+    /// **Thresholds.** `[checks.excessive_jerk]`: end effector warns above `warn_m_per_s3` (5)
+    /// and fails above `fail_m_per_s3` (10, the pipeline guide's threshold). Joint spikes warn;
+    /// spike windows covering more than `spike_fail_fraction` (5%) of the episode fail.
+    ///
+    /// **How to fix.** Trim or discard the glitch windows reported; check the teleop device's
+    /// tracking (line of sight, battery, latency) and the operator's technique. Keep episodes with
+    /// isolated spikes only if the windows are trimmed.
+    pub struct ExcessiveJerk {
+        code: "M001",
+        name: "excessive_jerk",
+        category: Motion,
+        summary: "end-effector jerk (m/s³) or joint-trajectory jerk spikes",
+    }
+}
+
+impl Check for ExcessiveJerk {
+    fn info(&self) -> &'static CheckInfo {
+        &Self::INFO
+    }
+
+    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
+        let episode = cx.episode;
+        if let Some((stream, data, dims)) = episode
+            .roles
+            .ee_position
+            .as_ref()
+            .and_then(|r| episode.resolve(r))
+            && dims.len() == 3
+        {
+            let columns: Vec<Vec<f64>> = dims.iter().map(|d| data.column(*d)).collect();
+            self.end_effector(cx, stream, &columns, out);
+            return;
+        }
+        let source = episode
+            .roles
+            .joint_positions
+            .as_ref()
+            .or(episode.roles.action.as_ref())
+            .and_then(|r| episode.resolve(r));
+        let Some((stream, data, dims)) = source else {
+            out.unavailable(
+                Component::Smoothness,
+                "no end-effector, joint or action stream identified",
+            );
+            return;
+        };
+        let columns: Vec<(usize, Vec<f64>)> = dims.iter().map(|d| (*d, data.column(*d))).collect();
+        self.joints(cx, stream, data.names(), &columns, out);
+    }
+}
+
+impl ExcessiveJerk {
+    fn window(cx: &EpisodeContext<'_>, stream: &Stream) -> Option<(usize, f64)> {
+        let rate = cx.rate_hz(stream)?;
+        let thresholds = &cx.settings.spec.checks.excessive_jerk;
+        let half = ((thresholds.window_secs * rate / 2.0).round() as usize).max(2);
+        Some((half, 1.0 / rate))
+    }
+
+    fn end_effector(
+        &self,
+        cx: &EpisodeContext<'_>,
+        stream: &Stream,
+        columns: &[Vec<f64>],
+        out: &mut CheckOutput,
+    ) {
+        let thresholds = &cx.settings.spec.checks.excessive_jerk;
+        let Some((half, period)) = Self::window(cx, stream) else {
+            return;
+        };
+        let to_metres = match stream.unit.as_deref() {
+            Some("mm") => 1e-3,
+            Some("cm") => 1e-2,
+            _ => 1.0,
+        };
+        let jerks: Vec<Vec<f64>> = columns
+            .iter()
+            .map(|c| {
+                savgol_jerk(
+                    &c.iter().map(|v| v * to_metres).collect::<Vec<_>>(),
+                    half,
+                    period,
+                )
+            })
+            .collect();
+        let len = jerks.iter().map(Vec::len).min().unwrap_or(0);
+        if len == 0 {
+            out.unavailable(
+                Component::Smoothness,
+                "episode too short for a jerk estimate",
+            );
+            return;
+        }
+        let magnitude: Vec<f64> = (0..len)
+            .map(|i| jerks.iter().map(|j| j[i] * j[i]).sum::<f64>().sqrt())
+            .collect();
+        let (worst, max) = magnitude
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|(_, v)| v.is_finite())
+            .fold((0, 0.0), |acc, (i, v)| if v > acc.1 { (i, v) } else { acc });
+        // Normalised jerk: sqrt(½ ∫ j² dt · T⁵ / L²), unitless (Hogan & Flash).
+        let duration = len as f64 * period;
+        let path: f64 = (1..columns[0].len())
+            .map(|i| {
+                columns
+                    .iter()
+                    .map(|c| ((c[i] - c[i - 1]) * to_metres).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .filter(|d| d.is_finite())
+            .sum();
+        if path > 0.0 {
+            let integral: f64 = magnitude
+                .iter()
+                .filter(|v| v.is_finite())
+                .map(|v| v * v * period)
+                .sum();
+            out.metric(
+                "normalised_jerk",
+                (0.5 * integral * duration.powi(5) / path.powi(2)).sqrt(),
+            );
+        }
+        out.metric("max_jerk_m_per_s3", max);
+        out.component(
+            Component::Smoothness,
+            zone_score(max, thresholds.warn_m_per_s3, thresholds.fail_m_per_s3),
+        );
+        let severity = if max > thresholds.fail_m_per_s3 {
+            Severity::Fail
+        } else if max > thresholds.warn_m_per_s3 {
+            Severity::Warn
+        } else {
+            return;
+        };
+        let row = worst + half;
+        let limit = if severity == Severity::Fail {
+            thresholds.fail_m_per_s3
+        } else {
+            thresholds.warn_m_per_s3
+        };
+        out.push(
+            Finding::new(
+                &Self::INFO,
+                severity,
+                format!(
+                    "end effector {} reaches a jerk of {max:.1} m/s³ (limit {limit} m/s³) at row {row} ({:.2} s)",
+                    stream.name,
+                    row as f64 * period
+                ),
+            )
+            .stream(&stream.name)
+            .measured(max, Some(limit), "m/s^3")
+            .range(frame_range(&stream.timestamps.nanos, row, row))
+            .hint("jerky teleoperation: check the teleop device's tracking and latency, coach the operator, or trim the jerky segment"),
+        );
+    }
+
+    fn joints(
+        &self,
+        cx: &EpisodeContext<'_>,
+        stream: &Stream,
+        names: &[String],
+        columns: &[(usize, Vec<f64>)],
+        out: &mut CheckOutput,
+    ) {
+        let thresholds = &cx.settings.spec.checks.excessive_jerk;
+        let Some((half, period)) = Self::window(cx, stream) else {
+            return;
+        };
+        let rows = columns.first().map_or(0, |(_, c)| c.len());
+        let mut spike = vec![false; rows];
+        let mut worst: Option<(f64, usize, usize)> = None; // (ratio to median, row, dim)
+        let mut estimated = false;
+        for (dim, column) in columns {
+            let jerk = savgol_jerk(column, half, period);
+            let abs: Vec<f64> = jerk.iter().map(|j| j.abs()).collect();
+            let Some(typical) = median(&abs).filter(|m| *m > 0.0) else {
+                continue; // a constant (or almost constant) joint has no jerk to compare with
+            };
+            estimated = true;
+            for (i, value) in abs.iter().enumerate() {
+                let ratio = value / typical;
+                if ratio > thresholds.spike_factor {
+                    spike[i + half] = true;
+                    if worst.is_none_or(|(r, _, _)| ratio > r) {
+                        worst = Some((ratio, i + half, *dim));
+                    }
+                }
+            }
+        }
+        if !estimated {
+            out.unavailable(
+                Component::Smoothness,
+                "too few samples or no motion for a jerk estimate",
+            );
+            return;
+        }
+        // Spikes closer than one filter window belong to one glitch.
+        let mut windows: Vec<(usize, usize)> = Vec::new();
+        for (start, end) in runs(rows, |i| spike[i]) {
+            match windows.last_mut() {
+                Some(last) if start <= last.1 + 2 * half => last.1 = end,
+                _ => windows.push((start, end)),
+            }
+        }
+        let covered: usize = windows
+            .iter()
+            .map(|(s, e)| e - s + 1 + 2 * half)
+            .sum::<usize>()
+            .min(rows);
+        let fraction = covered as f64 / rows.max(1) as f64;
+        out.metric("jerk_spike_windows", windows.len() as f64);
+        out.component(
+            Component::Smoothness,
+            zone_score(fraction, 0.0, thresholds.spike_fail_fraction),
+        );
+        let Some((ratio, row, dim)) = worst else {
+            return;
+        };
+        let severity = if fraction > thresholds.spike_fail_fraction {
+            Severity::Fail
+        } else {
+            Severity::Warn
+        };
+        let nanos = &stream.timestamps.nanos;
+        let at = |i: usize| {
+            nanos
+                .get(i)
+                .zip(nanos.first())
+                .map_or(0.0, |(t, t0)| (t - t0) as f64 / NANOS_PER_SEC)
+        };
+        let listed: Vec<String> = windows
+            .iter()
+            .take(5)
+            .map(|(s, e)| {
+                format!(
+                    "{:.2}–{:.2} s",
+                    at(s.saturating_sub(half)),
+                    at((e + half).min(rows - 1))
+                )
+            })
+            .collect();
+        let name = names.get(dim).map_or("?", String::as_str);
+        let (first, last) = (
+            windows.first().map_or(row, |w| w.0),
+            windows.last().map_or(row, |w| w.1),
+        );
+        out.push(
+            Finding::new(
+                &Self::INFO,
+                severity,
+                format!(
+                    "{} has {} jerk spike window(s) covering {:.1}% of the episode ({}); the worst, {ratio:.0}× the typical jerk, is {}[{dim}] ({name}) at row {row}",
+                    stream.name,
+                    windows.len(),
+                    fraction * 100.0,
+                    listed.join(", "),
+                    stream.name
+                ),
+            )
+            .stream(format!("{}[{dim}]", stream.name))
+            .measured(fraction, Some(thresholds.spike_fail_fraction), "ratio")
+            .range(frame_range(nanos, first.saturating_sub(half), (last + half).min(rows.saturating_sub(1))))
+            .hint("teleop glitches (tracking loss, controller jumps): trim these windows or discard the episode, and check the teleop device's tracking"),
+        );
+    }
+}

@@ -1,0 +1,157 @@
+use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
+use crate::finding::{Finding, Severity};
+use crate::series::{frame_range, percentile, runs};
+
+declare_check! {
+    /// **What it checks.** Stretches where the robot does not move: dead time at the start and
+    /// end (with a suggested trim range) and long pauses in the middle. Speed is the norm of the
+    /// joint-position (else action) change per second, smoothed over 0.2 s; a row is idle when
+    /// its speed is below `speed_fraction` of the episode's 95th-percentile speed, which makes
+    /// the check independent of units (rad, deg, %).
+    ///
+    /// **Why it matters.** Idle frames teach the policy to stand still; long pauses mid-task are
+    /// hesitation the guides count as low demonstration quality.
+    ///
+    /// **Thresholds.** `[checks.idle_segments]`: idle at the start or end longer than
+    /// `edge_warn_secs` (1 s) warns, a pause longer than `pause_warn_secs` (3 s) warns, idle time
+    /// above `fail_fraction` (60%) of the episode fails. An episode with no motion at all fails.
+    ///
+    /// **How to fix.** Trim the reported ranges before training (start recording when the
+    /// operator is ready, stop when the task is done); review episodes with long pauses.
+    pub struct IdleSegments {
+        code: "M003",
+        name: "idle_segments",
+        category: Motion,
+        summary: "dead time at start/end and long pauses, with a trim range",
+    }
+}
+
+impl Check for IdleSegments {
+    fn info(&self) -> &'static CheckInfo {
+        &Self::INFO
+    }
+
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one pass that reports three kinds of idle time"
+    )]
+    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
+        let thresholds = &cx.settings.spec.checks.idle_segments;
+        let episode = cx.episode;
+        let Some((stream, data, dims)) = episode
+            .roles
+            .joint_positions
+            .as_ref()
+            .or(episode.roles.action.as_ref())
+            .and_then(|r| episode.resolve(r))
+        else {
+            return;
+        };
+        let Some(rate) = cx.rate_hz(stream) else {
+            return;
+        };
+        let rows = data.rows();
+        if rows < 3 {
+            return;
+        }
+        let raw: Vec<f64> = (1..rows)
+            .map(|t| {
+                let (Some(a), Some(b)) = (data.row(t - 1), data.row(t)) else {
+                    return 0.0;
+                };
+                let norm: f64 = dims
+                    .iter()
+                    .map(|d| (b[*d] - a[*d]).powi(2))
+                    .filter(|v| v.is_finite())
+                    .sum();
+                norm.sqrt() * rate
+            })
+            .collect();
+        let half = ((0.1 * rate).round() as usize).max(1);
+        let speed: Vec<f64> = (0..raw.len())
+            .map(|i| {
+                let window = &raw[i.saturating_sub(half)..(i + half + 1).min(raw.len())];
+                window.iter().sum::<f64>() / window.len() as f64
+            })
+            .collect();
+        let nanos = &stream.timestamps.nanos;
+        let p95 = percentile(&speed, 0.95).unwrap_or(0.0);
+        if p95 <= 0.0 {
+            out.push(
+                Finding::new(&Self::INFO, Severity::Fail, format!("{} does not move at all over {rows} rows", stream.name))
+                    .stream(&stream.name)
+                    .measured(1.0, Some(thresholds.fail_fraction), "ratio")
+                    .range(frame_range(nanos, 0, rows - 1))
+                    .hint("nothing was demonstrated: check that the robot state was recorded, and discard the episode"),
+            );
+            return;
+        }
+        let threshold = thresholds.speed_fraction * p95;
+        // speed[i] is the motion from row i to row i + 1.
+        let idle = runs(speed.len(), |i| speed[i] < threshold);
+        let secs = |(start, end): (usize, usize)| (end + 1 - start) as f64 / rate;
+        let idle_secs: f64 = idle.iter().map(|r| secs(*r)).sum();
+        let fraction = idle_secs / (speed.len() as f64 / rate);
+        out.metric("idle_fraction", fraction);
+        let last = speed.len() - 1;
+        for &(start, end) in &idle {
+            let length = secs((start, end));
+            let (label, limit, trim) = if start == 0 && end == last {
+                continue; // the whole episode: the fail below says it
+            } else if start == 0 {
+                (
+                    "at the start",
+                    thresholds.edge_warn_secs,
+                    format!("trim rows 0–{end}"),
+                )
+            } else if end == last {
+                (
+                    "at the end",
+                    thresholds.edge_warn_secs,
+                    format!("trim rows {}–{}", start + 1, rows - 1),
+                )
+            } else {
+                (
+                    "in the middle",
+                    thresholds.pause_warn_secs,
+                    "review whether the pause is hesitation; cut it if so".to_owned(),
+                )
+            };
+            if length <= limit {
+                continue;
+            }
+            let (first_row, last_row) = if end == last {
+                (start + 1, rows - 1)
+            } else {
+                (start, end)
+            };
+            out.push(
+                Finding::new(
+                    &Self::INFO,
+                    Severity::Warn,
+                    format!(
+                        "{} is idle for {length:.1} s {label} (rows {first_row}–{last_row}; speed below {:.0}% of its 95th percentile)",
+                        stream.name,
+                        thresholds.speed_fraction * 100.0
+                    ),
+                )
+                .stream(&stream.name)
+                .measured(length, Some(limit), "s")
+                .range(frame_range(nanos, first_row, last_row))
+                .hint(format!("{trim} before training; start recording when the operator is ready and stop when the task is done")),
+            );
+        }
+        if fraction > thresholds.fail_fraction {
+            out.push(
+                Finding::new(
+                    &Self::INFO,
+                    Severity::Fail,
+                    format!("{} is idle for {:.0}% of the episode ({idle_secs:.1} s)", stream.name, fraction * 100.0),
+                )
+                .stream(&stream.name)
+                .measured(fraction, Some(thresholds.fail_fraction), "ratio")
+                .hint("mostly idle: discard the episode or trim it to the part where the task happens"),
+            );
+        }
+    }
+}

@@ -1,0 +1,141 @@
+use roboqc_model::NANOS_PER_SEC;
+
+use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
+use crate::finding::{Finding, Severity};
+use crate::series::{frame_range, is_sorted, median, percentile, steps};
+
+declare_check! {
+    /// **What it checks.** How far measured timestamps stray from the stream's nominal grid
+    /// (`1 / fps`): jitter (each sample's distance to its nearest grid point, after removing the
+    /// median offset, so a constant offset is not jitter) and gaps (steps longer than
+    /// `gap_periods` periods). Nominal timestamps carry no timing and are skipped.
+    ///
+    /// **Why it matters.** Jitter and gaps mean samples were not taken when the dataset claims;
+    /// a policy trained on them sees uneven time steps.
+    ///
+    /// **Thresholds.** `[checks.irregular_timestamps]`: jitter warns above `jitter_warn` (0.25)
+    /// of a period and fails above `jitter_fail` (0.5); any gap warns, and gaps totalling more
+    /// than `gap_fail_fraction` (2%) of the episode fail.
+    ///
+    /// **How to fix.** Jitter: timestamp at capture (driver/hardware stamps) rather than on
+    /// receipt, and reduce recorder load. Gaps: find the stall (disk, USB, a blocking callback)
+    /// and re-record.
+    pub struct IrregularTimestamps {
+        code: "T005",
+        name: "irregular_timestamps",
+        category: Timing,
+        summary: "jitter and gaps against the nominal fps grid",
+    }
+}
+
+impl Check for IrregularTimestamps {
+    fn info(&self) -> &'static CheckInfo {
+        &Self::INFO
+    }
+
+    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
+        let thresholds = &cx.settings.spec.checks.irregular_timestamps;
+        for timeline in cx.timelines() {
+            let stream = timeline.stream;
+            let nanos = &stream.timestamps.nanos;
+            if !stream.timestamps.provenance.is_measured() || nanos.len() < 3 || !is_sorted(nanos) {
+                continue; // non_monotonic_timestamps reports unsorted streams
+            }
+            let Some(rate) = cx.rate_hz(stream) else {
+                continue;
+            };
+            let period = NANOS_PER_SEC / rate;
+            let origin = nanos[0];
+            // Distance of each sample to its nearest grid point, then remove the median offset.
+            let residuals: Vec<f64> = nanos
+                .iter()
+                .map(|t| {
+                    let elapsed = (t - origin) as f64;
+                    elapsed - (elapsed / period).round() * period
+                })
+                .collect();
+            let offset = median(&residuals).unwrap_or(0.0);
+            let jitter: Vec<f64> = residuals
+                .iter()
+                .map(|r| {
+                    let centred = r - offset;
+                    // Wrap into [-period/2, period/2]: removing the offset can push a sample over.
+                    centred - (centred / period).round() * period
+                })
+                .map(f64::abs)
+                .collect();
+            let max_jitter = jitter.iter().copied().fold(0.0, f64::max);
+            let p95_jitter = percentile(&jitter, 0.95).unwrap_or(0.0);
+            let max_fraction = max_jitter / period;
+            out.metric(format!("jitter_ms_p95.{}", stream.name), p95_jitter / 1e6);
+            let label = timeline.label();
+            if max_fraction > thresholds.jitter_warn {
+                let severity = if max_fraction > thresholds.jitter_fail {
+                    Severity::Fail
+                } else {
+                    Severity::Warn
+                };
+                let worst = jitter.iter().position(|j| *j == max_jitter).unwrap_or(0);
+                out.push(
+                    Finding::new(
+                        &Self::INFO,
+                        severity,
+                        format!(
+                            "{label} timestamps jitter up to {:.1} ms ({:.0}% of the {:.1} ms period at {rate} Hz; p95 {:.1} ms), worst at row {worst}",
+                            max_jitter / 1e6,
+                            max_fraction * 100.0,
+                            period / 1e6,
+                            p95_jitter / 1e6
+                        ),
+                    )
+                    .stream(&stream.name)
+                    .measured(max_fraction, Some(if severity == Severity::Fail { thresholds.jitter_fail } else { thresholds.jitter_warn }), "period fraction")
+                    .range(frame_range(nanos, worst, worst))
+                    .hint("timestamp at capture (driver or hardware stamps) instead of on receipt, and reduce load on the recording machine"),
+                );
+            }
+            let steps = steps(nanos);
+            let gap_limit = period * thresholds.gap_periods;
+            let gaps: Vec<(usize, i64)> = steps
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| **s as f64 > gap_limit)
+                .map(|(i, s)| (i, *s))
+                .collect();
+            if gaps.is_empty() {
+                continue;
+            }
+            let lost: f64 = gaps.iter().map(|(_, s)| *s as f64 - period).sum();
+            let span = (nanos[nanos.len() - 1] - origin) as f64;
+            let lost_fraction = if span > 0.0 { lost / span } else { 0.0 };
+            let (longest_row, longest) = gaps
+                .iter()
+                .copied()
+                .max_by_key(|(_, s)| *s)
+                .unwrap_or((0, 0));
+            let severity = if lost_fraction > thresholds.gap_fail_fraction {
+                Severity::Fail
+            } else {
+                Severity::Warn
+            };
+            out.push(
+                Finding::new(
+                    &Self::INFO,
+                    severity,
+                    format!(
+                        "{label} has {} gaps longer than {:.1} periods (longest {:.1} ms after row {longest_row}, at {:.2} s); {:.1}% of the episode is missing",
+                        gaps.len(),
+                        thresholds.gap_periods,
+                        longest as f64 / 1e6,
+                        (nanos[longest_row] - origin) as f64 / NANOS_PER_SEC,
+                        lost_fraction * 100.0
+                    ),
+                )
+                .stream(&stream.name)
+                .measured(lost_fraction, Some(thresholds.gap_fail_fraction), "ratio")
+                .range(frame_range(nanos, longest_row, longest_row + 1))
+                .hint("the recorder stalled: check disk throughput, USB bandwidth and blocking callbacks; re-record if the gap falls in the task's critical phase"),
+            );
+        }
+    }
+}

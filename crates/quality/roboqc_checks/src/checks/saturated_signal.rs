@@ -1,0 +1,107 @@
+use roboqc_model::{NANOS_PER_SEC, StreamKind};
+
+use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
+use crate::finding::{Finding, Severity};
+use crate::series::{frame_range, runs};
+
+declare_check! {
+    /// **What it checks.** Runs where a column sits flat at the edge of its valid range for longer
+    /// than a set time: at a known limit (from `[limits]` or the URDF), or, for force/torque
+    /// streams without limits, exactly constant at the column's own extreme (a saturated sensor
+    /// repeats its maximum reading). Other columns need limits: a teleoperated arm that holds
+    /// still at the far end of its motion is not clipping, so observed extremes alone would
+    /// raise false alarms.
+    ///
+    /// **Why it matters.** Action clipping is the evaluation guide's second most damaging defect:
+    /// flat regions teach the policy to stop at the workspace boundary. A saturated force sensor
+    /// reports its maximum, not the force.
+    ///
+    /// **Thresholds.** `[checks.saturated_signal]`: flat within `tolerance` (0.1% of the span)
+    /// of the edge for longer than `warn_secs` (0.5 s) warns, longer than `fail_secs` (2 s) fails.
+    ///
+    /// **How to fix.** Keep the teleoperated arm away from its joint limits (re-plan the task
+    /// layout), or raise the command limits if they are a software clamp; for force sensors use a
+    /// larger range.
+    pub struct SaturatedSignal {
+        code: "V003",
+        name: "saturated_signal",
+        category: Values,
+        summary: "flat at the range edge (clipping, force saturation)",
+    }
+}
+
+impl Check for SaturatedSignal {
+    fn info(&self) -> &'static CheckInfo {
+        &Self::INFO
+    }
+
+    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
+        let thresholds = &cx.settings.spec.checks.saturated_signal;
+        let episode = cx.episode;
+        for (stream, data) in episode.numeric_streams() {
+            let self_limited = stream.kind == StreamKind::ForceTorque;
+            let nanos = &stream.timestamps.nanos;
+            for (dim, name) in data.names().iter().enumerate() {
+                let limits = cx.settings.limit_for(&stream.name, dim, name);
+                let column = data.column(dim);
+                let (low, high, source) = match limits {
+                    Some((low, high)) => (low, high, "limit"),
+                    None if self_limited => {
+                        let finite = column.iter().copied().filter(|v| v.is_finite());
+                        let low = finite.clone().fold(f64::INFINITY, f64::min);
+                        let high = finite.fold(f64::NEG_INFINITY, f64::max);
+                        if !(high > low) {
+                            continue; // constant column: idle or never actuated, not clipping
+                        }
+                        (low, high, "observed extreme")
+                    }
+                    None => continue,
+                };
+                // Observed extremes count only when exactly repeated (see the doc above).
+                let tolerance = if limits.is_some() {
+                    thresholds.tolerance * (high - low)
+                } else {
+                    0.0
+                };
+                for (edge, edge_name) in [(low, "lower"), (high, "upper")] {
+                    let at_edge = |i: usize| {
+                        let v = column[i];
+                        if edge_name == "lower" {
+                            v <= edge + tolerance
+                        } else {
+                            v >= edge - tolerance
+                        }
+                    };
+                    for (start, end) in runs(column.len(), at_edge) {
+                        let (Some(t0), Some(t1)) = (nanos.get(start), nanos.get(end)) else {
+                            continue;
+                        };
+                        let secs = (t1 - t0) as f64 / NANOS_PER_SEC;
+                        if secs <= thresholds.warn_secs {
+                            continue;
+                        }
+                        let severity = if secs > thresholds.fail_secs {
+                            Severity::Fail
+                        } else {
+                            Severity::Warn
+                        };
+                        out.push(
+                            Finding::new(
+                                &Self::INFO,
+                                severity,
+                                format!(
+                                    "{}[{dim}] ({name}) stays flat at its {edge_name} {source} {edge:.4} for {secs:.2} s (rows {start}–{end})",
+                                    stream.name
+                                ),
+                            )
+                            .stream(format!("{}[{dim}]", stream.name))
+                            .measured(secs, Some(if severity == Severity::Fail { thresholds.fail_secs } else { thresholds.warn_secs }), "s")
+                            .range(frame_range(nanos, start, end))
+                            .hint("the signal is clipped: keep the arm away from its joint limits (re-plan the layout), raise a software command clamp, or use a sensor with a larger range"),
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

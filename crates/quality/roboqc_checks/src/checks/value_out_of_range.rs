@@ -1,0 +1,95 @@
+use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
+use crate::finding::{Finding, Severity};
+use crate::series::frame_range;
+
+declare_check! {
+    /// **What it checks.** Every numeric column that has limits (from `[limits]` in roboqc.toml,
+    /// by column name or `stream[i]`, or from the URDF given with `--urdf` / `[dataset] urdf`,
+    /// matched by joint name, with LeRobot's `.pos` suffix ignored) against them.
+    ///
+    /// **Why it matters.** A joint beyond its limit is a calibration error, a unit mix-up
+    /// (degrees written as radians) or a wrong joint order; a policy trained on it commands
+    /// impossible positions.
+    ///
+    /// **Thresholds.** `[checks.value_out_of_range]`: beyond the limit by at most `warn_margin`
+    /// (2%) of the limit span warns (calibration slack), further fails.
+    ///
+    /// **How to fix.** Check the joint order and units against the URDF, recalibrate the arm, or
+    /// correct the limits in roboqc.toml if the robot's real limits differ.
+    pub struct ValueOutOfRange {
+        code: "V002",
+        name: "value_out_of_range",
+        category: Values,
+        summary: "joint and sensor values outside their limits",
+    }
+}
+
+impl Check for ValueOutOfRange {
+    fn info(&self) -> &'static CheckInfo {
+        &Self::INFO
+    }
+
+    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
+        let margin = cx.settings.spec.checks.value_out_of_range.warn_margin;
+        for (stream, data) in cx.episode.numeric_streams() {
+            for (dim, name) in data.names().iter().enumerate() {
+                let Some((low, high)) = cx.settings.limit_for(&stream.name, dim, name) else {
+                    continue;
+                };
+                let column = data.column(dim);
+                let outside: Vec<usize> = column
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| v.is_finite() && (**v < low || **v > high))
+                    .map(|(row, _)| row)
+                    .collect();
+                let (Some(&first), Some(&last)) = (outside.first(), outside.last()) else {
+                    continue;
+                };
+                let excess = outside
+                    .iter()
+                    .map(|row| {
+                        let v = column[*row];
+                        if v < low { low - v } else { v - high }
+                    })
+                    .fold(0.0, f64::max);
+                let span = high - low;
+                let severity = if excess > margin * span {
+                    Severity::Fail
+                } else {
+                    Severity::Warn
+                };
+                let worst =
+                    column
+                        .iter()
+                        .copied()
+                        .filter(|v| v.is_finite())
+                        .fold(f64::NAN, |acc, v| {
+                            if acc.is_nan()
+                                || (v - (low + high) / 2.0).abs() > (acc - (low + high) / 2.0).abs()
+                            {
+                                v
+                            } else {
+                                acc
+                            }
+                        });
+                out.push(
+                    Finding::new(
+                        &Self::INFO,
+                        severity,
+                        format!(
+                            "{}[{dim}] ({name}) is outside its limits [{low}, {high}] in {} of {} rows (rows {first}–{last}; reaches {worst:.4}, {excess:.4} beyond)",
+                            stream.name,
+                            outside.len(),
+                            column.len()
+                        ),
+                    )
+                    .stream(format!("{}[{dim}]", stream.name))
+                    .measured(excess, Some(margin * span), "excess")
+                    .range(frame_range(&stream.timestamps.nanos, first, last))
+                    .hint("check joint order and units (degrees vs radians) against the URDF and recalibrate; if the robot's real limits differ, correct [limits] in roboqc.toml"),
+                );
+            }
+        }
+    }
+}

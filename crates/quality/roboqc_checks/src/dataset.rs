@@ -1,0 +1,194 @@
+//! What the checks need to know about the whole dataset, gathered from compact per-episode
+//! summaries so the episodes themselves never have to be held in memory together.
+
+use roboqc_model::Episode;
+use serde::Serialize;
+
+use crate::check::CheckOutput;
+use crate::score::Component;
+use crate::spec::Settings;
+
+/// Running moments of one column (mergeable, Chan et al.'s parallel variance).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ColumnMoments {
+    /// Number of finite values.
+    pub count: u64,
+    /// Their mean.
+    pub mean: f64,
+    /// Sum of squared deviations from the mean.
+    pub m2: f64,
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+impl Default for ColumnMoments {
+    fn default() -> Self {
+        Self {
+            count: 0,
+            mean: 0.0,
+            m2: 0.0,
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+        }
+    }
+}
+
+impl ColumnMoments {
+    /// Moments of the finite values of a column.
+    pub fn of(values: impl IntoIterator<Item = f64>) -> Self {
+        let mut moments = Self::default();
+        for value in values.into_iter().filter(|v| v.is_finite()) {
+            moments.count += 1;
+            let delta = value - moments.mean;
+            moments.mean += delta / moments.count as f64;
+            moments.m2 += delta * (value - moments.mean);
+            moments.min = moments.min.min(value);
+            moments.max = moments.max.max(value);
+        }
+        moments
+    }
+
+    /// Merges another set of moments into this one.
+    pub fn merge(&mut self, other: &Self) {
+        if other.count == 0 {
+            return;
+        }
+        if self.count == 0 {
+            *self = *other;
+            return;
+        }
+        let count = self.count + other.count;
+        let delta = other.mean - self.mean;
+        self.mean += delta * other.count as f64 / count as f64;
+        self.m2 +=
+            other.m2 + delta * delta * (self.count as f64 * other.count as f64) / count as f64;
+        self.count = count;
+        self.min = self.min.min(other.min);
+        self.max = self.max.max(other.max);
+    }
+
+    /// Population standard deviation.
+    pub fn std(&self) -> f64 {
+        if self.count == 0 {
+            0.0
+        } else {
+            (self.m2 / self.count as f64).sqrt()
+        }
+    }
+}
+
+/// What the dataset-level checks keep of one episode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeSummary {
+    /// The episode's task.
+    pub task: Option<String>,
+    /// Its duration.
+    pub duration_secs: Option<f64>,
+    /// Moments of each action column.
+    pub action: Vec<ColumnMoments>,
+}
+
+impl EpisodeSummary {
+    /// Summarises an episode.
+    pub fn of(episode: &Episode) -> Self {
+        let action = episode
+            .roles
+            .action
+            .as_ref()
+            .and_then(|a| episode.resolve(a))
+            .map(|(_, data, dims)| {
+                dims.iter()
+                    .map(|d| ColumnMoments::of(data.column(*d)))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let duration_secs = episode
+            .roles
+            .action
+            .as_ref()
+            .and_then(|a| episode.stream(&a.stream))
+            .and_then(|s| s.timestamps.span_secs())
+            .or_else(|| episode.duration_secs());
+        Self {
+            task: episode.meta.task.clone(),
+            duration_secs,
+            action,
+        }
+    }
+}
+
+/// The action-normality component: the share of action columns whose values stay within
+/// `sigma` dataset standard deviations of the dataset mean (the evaluation guide's "outlier
+/// values beyond 3 standard deviations of the dataset mean"). Needs at least two episodes.
+pub fn action_normality(
+    summaries: &[EpisodeSummary],
+    settings: &Settings,
+    outputs: &mut [CheckOutput],
+) {
+    let sigma = settings.spec.checks.action_normality.sigma;
+    let dims = summaries.iter().map(|s| s.action.len()).max().unwrap_or(0);
+    let mut dataset = vec![ColumnMoments::default(); dims];
+    for summary in summaries {
+        for (total, column) in dataset.iter_mut().zip(&summary.action) {
+            total.merge(column);
+        }
+    }
+    let enough = summaries.iter().filter(|s| !s.action.is_empty()).count() >= 2;
+    for (summary, out) in summaries.iter().zip(outputs.iter_mut()) {
+        if summary.action.is_empty() || !enough {
+            out.unavailable(
+                Component::ActionNormality,
+                "needs an action stream in at least two episodes",
+            );
+            continue;
+        }
+        let mut outliers = 0;
+        let mut max_z: f64 = 0.0;
+        let mut counted = 0;
+        for (column, total) in summary.action.iter().zip(&dataset) {
+            let std = total.std();
+            if column.count == 0 || std <= 0.0 {
+                continue;
+            }
+            counted += 1;
+            let z = ((column.max - total.mean).abs()).max((column.min - total.mean).abs()) / std;
+            max_z = max_z.max(z);
+            if z > sigma {
+                outliers += 1;
+            }
+        }
+        if counted == 0 {
+            out.unavailable(
+                Component::ActionNormality,
+                "the action columns are constant across the dataset",
+            );
+            continue;
+        }
+        out.metric("action_max_z", max_z);
+        out.metric("action_outlier_columns", f64::from(outliers));
+        out.component(
+            Component::ActionNormality,
+            1.0 - f64::from(outliers) / f64::from(counted),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn merged_moments_equal_direct_moments() {
+        let a = [1.0, 2.0, 3.0, f64::NAN];
+        let b = [10.0, -4.0];
+        let mut merged = ColumnMoments::of(a);
+        merged.merge(&ColumnMoments::of(b));
+        let direct = ColumnMoments::of(a.into_iter().chain(b));
+        assert_eq!(merged.count, 5);
+        assert!((merged.mean - direct.mean).abs() < 1e-12);
+        assert!((merged.std() - direct.std()).abs() < 1e-12);
+        assert_eq!((merged.min, merged.max), (-4.0, 10.0));
+    }
+}

@@ -1,0 +1,165 @@
+//! Small numeric building blocks the checks share: robust statistics, the Savitzky–Golay jerk
+//! estimate, runs of samples, nearest-timestamp matching. Written here because they are a few
+//! lines each on plain slices and no crate offers them without an ndarray/polars detour.
+
+use roboqc_model::NANOS_PER_SEC;
+
+use crate::finding::FrameRange;
+
+/// Median of finite values (`None` when there are none).
+pub fn median(values: &[f64]) -> Option<f64> {
+    percentile(values, 0.5)
+}
+
+/// The `q`-quantile (0..=1) of finite values, by linear interpolation.
+pub fn percentile(values: &[f64], q: f64) -> Option<f64> {
+    let mut sorted: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    if sorted.is_empty() {
+        return None;
+    }
+    sorted.sort_by(f64::total_cmp);
+    let position = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
+    let low = position.floor() as usize;
+    let high = position.ceil() as usize;
+    let (a, b) = (sorted.get(low)?, sorted.get(high)?);
+    Some(a + (b - a) * (position - low as f64))
+}
+
+/// Consecutive differences of integer nanosecond timestamps.
+pub fn steps(nanos: &[i64]) -> Vec<i64> {
+    nanos.windows(2).map(|pair| pair[1] - pair[0]).collect()
+}
+
+/// Third derivative (jerk) of a uniformly sampled signal by a cubic Savitzky–Golay filter over
+/// `2 * half + 1` samples, at interior samples only (`result[i]` belongs to sample `i + half`).
+/// Differentiating raw samples three times amplifies sensor noise by ~fps³; the local cubic fit
+/// is the standard way to get a usable jerk from 10–50 Hz teleop data.
+pub fn savgol_jerk(values: &[f64], half: usize, period_secs: f64) -> Vec<f64> {
+    if half < 2 || values.len() < 2 * half + 1 || period_secs <= 0.0 {
+        return Vec::new();
+    }
+    // Least-squares cubic over k = -half..=half; the odd part decouples, giving
+    // c3 = Σ w_k y_k with w_k = (S2 k³ - S4 k) / (S2 S6 - S4²), and jerk = 6 c3 / h³.
+    let ks: Vec<f64> = (-(half as i64)..=half as i64).map(|k| k as f64).collect();
+    let s2: f64 = ks.iter().map(|k| k.powi(2)).sum();
+    let s4: f64 = ks.iter().map(|k| k.powi(4)).sum();
+    let s6: f64 = ks.iter().map(|k| k.powi(6)).sum();
+    let denominator = s2 * s6 - s4 * s4;
+    let scale = 6.0 / period_secs.powi(3) / denominator;
+    let weights: Vec<f64> = ks
+        .iter()
+        .map(|k| (s2 * k.powi(3) - s4 * k) * scale)
+        .collect();
+    values
+        .windows(weights.len())
+        .map(|window| window.iter().zip(&weights).map(|(y, w)| y * w).sum())
+        .collect()
+}
+
+/// Maximal runs of consecutive indices where `predicate` holds, as inclusive `(start, end)`.
+pub fn runs(len: usize, mut predicate: impl FnMut(usize) -> bool) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut start = None;
+    for i in 0..len {
+        match (predicate(i), start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                out.push((s, i - 1));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        out.push((s, len - 1));
+    }
+    out
+}
+
+/// A frame range for rows `start..=end` of a stream with these timestamps (times relative to the
+/// stream's first timestamp).
+pub fn frame_range(nanos: &[i64], start: usize, end: usize) -> FrameRange {
+    let origin = nanos.first().copied().unwrap_or(0);
+    let secs = |i: usize| {
+        nanos
+            .get(i)
+            .map_or(0.0, |t| (t - origin) as f64 / NANOS_PER_SEC)
+    };
+    FrameRange {
+        start_frame: start,
+        end_frame: end,
+        start_secs: secs(start),
+        end_secs: secs(end),
+    }
+}
+
+/// For each query timestamp, the signed distance to the nearest reference timestamp
+/// (`query - reference`), in nanoseconds. `reference` must be sorted; queries may be in any order.
+pub fn nearest_offsets(query: &[i64], reference: &[i64]) -> Vec<i64> {
+    if reference.is_empty() {
+        return Vec::new();
+    }
+    query
+        .iter()
+        .map(|&t| {
+            let i = reference.partition_point(|&r| r < t);
+            let after = reference.get(i).map(|&r| t - r);
+            let before = i
+                .checked_sub(1)
+                .and_then(|j| reference.get(j))
+                .map(|&r| t - r);
+            match (before, after) {
+                (Some(b), Some(a)) => {
+                    if b.abs() <= a.abs() {
+                        b
+                    } else {
+                        a
+                    }
+                }
+                (Some(d), None) | (None, Some(d)) => d,
+                (None, None) => 0,
+            }
+        })
+        .collect()
+}
+
+/// Whether the values are sorted ascending.
+pub fn is_sorted(nanos: &[i64]) -> bool {
+    nanos.windows(2).all(|pair| pair[0] <= pair[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(&[1.0, 2.0, 3.0, 4.0]), Some(2.5));
+        assert_eq!(median(&[f64::NAN]), None);
+        assert_eq!(percentile(&[0.0, 10.0], 0.9), Some(9.0));
+    }
+
+    #[test]
+    fn savgol_jerk_is_exact_on_cubics_and_zero_on_quadratics() {
+        let h = 0.05;
+        let cubic: Vec<f64> = (0..40).map(|i| 2.0 * (i as f64 * h).powi(3)).collect();
+        let jerk = savgol_jerk(&cubic, 4, h);
+        assert_eq!(jerk.len(), 40 - 8);
+        assert!(jerk.iter().all(|j| (j - 12.0).abs() < 1e-6), "{jerk:?}");
+        let quadratic: Vec<f64> = (0..40).map(|i| (i as f64 * h).powi(2) + 1.0).collect();
+        assert!(savgol_jerk(&quadratic, 4, h).iter().all(|j| j.abs() < 1e-6));
+        assert!(savgol_jerk(&cubic[..5], 4, h).is_empty());
+    }
+
+    #[test]
+    fn runs_and_nearest() {
+        let flags = [false, true, true, false, true];
+        assert_eq!(runs(5, |i| flags[i]), vec![(1, 2), (4, 4)]);
+        assert_eq!(
+            nearest_offsets(&[0, 14, 26, 100], &[10, 20, 30]),
+            vec![-10, 4, -4, 70]
+        );
+        assert!(nearest_offsets(&[1], &[]).is_empty());
+    }
+}

@@ -1,0 +1,605 @@
+//! The quality spec: `roboqc.toml`, versioned with the dataset.
+//!
+//! Two layers, as in ruff and uv: [`Spec`] is the file as written (every field optional through
+//! serde defaults, unknown keys rejected so a typo never silently does nothing), and
+//! [`Settings`] is the spec resolved against the files it names (the URDF's joint limits, parsed
+//! channel references) plus its hash, which every result carries. The defaults are the
+//! thresholds of the two guides this project grew from; `roboqc spec init` prints
+//! [`SPEC_TEMPLATE`], and a test keeps that template equal to [`Spec::default`].
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use roboqc_model::{ChannelRef, ChannelRefError};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::score::Weights;
+use crate::urdf::{UrdfError, joint_limits};
+
+/// The commented default spec printed by `roboqc spec init`.
+pub const SPEC_TEMPLATE: &str = include_str!("spec_template.toml");
+
+/// A spec that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum SpecError {
+    /// The file cannot be read.
+    #[error("cannot read the quality spec {}: {source}", path.display())]
+    Read {
+        /// The spec file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed or has unknown keys.
+    #[error("the quality spec {} is not valid: {message}\nhint: run `roboqc spec init` to see every key with its default", path.display())]
+    Parse {
+        /// The spec file.
+        path: PathBuf,
+        /// The parser's message (with line and column).
+        message: String,
+    },
+    /// A channel reference does not parse.
+    #[error("in the quality spec, [streams] {key}: {source}")]
+    Channel {
+        /// The key.
+        key: String,
+        /// Why.
+        source: ChannelRefError,
+    },
+    /// The URDF cannot be used.
+    #[error(transparent)]
+    Urdf(#[from] UrdfError),
+    /// A value is out of its allowed range.
+    #[error("in the quality spec, {key} = {value}: {reason}")]
+    Invalid {
+        /// The key.
+        key: String,
+        /// The value.
+        value: String,
+        /// Why it is wrong.
+        reason: String,
+    },
+}
+
+/// `roboqc.toml` as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Spec {
+    /// `[dataset]`: how to read the dataset.
+    pub dataset: DatasetSpec,
+    /// `[streams]`: which stream plays which role (overrides what the reader inferred).
+    pub streams: StreamsSpec,
+    /// `[metadata]`: metadata field → the key your dataset uses for it.
+    pub metadata: BTreeMap<String, String>,
+    /// `[limits]`: valid `[min, max]` per joint/column name or `stream[i]` reference.
+    pub limits: BTreeMap<String, [f64; 2]>,
+    /// `[tasks."<task>"]`: per-task expectations.
+    pub tasks: BTreeMap<String, TaskSpec>,
+    /// `[score]`: composite score weights.
+    pub score: ScoreSpec,
+    /// `[checks]` and `[checks.<name>]`: selection and thresholds.
+    pub checks: ChecksSpec,
+}
+
+/// `[dataset]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct DatasetSpec {
+    /// `auto`, `lerobot` or `hdf5`.
+    pub format: Option<String>,
+    /// Sample rate to assume when the dataset does not declare one, Hz.
+    pub fps: Option<f64>,
+    /// A URDF whose `<limit lower upper>` give joint limits (relative to the spec file).
+    pub urdf: Option<PathBuf>,
+    /// For layouts no convention describes: stream name → dataset path in the file.
+    pub layout: BTreeMap<String, String>,
+    /// Dataset path of per-step timestamps, for layouts no convention describes.
+    pub timestamps: Option<String>,
+    /// Factor turning those timestamps into seconds (e.g. 0.001 for milliseconds).
+    pub timestamps_to_secs: Option<f64>,
+}
+
+/// `[streams]`: role overrides, as channel references (`observation.state[6]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct StreamsSpec {
+    /// The action stream.
+    pub action: Option<String>,
+    /// Gripper channels.
+    pub gripper: Vec<String>,
+    /// End-effector position (3 columns, metres).
+    pub ee_position: Option<String>,
+    /// Joint positions.
+    pub joint_positions: Option<String>,
+}
+
+/// `[tasks."<task>"]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct TaskSpec {
+    /// Expected episode duration for this task, seconds.
+    pub expected_duration_secs: Option<f64>,
+}
+
+/// `[score]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScoreSpec {
+    /// Component weights (renormalised over the components that can be computed).
+    pub weights: Weights,
+}
+
+/// `[checks]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ChecksSpec {
+    /// Codes, code prefixes or names to run (`ALL`, `T`, `T001`, `dropped_frames`).
+    pub select: Vec<String>,
+    /// Codes, prefixes or names not to run.
+    pub ignore: Vec<String>,
+    /// Lowest severity that makes `roboqc check` exit 1: `info`, `warn` or `fail`.
+    pub fail_on: String,
+    /// Thresholds per check.
+    pub dropped_frames: DroppedFrames,
+    /// Thresholds per check.
+    pub irregular_timestamps: IrregularTimestamps,
+    /// Thresholds per check.
+    pub camera_action_desync: CameraActionDesync,
+    /// Thresholds per check.
+    pub value_out_of_range: ValueOutOfRange,
+    /// Thresholds per check.
+    pub saturated_signal: SaturatedSignal,
+    /// Thresholds per check.
+    pub episode_duration_out_of_range: EpisodeDuration,
+    /// Thresholds per check.
+    pub excessive_jerk: ExcessiveJerk,
+    /// Thresholds per check.
+    pub gripper_never_actuated: GripperNeverActuated,
+    /// Thresholds per check.
+    pub idle_segments: IdleSegments,
+    /// Thresholds per check.
+    pub missing_annotation: MissingAnnotation,
+    /// Thresholds per check.
+    pub metadata_mismatch: MetadataMismatch,
+    /// Thresholds for the action-normality score component.
+    pub action_normality: ActionNormality,
+}
+
+impl Default for ChecksSpec {
+    fn default() -> Self {
+        Self {
+            select: vec!["ALL".to_owned()],
+            ignore: Vec::new(),
+            fail_on: "fail".to_owned(),
+            dropped_frames: DroppedFrames::default(),
+            irregular_timestamps: IrregularTimestamps::default(),
+            camera_action_desync: CameraActionDesync::default(),
+            value_out_of_range: ValueOutOfRange::default(),
+            saturated_signal: SaturatedSignal::default(),
+            episode_duration_out_of_range: EpisodeDuration::default(),
+            excessive_jerk: ExcessiveJerk::default(),
+            gripper_never_actuated: GripperNeverActuated::default(),
+            idle_segments: IdleSegments::default(),
+            missing_annotation: MissingAnnotation::default(),
+            metadata_mismatch: MetadataMismatch::default(),
+            action_normality: ActionNormality::default(),
+        }
+    }
+}
+
+/// Defines a thresholds struct with serde defaults that are also its `Default`.
+macro_rules! thresholds {
+    ($(#[doc = $doc:expr])* $name:ident { $($(#[doc = $fdoc:expr])* $field:ident : $ty:ty = $default:expr),* $(,)? }) => {
+        $(#[doc = $doc])*
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        #[serde(default, deny_unknown_fields)]
+        pub struct $name { $($(#[doc = $fdoc])* pub $field: $ty),* }
+        impl Default for $name {
+            fn default() -> Self { Self { $($field: $default),* } }
+        }
+    };
+}
+
+thresholds!(
+    /// `[checks.dropped_frames]`: fraction of expected camera frames missing.
+    DroppedFrames {
+        /// Warn above this fraction.
+        warn: f64 = 0.01,
+        /// Fail above this fraction (the pipeline guide: > 2% missing fails).
+        fail: f64 = 0.02,
+    }
+);
+
+thresholds!(
+    /// `[checks.irregular_timestamps]`.
+    IrregularTimestamps {
+        /// Warn when the largest deviation from the sample grid exceeds this fraction of a period.
+        jitter_warn: f64 = 0.25,
+        /// Fail above this fraction of a period.
+        jitter_fail: f64 = 0.5,
+        /// A step longer than this many periods is a gap.
+        gap_periods: f64 = 1.5,
+        /// Fail when gaps add up to more than this fraction of the episode.
+        gap_fail_fraction: f64 = 0.02,
+    }
+);
+
+thresholds!(
+    /// `[checks.camera_action_desync]`: nearest-action distance per camera frame.
+    CameraActionDesync {
+        /// Warn above this many ms. Unset: 10 ms, or 100 ms / control rate when that is
+        /// lower (the evaluation guide: < 10 ms at 10 Hz control, < 5 ms at 20 Hz).
+        warn_ms: Option<f64> = None,
+        /// Fail above this many ms. Unset: twice the warn threshold, at most 20 ms (the
+        /// pipeline guide: 20+ ms is problematic).
+        fail_ms: Option<f64> = None,
+        /// Share of frames whose offset has the median's sign for the offset to count as constant.
+        constant_sign_share: f64 = 0.9,
+    }
+);
+
+thresholds!(
+    /// `[checks.value_out_of_range]`.
+    ValueOutOfRange {
+        /// Excess beyond a limit, as a fraction of the limit span, up to which it is only a warning.
+        warn_margin: f64 = 0.02,
+    }
+);
+
+thresholds!(
+    /// `[checks.saturated_signal]`: flat at the edge of the valid range.
+    SaturatedSignal {
+        /// Warn when flat at a limit for longer than this, seconds.
+        warn_secs: f64 = 0.5,
+        /// Fail when longer than this, seconds.
+        fail_secs: f64 = 2.0,
+        /// Distance to the edge that still counts as "at" it, as a fraction of the span.
+        tolerance: f64 = 0.001,
+    }
+);
+
+thresholds!(
+    /// `[checks.episode_duration_out_of_range]`: duration / expected duration.
+    EpisodeDuration {
+        /// Fail below this ratio (the pipeline guide: 0.5×).
+        fail_below: f64 = 0.5,
+        /// Fail above this ratio (the pipeline guide: 3×).
+        fail_above: f64 = 3.0,
+        /// Warn below this ratio.
+        warn_below: f64 = 0.67,
+        /// Warn above this ratio.
+        warn_above: f64 = 2.0,
+        /// Episodes of a task needed before its median serves as the expectation.
+        min_episodes_for_median: u64 = 3,
+    }
+);
+
+thresholds!(
+    /// `[checks.excessive_jerk]`.
+    ExcessiveJerk {
+        /// End-effector jerk that warns, m/s³.
+        warn_m_per_s3: f64 = 5.0,
+        /// End-effector jerk that fails, m/s³ (the pipeline guide: < 10 m/s³).
+        fail_m_per_s3: f64 = 10.0,
+        /// Smoothing window of the Savitzky–Golay jerk estimate, seconds.
+        window_secs: f64 = 0.3,
+        /// A joint-jerk sample above this multiple of the episode's median is a spike.
+        spike_factor: f64 = 25.0,
+        /// Fail when spikes cover more than this fraction of the episode.
+        spike_fail_fraction: f64 = 0.05,
+    }
+);
+
+thresholds!(
+    /// `[checks.gripper_never_actuated]`.
+    GripperNeverActuated {
+        /// Minimum travel, as a fraction of the channel's limit span (when limits are known).
+        min_travel_fraction: f64 = 0.05,
+        /// Minimum travel in the channel's own units (when no limits are known).
+        min_travel: f64 = 0.005,
+    }
+);
+
+thresholds!(
+    /// `[checks.idle_segments]`.
+    IdleSegments {
+        /// Below this fraction of the episode's 95th-percentile speed counts as idle.
+        speed_fraction: f64 = 0.05,
+        /// Idle at the start or end longer than this warns, seconds.
+        edge_warn_secs: f64 = 1.0,
+        /// A pause in the middle longer than this warns, seconds.
+        pause_warn_secs: f64 = 3.0,
+        /// Fail when idle time exceeds this fraction of the episode.
+        fail_fraction: f64 = 0.6,
+    }
+);
+
+thresholds!(
+    /// `[checks.missing_annotation]`.
+    MissingAnnotation {
+        /// Task / instruction texts that count as missing (compared case-insensitively, trimmed).
+        placeholders: Vec<String> = ["", "todo", "tbd", "none", "null", "nan", "test", "n/a", "na", "task", "default", "placeholder", "xxx", "..."].iter().map(|s| (*s).to_owned()).collect(),
+        /// Fail (not warn) when the task or instruction is missing.
+        task_required: bool = false,
+        /// Require a success label on every episode.
+        require_success: bool = false,
+    }
+);
+
+thresholds!(
+    /// `[checks.metadata_mismatch]`.
+    MetadataMismatch {
+        /// Relative tolerance when comparing declared and actual min/max.
+        range_tolerance: f64 = 1e-3,
+        /// Relative tolerance when comparing declared and measured rates.
+        fps_tolerance: f64 = 0.02,
+    }
+);
+
+thresholds!(
+    /// `[checks.action_normality]`: the score component for action outliers.
+    ActionNormality {
+        /// Values beyond this many dataset standard deviations from the dataset mean are outliers.
+        sigma: f64 = 3.0,
+    }
+);
+
+/// The spec resolved for use: limits from the URDF merged in, channel references parsed, hashed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// The spec as written (after defaults).
+    pub spec: Spec,
+    /// Joint/column limits: from `[limits]`, then from the URDF for names not given there.
+    pub limits: BTreeMap<String, (f64, f64)>,
+    /// Parsed role overrides.
+    pub roles: RoleOverrides,
+    /// Hex SHA-256 of the resolved settings (spec and limits), carried by every result.
+    pub hash: String,
+    /// Where the spec came from (`None` for the built-in defaults).
+    pub source: Option<PathBuf>,
+}
+
+/// Parsed `[streams]`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RoleOverrides {
+    /// Action override.
+    pub action: Option<ChannelRef>,
+    /// Gripper override (replaces the inferred list when non-empty).
+    pub grippers: Vec<ChannelRef>,
+    /// End-effector override.
+    pub ee_position: Option<ChannelRef>,
+    /// Joint-position override.
+    pub joint_positions: Option<ChannelRef>,
+}
+
+impl Spec {
+    /// Parses a spec from TOML text (`path` is only for messages).
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self, SpecError> {
+        toml::from_str(text).map_err(|error| SpecError::Parse {
+            path: path.to_owned(),
+            message: error.to_string(),
+        })
+    }
+
+    /// Reads and parses a spec file.
+    pub fn load(path: &Path) -> Result<Self, SpecError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_toml(&text, path)
+    }
+}
+
+impl Settings {
+    /// Resolves a spec. `base_dir` is where relative paths in it (the URDF) are resolved from;
+    /// `urdf_override` (from `--urdf`) wins over `[dataset] urdf`.
+    pub fn resolve(
+        spec: Spec,
+        base_dir: &Path,
+        urdf_override: Option<&Path>,
+        source: Option<PathBuf>,
+    ) -> Result<Self, SpecError> {
+        validate(&spec)?;
+        let mut limits: BTreeMap<String, (f64, f64)> = BTreeMap::new();
+        let urdf = urdf_override
+            .map(Path::to_path_buf)
+            .or_else(|| spec.dataset.urdf.as_ref().map(|path| base_dir.join(path)));
+        if let Some(urdf) = &urdf {
+            limits.extend(joint_limits(urdf)?);
+        }
+        for (name, [low, high]) in &spec.limits {
+            limits.insert(name.clone(), (*low, *high));
+        }
+        let parse = |key: &str, text: &str| {
+            ChannelRef::parse(text).map_err(|source| SpecError::Channel {
+                key: key.to_owned(),
+                source,
+            })
+        };
+        let roles = RoleOverrides {
+            action: spec
+                .streams
+                .action
+                .as_deref()
+                .map(|t| parse("action", t))
+                .transpose()?,
+            grippers: spec
+                .streams
+                .gripper
+                .iter()
+                .map(|t| parse("gripper", t))
+                .collect::<Result<_, _>>()?,
+            ee_position: spec
+                .streams
+                .ee_position
+                .as_deref()
+                .map(|t| parse("ee_position", t))
+                .transpose()?,
+            joint_positions: spec
+                .streams
+                .joint_positions
+                .as_deref()
+                .map(|t| parse("joint_positions", t))
+                .transpose()?,
+        };
+        let hash = hash_of(&spec, &limits);
+        Ok(Self {
+            spec,
+            limits,
+            roles,
+            hash,
+            source,
+        })
+    }
+
+    /// The built-in defaults.
+    pub fn defaults() -> Self {
+        let spec = Spec::default();
+        let hash = hash_of(&spec, &BTreeMap::new());
+        Self {
+            spec,
+            limits: BTreeMap::new(),
+            roles: RoleOverrides::default(),
+            hash,
+            source: None,
+        }
+    }
+
+    /// The limits for a column, looked up by `stream[i]`, then the column name, then the column
+    /// name without a `.pos`/`_pos`/`.position` suffix (LeRobot writes `shoulder_pan.pos` for the
+    /// URDF joint `shoulder_pan`).
+    pub fn limit_for(&self, stream: &str, dim: usize, name: &str) -> Option<(f64, f64)> {
+        let reference = format!("{stream}[{dim}]");
+        self.limits
+            .get(&reference)
+            .or_else(|| self.limits.get(name))
+            .or_else(|| {
+                [".pos", "_pos", ".position", "_position"]
+                    .iter()
+                    .find_map(|suffix| name.strip_suffix(suffix))
+                    .and_then(|base| self.limits.get(base))
+            })
+            .copied()
+    }
+}
+
+fn validate(spec: &Spec) -> Result<(), SpecError> {
+    let invalid = |key: &str, value: String, reason: &str| SpecError::Invalid {
+        key: key.to_owned(),
+        value,
+        reason: reason.to_owned(),
+    };
+    if crate::finding::Severity::parse(&spec.checks.fail_on).is_none() {
+        return Err(invalid(
+            "checks.fail_on",
+            spec.checks.fail_on.clone(),
+            "must be \"info\", \"warn\" or \"fail\"",
+        ));
+    }
+    if let Some(fps) = spec.dataset.fps
+        && !(fps.is_finite() && fps > 0.0)
+    {
+        return Err(invalid(
+            "dataset.fps",
+            fps.to_string(),
+            "must be a positive number",
+        ));
+    }
+    for (name, [low, high]) in &spec.limits {
+        if !(low < high) {
+            return Err(invalid(
+                &format!("limits.{name}"),
+                format!("[{low}, {high}]"),
+                "the lower limit must be below the upper one",
+            ));
+        }
+    }
+    spec.score
+        .weights
+        .validate()
+        .map_err(|reason| invalid("score.weights", String::new(), &reason))?;
+    Ok(())
+}
+
+fn hash_of(spec: &Spec, limits: &BTreeMap<String, (f64, f64)>) -> String {
+    // serde_json over BTreeMaps and structs is deterministic: same settings, same hash.
+    let text = serde_json::to_string(&(spec, limits)).unwrap_or_default();
+    let digest = Sha256::digest(text.as_bytes());
+    digest
+        .iter()
+        .take(8)
+        .map(|byte| format!("{byte:02x}"))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn template_is_the_defaults() {
+        let parsed = Spec::from_toml(SPEC_TEMPLATE, Path::new("template")).unwrap();
+        assert_eq!(parsed, Spec::default());
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected_with_the_file() {
+        let error = Spec::from_toml(
+            "[checks.dropped_frame]\nwarn = 1\n",
+            Path::new("roboqc.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(error.contains("roboqc.toml"), "{error}");
+        assert!(error.contains("dropped_frame"), "{error}");
+    }
+
+    #[test]
+    fn limits_match_lerobot_suffixes_and_refs() {
+        let spec = Spec::from_toml(
+            "[limits]\nshoulder_pan = [-1.0, 1.0]\n\"observation.state[5]\" = [0.0, 100.0]\n",
+            Path::new("x"),
+        )
+        .unwrap();
+        let settings = Settings::resolve(spec, Path::new("."), None, None).unwrap();
+        assert_eq!(
+            settings.limit_for("observation.state", 0, "shoulder_pan.pos"),
+            Some((-1.0, 1.0))
+        );
+        assert_eq!(
+            settings.limit_for("observation.state", 5, "gripper.pos"),
+            Some((0.0, 100.0))
+        );
+        assert_eq!(settings.limit_for("observation.state", 1, "elbow"), None);
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        let spec = Spec::from_toml("[limits]\nj = [1.0, -1.0]\n", Path::new("x")).unwrap();
+        let error = Settings::resolve(spec, Path::new("."), None, None)
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("limits.j"), "{error}");
+        let spec = Spec::from_toml("[checks]\nfail_on = \"sometimes\"\n", Path::new("x")).unwrap();
+        assert!(Settings::resolve(spec, Path::new("."), None, None).is_err());
+    }
+
+    #[test]
+    fn hash_changes_with_thresholds() {
+        let a = Settings::defaults().hash;
+        let mut spec = Spec::default();
+        spec.checks.dropped_frames.fail = 0.05;
+        let b = Settings::resolve(spec, Path::new("."), None, None)
+            .unwrap()
+            .hash;
+        assert_ne!(a, b);
+        assert_eq!(
+            a,
+            Settings::resolve(Spec::default(), Path::new("."), None, None)
+                .unwrap()
+                .hash
+        );
+    }
+}

@@ -1,0 +1,92 @@
+//! Joint limits from a URDF: `<joint name=…><limit lower=… upper=…/></joint>`.
+//!
+//! Only the limits are read; no URDF crate is needed for that (the available ones pull in a
+//! full kinematics stack), and roxmltree parses the XML.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A URDF that cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum UrdfError {
+    /// The file cannot be read.
+    #[error("cannot read the URDF {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The XML is malformed.
+    #[error("the URDF {} is not valid XML: {source}", path.display())]
+    Xml {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: roxmltree::Error,
+    },
+}
+
+/// Joint name → `(lower, upper)` for every joint with a `<limit>` that has both bounds and is
+/// not `continuous` (continuous joints have no position limit).
+pub fn joint_limits(path: &Path) -> Result<BTreeMap<String, (f64, f64)>, UrdfError> {
+    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Read {
+        path: path.to_owned(),
+        source,
+    })?;
+    parse_joint_limits(&text).map_err(|source| UrdfError::Xml {
+        path: path.to_owned(),
+        source,
+    })
+}
+
+/// As [`joint_limits`], from XML text.
+pub fn parse_joint_limits(text: &str) -> Result<BTreeMap<String, (f64, f64)>, roxmltree::Error> {
+    let document = roxmltree::Document::parse(text)?;
+    let mut limits = BTreeMap::new();
+    for joint in document
+        .descendants()
+        .filter(|node| node.has_tag_name("joint"))
+    {
+        let (Some(name), kind) = (joint.attribute("name"), joint.attribute("type")) else {
+            continue;
+        };
+        if matches!(kind, Some("continuous" | "fixed" | "floating" | "planar")) {
+            continue;
+        }
+        let Some(limit) = joint.children().find(|node| node.has_tag_name("limit")) else {
+            continue;
+        };
+        let bound = |key| {
+            limit
+                .attribute(key)
+                .and_then(|v: &str| v.trim().parse::<f64>().ok())
+        };
+        if let (Some(lower), Some(upper)) = (bound("lower"), bound("upper"))
+            && lower < upper
+        {
+            limits.insert(name.to_owned(), (lower, upper));
+        }
+    }
+    Ok(limits)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_revolute_and_prismatic_limits() {
+        let urdf = r#"<robot name="r">
+          <joint name="j1" type="revolute"><limit lower="-3.0" upper="3.0" effort="1" velocity="1"/></joint>
+          <joint name="wheel" type="continuous"><limit effort="1" velocity="1"/></joint>
+          <joint name="finger" type="prismatic"><limit lower="0" upper="0.04" effort="1" velocity="1"/></joint>
+          <joint name="base" type="fixed"/>
+        </robot>"#;
+        let limits = parse_joint_limits(urdf).unwrap();
+        assert_eq!(limits.len(), 2);
+        assert_eq!(limits["j1"], (-3.0, 3.0));
+        assert_eq!(limits["finger"], (0.0, 0.04));
+        assert!(parse_joint_limits("<robot>").is_err());
+    }
+}
