@@ -1,0 +1,226 @@
+//! Thin, non-panicking helpers over `hdf5-metno`: listing members, reading attributes as text
+//! and datasets as `f64`.
+
+use hdf5::types::{FixedAscii, FixedUnicode, TypeDescriptor, VarLenAscii, VarLenUnicode};
+use hdf5::{Dataset, Group, Location, LocationType};
+
+/// Attribute text longer than this is left out of the metadata (robosuite stores whole MJCF
+/// models and teleop configs as attributes; they are not metadata a check can use).
+pub const MAX_ATTR_TEXT: usize = 512;
+
+/// Why a dataset could not become numbers.
+#[derive(Debug)]
+pub enum NumericFail {
+    /// Its element type has no numeric meaning (strings, compounds, enums other than bool).
+    WrongType(String),
+    /// The library failed to read it (corrupt chunk, truncated file).
+    Unreadable(String),
+}
+
+/// Members of a group that are datasets and groups, each sorted by name.
+pub fn members(group: &Group) -> (Vec<String>, Vec<String>) {
+    let mut datasets = Vec::new();
+    let mut groups = Vec::new();
+    for name in group.member_names().unwrap_or_default() {
+        match group.loc_type_by_name(&name) {
+            Ok(LocationType::Dataset) => datasets.push(name),
+            Ok(LocationType::Group) => groups.push(name),
+            _ => {}
+        }
+    }
+    datasets.sort();
+    groups.sort();
+    (datasets, groups)
+}
+
+/// Every dataset under `group`, recursively, as paths relative to it (`obs/eef_pos`).
+/// `skip` names first-level groups not to descend into.
+pub fn datasets_recursive(group: &Group, skip: &[&str]) -> Vec<String> {
+    let mut out = Vec::new();
+    collect(group, "", skip, &mut out, 0);
+    out
+}
+
+fn collect(group: &Group, prefix: &str, skip: &[&str], out: &mut Vec<String>, depth: usize) {
+    // A cap on depth keeps a pathological (or cyclic, through hard links) file from recursing
+    // without end.
+    if depth > 16 {
+        return;
+    }
+    let (datasets, groups) = members(group);
+    out.extend(datasets.into_iter().map(|name| format!("{prefix}{name}")));
+    for name in groups {
+        if depth == 0 && skip.contains(&name.as_str()) {
+            continue;
+        }
+        if let Ok(child) = group.group(&name) {
+            collect(&child, &format!("{prefix}{name}/"), skip, out, depth + 1);
+        }
+    }
+}
+
+/// The dataset at `path` under `group`, if there is one.
+pub fn dataset(group: &Group, path: &str) -> Option<Dataset> {
+    if !link_chain_exists(group, path) {
+        return None;
+    }
+    match group.loc_type_by_name(path) {
+        Ok(LocationType::Dataset) => group.dataset(path).ok(),
+        _ => None,
+    }
+}
+
+/// Whether `path` under `group` exists, checked one component at a time because HDF5 reports
+/// an error (not `false`) when an intermediate group is missing.
+fn link_chain_exists(group: &Group, path: &str) -> bool {
+    let mut so_far = String::new();
+    for part in path.split('/').filter(|part| !part.is_empty()) {
+        if !so_far.is_empty() {
+            so_far.push('/');
+        }
+        so_far.push_str(part);
+        if !group.link_exists(&so_far) {
+            return false;
+        }
+    }
+    !so_far.is_empty()
+}
+
+/// The shape of a dataset (`[]` for a scalar; empty as well when the library fails).
+pub fn shape(dataset: &Dataset) -> Vec<usize> {
+    dataset.get_shape().unwrap_or_default()
+}
+
+/// Whether the dataset's elements are unsigned bytes.
+pub fn is_uint8(dataset: &Dataset) -> bool {
+    matches!(
+        dataset.dtype().and_then(|dtype| dtype.to_descriptor()),
+        Ok(TypeDescriptor::Unsigned(hdf5::types::IntSize::U1))
+    )
+}
+
+/// The element type in numpy's words, for messages and frame encodings.
+pub fn dtype_name(dataset: &Dataset) -> String {
+    match dataset.dtype().and_then(|dtype| dtype.to_descriptor()) {
+        Ok(TypeDescriptor::Integer(size)) => format!("int{}", size as usize * 8),
+        Ok(TypeDescriptor::Unsigned(size)) => format!("uint{}", size as usize * 8),
+        Ok(TypeDescriptor::Float(size)) => format!("float{}", size as usize * 8),
+        Ok(TypeDescriptor::Boolean) => "bool".to_owned(),
+        Ok(TypeDescriptor::Enum(_)) => "enum".to_owned(),
+        Ok(TypeDescriptor::Compound(_)) => "compound".to_owned(),
+        Ok(
+            TypeDescriptor::FixedAscii(_)
+            | TypeDescriptor::FixedUnicode(_)
+            | TypeDescriptor::VarLenAscii
+            | TypeDescriptor::VarLenUnicode,
+        ) => "string".to_owned(),
+        Ok(other) => format!("{other}"),
+        Err(error) => format!("unknown ({error})"),
+    }
+}
+
+/// Reads a whole dataset as `f64`, converting every integer, float and bool type.
+pub fn read_f64(dataset: &Dataset) -> Result<Vec<f64>, NumericFail> {
+    let descriptor = dataset
+        .dtype()
+        .and_then(|dtype| dtype.to_descriptor())
+        .map_err(|error| NumericFail::Unreadable(error.to_string()))?;
+    let unreadable = |error: hdf5::Error| NumericFail::Unreadable(error.to_string());
+    match descriptor {
+        // HDF5 converts every integer and float width to a native double itself.
+        TypeDescriptor::Integer(_) | TypeDescriptor::Unsigned(_) | TypeDescriptor::Float(_) => {
+            dataset.read_raw::<f64>().map_err(unreadable)
+        }
+        // h5py stores numpy bools as an int8 enum {FALSE, TRUE}; hdf5-metno maps that to bool.
+        TypeDescriptor::Boolean => dataset
+            .read_raw::<bool>()
+            .map(|values| values.into_iter().map(f64::from).collect())
+            .map_err(unreadable),
+        other => Err(NumericFail::WrongType(format!(
+            "elements of type {} have no numeric value",
+            type_words(&other)
+        ))),
+    }
+}
+
+fn type_words(descriptor: &TypeDescriptor) -> String {
+    match descriptor {
+        TypeDescriptor::Enum(_) => "enum (other than h5py's bool)".to_owned(),
+        TypeDescriptor::FixedAscii(_)
+        | TypeDescriptor::FixedUnicode(_)
+        | TypeDescriptor::VarLenAscii
+        | TypeDescriptor::VarLenUnicode => "string".to_owned(),
+        other => other.to_string(),
+    }
+}
+
+/// Reads a 1-D dataset of strings (robomimic's `mask/<key>` lists of demo names).
+pub fn read_strings(dataset: &Dataset) -> Option<Vec<String>> {
+    let descriptor = dataset
+        .dtype()
+        .and_then(|dtype| dtype.to_descriptor())
+        .ok()?;
+    let trim = |text: &str| text.trim_end_matches('\0').trim().to_owned();
+    match descriptor {
+        TypeDescriptor::FixedAscii(_) => dataset
+            .read_raw::<FixedAscii<256>>()
+            .ok()
+            .map(|values| values.iter().map(|v| trim(v.as_str())).collect()),
+        TypeDescriptor::FixedUnicode(_) => dataset
+            .read_raw::<FixedUnicode<256>>()
+            .ok()
+            .map(|values| values.iter().map(|v| trim(v.as_str())).collect()),
+        TypeDescriptor::VarLenAscii => dataset
+            .read_raw::<VarLenAscii>()
+            .ok()
+            .map(|values| values.iter().map(|v| trim(v.as_str())).collect()),
+        TypeDescriptor::VarLenUnicode => dataset
+            .read_raw::<VarLenUnicode>()
+            .ok()
+            .map(|values| values.iter().map(|v| trim(v.as_str())).collect()),
+        _ => None,
+    }
+}
+
+/// Every scalar attribute of an object as text, sorted by name. Array attributes are skipped.
+pub fn scalar_attrs(location: &Location) -> Vec<(String, String)> {
+    let mut names = location.attr_names().unwrap_or_default();
+    names.sort();
+    names
+        .into_iter()
+        .filter_map(|name| attr_text(location, &name).map(|text| (name, text)))
+        .collect()
+}
+
+/// One scalar attribute as text (numbers without a trailing `.0` when whole, bools as
+/// `true`/`false`), or `None` when missing, not scalar or of another type.
+pub fn attr_text(location: &Location, name: &str) -> Option<String> {
+    let attr = location.attr(name).ok()?;
+    if !attr.get_shape().ok()?.is_empty() {
+        return None;
+    }
+    let descriptor = attr.dtype().and_then(|dtype| dtype.to_descriptor()).ok()?;
+    match descriptor {
+        TypeDescriptor::Integer(_) => attr.read_scalar::<i64>().ok().map(|v| v.to_string()),
+        TypeDescriptor::Unsigned(_) => attr.read_scalar::<u64>().ok().map(|v| v.to_string()),
+        TypeDescriptor::Float(_) => attr.read_scalar::<f64>().ok().map(|v| v.to_string()),
+        TypeDescriptor::Boolean => attr.read_scalar::<bool>().ok().map(|v| v.to_string()),
+        TypeDescriptor::VarLenUnicode => attr
+            .read_scalar::<VarLenUnicode>()
+            .ok()
+            .map(|v| v.as_str().to_owned()),
+        TypeDescriptor::VarLenAscii => attr
+            .read_scalar::<VarLenAscii>()
+            .ok()
+            .map(|v| v.as_str().to_owned()),
+        TypeDescriptor::FixedAscii(_) => attr
+            .read_scalar::<FixedAscii<4096>>()
+            .ok()
+            .map(|v| v.as_str().trim_end_matches('\0').to_owned()),
+        TypeDescriptor::FixedUnicode(_) => attr
+            .read_scalar::<FixedUnicode<4096>>()
+            .ok()
+            .map(|v| v.as_str().trim_end_matches('\0').to_owned()),
+        _ => None,
+    }
+}

@@ -1,0 +1,388 @@
+//! Pure decisions about HDF5 layouts, made from names and numbers only (no file access), so
+//! they can be unit-tested without fixtures.
+
+use roboqc_model::StreamKind;
+
+/// The HDF5 conventions this reader knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Layout {
+    /// robomimic: `data/demo_N/{actions, obs/*, next_obs/*, rewards, dones, states}`, `mask/*`.
+    Robomimic,
+    /// robosuite's raw demo files: `data/demo_N/{states, actions}` without `obs/`.
+    Robosuite,
+    /// ALOHA / ACT: one episode per file, `/observations/qpos`, `/action`.
+    Aloha,
+    /// Anything else: the whole file is one episode.
+    Generic,
+}
+
+impl Layout {
+    /// The name reported as [`roboqc_model::FormatInfo::version`].
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Robomimic => "robomimic",
+            Self::Robosuite => "robosuite",
+            Self::Aloha => "aloha",
+            Self::Generic => "generic",
+        }
+    }
+
+    /// Whether the file holds many episodes as `data/demo_N` groups.
+    pub fn has_demos(self) -> bool {
+        matches!(self, Self::Robomimic | Self::Robosuite)
+    }
+}
+
+/// Whether `name` is a robomimic/robosuite demo group name (`demo_0`, `demo_12`).
+pub fn is_demo_name(name: &str) -> bool {
+    name.strip_prefix("demo_")
+        .is_some_and(|rest| !rest.is_empty() && rest.bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// The number in `demo_N`, for sorting demos numerically (`demo_10` after `demo_9`).
+pub fn demo_number(name: &str) -> Option<u64> {
+    name.strip_prefix("demo_")?.parse().ok()
+}
+
+/// Detects the layout from object paths relative to the file root, without leading `/`
+/// (`data`, `data/demo_0`, `data/demo_0/obs`, `observations/qpos`, …). Only the first levels
+/// are needed: the root, `data/*`, `data/demo_*/*` and `observations/*`.
+pub fn detect_layout<S: AsRef<str>>(paths: &[S]) -> Layout {
+    let has = |wanted: &str| paths.iter().any(|path| path.as_ref() == wanted);
+    let mut demo_children = paths.iter().filter_map(|path| {
+        let rest = path.as_ref().strip_prefix("data/")?;
+        let (demo, child) = rest.split_once('/')?;
+        is_demo_name(demo).then_some(child)
+    });
+    let demo_children: Vec<&str> = demo_children.by_ref().collect();
+    let demo_has = |wanted: &str| demo_children.contains(&wanted);
+    // `obs/` (or the `rewards`/`dones`/`mask` robomimic adds when it converts a robosuite
+    // file) marks robomimic; robosuite's raw demos hold only the simulator states and actions.
+    if demo_has("obs") || ((demo_has("rewards") || demo_has("dones")) && demo_has("actions")) {
+        return Layout::Robomimic;
+    }
+    if demo_has("states") && demo_has("actions") {
+        return Layout::Robosuite;
+    }
+    if has("mask") && !demo_children.is_empty() {
+        return Layout::Robomimic;
+    }
+    if has("observations/qpos") && has("action") {
+        return Layout::Aloha;
+    }
+    Layout::Generic
+}
+
+/// Which columns of a per-arm vector hold the gripper. ALOHA's `qpos`/`action` and robosuite's
+/// OSC actions both put one gripper after each arm's six values: column 6 of a 7-D vector,
+/// columns 6 and 13 of a 14-D (two arms). Other widths have no known gripper column.
+pub fn gripper_columns(dims: usize) -> Vec<usize> {
+    match dims {
+        7 => vec![6],
+        14 => vec![6, 13],
+        _ => Vec::new(),
+    }
+}
+
+/// ACT's joint names for the 14-D ALOHA `qpos` (`constants.py`: six arm joints then the
+/// gripper, left arm first).
+pub fn aloha_joint_names(dims: usize) -> Vec<String> {
+    const ARM: [&str; 7] = [
+        "waist",
+        "shoulder",
+        "elbow",
+        "forearm_roll",
+        "wrist_angle",
+        "wrist_rotate",
+        "gripper",
+    ];
+    let sides: &[&str] = match dims {
+        7 => &["left"],
+        14 => &["left", "right"],
+        _ => return Vec::new(),
+    };
+    sides
+        .iter()
+        .flat_map(|side| ARM.iter().map(move |joint| format!("{side}_{joint}")))
+        .collect()
+}
+
+/// What a dataset holds, guessed from its path, element type and rank.
+pub fn classify(path: &str, is_uint8: bool, ndim: usize) -> StreamKind {
+    let name = path.rsplit('/').next().unwrap_or(path).to_ascii_lowercase();
+    let tokens: Vec<&str> = name.split(['_', '.', '-']).collect();
+    let token = |wanted: &str| tokens.contains(&wanted);
+    if (is_uint8 && ndim == 4) || ["image", "rgb", "depth"].iter().any(|w| name.contains(w)) {
+        return StreamKind::Camera;
+    }
+    if name == "action" || name == "actions" {
+        return StreamKind::Action;
+    }
+    if name.contains("gripper") {
+        return StreamKind::Gripper;
+    }
+    if name.contains("eef_pos") || name.contains("eef_quat") || name.contains("ee_pose") {
+        return StreamKind::EePose;
+    }
+    // robomimic also stores `joint_pos_cos` / `joint_pos_sin`: features, not positions.
+    if name.contains("joint_pos") && !name.ends_with("_cos") && !name.ends_with("_sin") {
+        return StreamKind::JointPosition;
+    }
+    if name.contains("joint_vel") {
+        return StreamKind::JointVelocity;
+    }
+    if ["force", "wrench", "effort", "torque"]
+        .iter()
+        .any(|w| name.contains(w))
+        || token("ft")
+    {
+        return StreamKind::ForceTorque;
+    }
+    StreamKind::Other
+}
+
+/// A unit a timestamp dataset may be stored in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TimeUnit {
+    /// Seconds.
+    Seconds,
+    /// Milliseconds.
+    Millis,
+    /// Microseconds.
+    Micros,
+    /// Nanoseconds.
+    Nanos,
+}
+
+impl TimeUnit {
+    /// The factor turning a value in this unit into seconds.
+    pub fn to_secs(self) -> f64 {
+        match self {
+            Self::Seconds => 1.0,
+            Self::Millis => 1e-3,
+            Self::Micros => 1e-6,
+            Self::Nanos => 1e-9,
+        }
+    }
+
+    /// The unit symbol.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Seconds => "s",
+            Self::Millis => "ms",
+            Self::Micros => "us",
+            Self::Nanos => "ns",
+        }
+    }
+}
+
+/// Guesses the unit of a timestamp dataset, with the reason in words.
+///
+/// Values that look like a Unix epoch (2001–2286 in s, ms, µs or ns) decide by magnitude alone.
+/// Otherwise the median positive step decides, assuming a sample rate between 2 Hz and a few
+/// kHz: a step below 0.5 is seconds, below 1 000 milliseconds, below 10⁶ microseconds, and
+/// anything larger nanoseconds. With no positive step at all the values cannot tell, and
+/// seconds are assumed.
+pub fn guess_time_unit(values: &[f64]) -> (TimeUnit, String) {
+    let first = values
+        .iter()
+        .copied()
+        .find(|v| v.is_finite())
+        .unwrap_or(0.0);
+    let epoch = [
+        (1e9, TimeUnit::Seconds),
+        (1e12, TimeUnit::Millis),
+        (1e15, TimeUnit::Micros),
+        (1e18, TimeUnit::Nanos),
+    ];
+    for (low, unit) in epoch {
+        if (low..low * 10.0).contains(&first.abs()) {
+            return (
+                unit,
+                format!(
+                    "{} (values near {first:.3e} look like a Unix epoch in {})",
+                    unit.as_str(),
+                    unit.as_str()
+                ),
+            );
+        }
+    }
+    let Some(step) = median_positive_step(values) else {
+        return (
+            TimeUnit::Seconds,
+            "s (assumed: the timestamps never increase, so their unit cannot be told)".to_owned(),
+        );
+    };
+    let unit = if step < 0.5 {
+        TimeUnit::Seconds
+    } else if step < 1e3 {
+        TimeUnit::Millis
+    } else if step < 1e6 {
+        TimeUnit::Micros
+    } else {
+        TimeUnit::Nanos
+    };
+    (
+        unit,
+        format!(
+            "{} (guessed from the median step {step} assuming 2 Hz to a few kHz)",
+            unit.as_str()
+        ),
+    )
+}
+
+/// The median of the positive differences between consecutive finite values.
+pub fn median_positive_step(values: &[f64]) -> Option<f64> {
+    let mut steps: Vec<f64> = values
+        .windows(2)
+        .filter_map(|pair| match pair {
+            [a, b] if a.is_finite() && b.is_finite() && b > a => Some(b - a),
+            _ => None,
+        })
+        .collect();
+    if steps.is_empty() {
+        return None;
+    }
+    steps.sort_by(f64::total_cmp);
+    steps.get(steps.len() / 2).copied()
+}
+
+/// The most common value of `lengths`; ties go to the larger length, so that a long time
+/// series beats a pair of short calibration tables.
+pub fn most_common_length(lengths: &[usize]) -> Option<usize> {
+    let mut counts: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
+    for &length in lengths {
+        *counts.entry(length).or_default() += 1;
+    }
+    counts
+        .into_iter()
+        .max_by_key(|&(length, count)| (count, length))
+        .map(|(length, _)| length)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn detects_each_layout_from_names() {
+        let robomimic = [
+            "data",
+            "mask",
+            "data/demo_0",
+            "data/demo_0/obs",
+            "data/demo_0/actions",
+        ];
+        assert_eq!(detect_layout(&robomimic), Layout::Robomimic);
+        let robosuite = [
+            "data",
+            "data/demo_1",
+            "data/demo_1/states",
+            "data/demo_1/actions",
+        ];
+        assert_eq!(detect_layout(&robosuite), Layout::Robosuite);
+        let converted = [
+            "data",
+            "data/demo_1/states",
+            "data/demo_1/actions",
+            "data/demo_1/dones",
+        ];
+        assert_eq!(detect_layout(&converted), Layout::Robomimic);
+        let aloha = ["observations", "observations/qpos", "action"];
+        assert_eq!(detect_layout(&aloha), Layout::Aloha);
+        // qpos alone (no action) is not ALOHA, and `data/demo` (no number) is not a demo.
+        assert_eq!(detect_layout(&["observations/qpos"]), Layout::Generic);
+        assert_eq!(
+            detect_layout(&["data/demo/states", "data/demo/actions"]),
+            Layout::Generic
+        );
+        assert_eq!(detect_layout::<&str>(&[]), Layout::Generic);
+    }
+
+    #[test]
+    fn demo_names() {
+        assert!(is_demo_name("demo_12"));
+        assert!(!is_demo_name("demo_"));
+        assert!(!is_demo_name("demo_1a"));
+        assert!(!is_demo_name("mask"));
+        assert_eq!(demo_number("demo_10"), Some(10));
+    }
+
+    #[test]
+    fn gripper_columns_follow_arm_count() {
+        assert_eq!(gripper_columns(7), vec![6]);
+        assert_eq!(gripper_columns(14), vec![6, 13]);
+        assert!(gripper_columns(6).is_empty());
+        assert!(gripper_columns(8).is_empty());
+        let names = aloha_joint_names(14);
+        assert_eq!(names.get(6).map(String::as_str), Some("left_gripper"));
+        assert_eq!(names.get(13).map(String::as_str), Some("right_gripper"));
+    }
+
+    #[test]
+    fn classifies_names() {
+        assert_eq!(classify("obs/robot0_eef_pos", false, 2), StreamKind::EePose);
+        assert_eq!(
+            classify("obs/robot0_joint_pos", false, 2),
+            StreamKind::JointPosition
+        );
+        assert_eq!(
+            classify("obs/robot0_joint_pos_cos", false, 2),
+            StreamKind::Other
+        );
+        assert_eq!(
+            classify("obs/robot0_joint_vel", false, 2),
+            StreamKind::JointVelocity
+        );
+        assert_eq!(
+            classify("obs/robot0_gripper_qpos", false, 2),
+            StreamKind::Gripper
+        );
+        assert_eq!(classify("obs/agentview_image", true, 4), StreamKind::Camera);
+        assert_eq!(classify("obs/wrist", true, 4), StreamKind::Camera);
+        assert_eq!(classify("obs/depth", false, 3), StreamKind::Camera);
+        assert_eq!(classify("obs/ft_sensor", false, 2), StreamKind::ForceTorque);
+        assert_eq!(classify("obs/left_arm", false, 2), StreamKind::Other);
+        assert_eq!(classify("actions", false, 2), StreamKind::Action);
+        assert_eq!(classify("rewards", false, 1), StreamKind::Other);
+    }
+
+    #[test]
+    fn guesses_time_units() {
+        let grid = |step: f64| -> Vec<f64> { (0..10).map(|i| 5.0 + step * f64::from(i)).collect() };
+        assert_eq!(guess_time_unit(&grid(0.02)).0, TimeUnit::Seconds);
+        assert_eq!(guess_time_unit(&grid(20.0)).0, TimeUnit::Millis);
+        assert_eq!(guess_time_unit(&grid(33_333.0)).0, TimeUnit::Micros);
+        assert_eq!(guess_time_unit(&grid(33_333_333.0)).0, TimeUnit::Nanos);
+        // Epoch magnitudes decide even when the step would say otherwise.
+        assert_eq!(guess_time_unit(&[1.7e9, 1.7e9]).0, TimeUnit::Seconds);
+        assert_eq!(
+            guess_time_unit(&[1.7e12, 1.7e12 + 33.0]).0,
+            TimeUnit::Millis
+        );
+        assert_eq!(
+            guess_time_unit(&[1.7e18, 1.7e18 + 3.3e7]).0,
+            TimeUnit::Nanos
+        );
+        let (unit, why) = guess_time_unit(&[3.0, 3.0, 3.0]);
+        assert_eq!(unit, TimeUnit::Seconds);
+        assert!(why.contains("assumed"), "{why}");
+        assert!((TimeUnit::Millis.to_secs() - 1e-3).abs() < f64::EPSILON);
+    }
+
+    #[test]
+    fn median_step_ignores_repeats_and_nan() {
+        assert_eq!(
+            median_positive_step(&[0.0, 1.0, 1.0, 3.0, f64::NAN, 4.0]),
+            Some(2.0)
+        );
+        assert_eq!(median_positive_step(&[1.0]), None);
+    }
+
+    #[test]
+    fn most_common_length_prefers_count_then_size() {
+        assert_eq!(most_common_length(&[158, 158, 4, 158, 4]), Some(158));
+        assert_eq!(most_common_length(&[4, 100]), Some(100));
+        assert_eq!(most_common_length(&[]), None);
+    }
+}

@@ -1,0 +1,360 @@
+//! Reads HDF5 robot-learning datasets into the roboqc episode model.
+//!
+//! What it does:
+//! - lists the episodes of one `.hdf5`/`.h5`/`.he5` file, or of a directory of them (files
+//!   directly inside it or one folder down), reading only names, shapes and attributes;
+//! - recognises four layouts per file: robomimic (`data/demo_N` with `obs/`), robosuite's raw
+//!   demos (`data/demo_N/{states, actions}`), ALOHA/ACT (`/observations/qpos` + `/action`,
+//!   one episode per file) and generic (anything else: the file is one episode and every
+//!   dataset with the most common first dimension is a stream);
+//! - reads one episode on demand: numeric datasets of any integer, float or bool type as `f64`
+//!   (`[T, a, b]` flattened to `[T, a*b]`), image datasets as references (count and size from
+//!   the shape), timestamps (recorded when the file has them, otherwise nominal from the
+//!   control rate, with what was assumed written into the metadata), stream roles and metadata.
+//!
+//! What it does not do: it never decodes pixels or JPEG rows, never writes, and does not judge
+//! the data. Problems it meets (a missing `actions`, a string dataset, an empty demo, a file it
+//! cannot open) become [`roboqc_model::ReadIssue`]s or [`roboqc_model::EpisodeReadError`]s for
+//! the checks to report; it returns [`Hdf5Error`] only when there is nothing to read at all.
+
+mod episode;
+mod h5;
+mod layout;
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+
+use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
+
+use crate::episode::{Context, Plan};
+pub use crate::layout::Layout;
+
+/// File name endings this reader accepts.
+const EXTENSIONS: [&str; 3] = ["hdf5", "h5", "he5"];
+
+/// Why a dataset could not be opened at all.
+#[derive(Debug, thiserror::Error)]
+pub enum Hdf5Error {
+    /// The path does not exist or cannot be listed.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The underlying error.
+        source: std::io::Error,
+        /// The path.
+        path: PathBuf,
+    },
+    /// A directory holds no HDF5 files (directly or one level down).
+    #[error(
+        "no .hdf5/.h5/.he5 files in {path}\nhint: point roboqc at an HDF5 file or a folder holding them"
+    )]
+    NoFiles {
+        /// The directory.
+        path: PathBuf,
+    },
+    /// A single file that the HDF5 library cannot open.
+    #[error(
+        "cannot open HDF5 file: {message}: {path}\nhint: the file may be truncated, corrupt or not HDF5"
+    )]
+    Open {
+        /// What the library said.
+        message: String,
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+/// An HDF5 dataset: one file or a directory of files, listed up front, read one episode at a
+/// time. `Send + Sync`: episodes may be read from several threads (`hdf5-metno` serialises the
+/// library calls itself).
+#[derive(Debug, Clone)]
+pub struct Hdf5Dataset {
+    root: PathBuf,
+    name: String,
+    options: ReadOptions,
+    entries: Vec<EpisodeEntry>,
+    plans: Vec<Plan>,
+}
+
+impl Hdf5Dataset {
+    /// Whether `path` is a file ending `.hdf5`/`.h5`/`.he5` or a directory holding such files
+    /// (directly or in its immediate subdirectories). Only names are looked at.
+    pub fn looks_like(path: &Path) -> bool {
+        if path.is_file() {
+            return has_hdf5_extension(path);
+        }
+        path.is_dir() && list_files(path).is_ok_and(|files| !files.is_empty())
+    }
+
+    /// Lists the episodes of a file or directory. A file of a directory that cannot be opened
+    /// becomes one entry whose [`Hdf5Dataset::read_episode`] returns the error.
+    pub fn open(path: &Path, options: &ReadOptions) -> Result<Self, Hdf5Error> {
+        let is_dir = std::fs::metadata(path)
+            .map_err(|source| Hdf5Error::Io {
+                source,
+                path: path.to_path_buf(),
+            })?
+            .is_dir();
+        let files = if is_dir {
+            let files = list_files(path).map_err(|source| Hdf5Error::Io {
+                source,
+                path: path.to_path_buf(),
+            })?;
+            if files.is_empty() {
+                return Err(Hdf5Error::NoFiles {
+                    path: path.to_path_buf(),
+                });
+            }
+            files
+        } else {
+            vec![path.to_path_buf()]
+        };
+        let name = if is_dir {
+            path.file_name()
+        } else {
+            path.file_stem()
+        }
+        .map_or_else(
+            || path.display().to_string(),
+            |name| name.to_string_lossy().into_owned(),
+        );
+        let mut plans = Vec::new();
+        for file in &files {
+            let label = if is_dir {
+                file.strip_prefix(path)
+                    .unwrap_or(file)
+                    .to_string_lossy()
+                    .into_owned()
+            } else {
+                String::new()
+            };
+            match list_file(file, &label) {
+                Ok(mut listed) => plans.append(&mut listed),
+                Err(message) if !is_dir => {
+                    return Err(Hdf5Error::Open {
+                        message,
+                        path: file.clone(),
+                    });
+                }
+                Err(message) => plans.push(Plan {
+                    file: file.clone(),
+                    layout: Err(message),
+                    demo: None,
+                    id: label,
+                }),
+            }
+        }
+        let entries = plans
+            .iter()
+            .enumerate()
+            .map(|(index, plan)| EpisodeEntry {
+                index: index as u64,
+                id: plan.id.clone(),
+                task: None,
+                declared_length: declared_length(plan),
+                file: plan.file.clone(),
+            })
+            .collect();
+        Ok(Self {
+            root: path.to_path_buf(),
+            name,
+            options: options.clone(),
+            entries,
+            plans,
+        })
+    }
+
+    /// `hdf5` and the layout: `robomimic`, `robosuite`, `aloha`, `generic`, or `mixed` when
+    /// the files of a directory differ (files that cannot be opened do not count).
+    pub fn format(&self) -> FormatInfo {
+        let mut layouts: Vec<Layout> = self
+            .plans
+            .iter()
+            .filter_map(|plan| plan.layout.as_ref().ok().copied())
+            .collect();
+        layouts.sort();
+        layouts.dedup();
+        let version = match layouts.as_slice() {
+            [one] => one.as_str(),
+            [] => Layout::Generic.as_str(),
+            _ => "mixed",
+        };
+        FormatInfo {
+            format: "hdf5".to_owned(),
+            version: version.to_owned(),
+        }
+    }
+
+    /// The episodes, in file order and then `demo_N` order.
+    pub fn entries(&self) -> &[EpisodeEntry] {
+        &self.entries
+    }
+
+    /// Reads one episode. Never panics: a failure inside the HDF5 binding is reported as an
+    /// error for this episode.
+    pub fn read_episode(&self, entry: &EpisodeEntry) -> Result<Episode, EpisodeReadError> {
+        let plan = usize::try_from(entry.index)
+            .ok()
+            .and_then(|index| self.plans.get(index))
+            .filter(|plan| plan.id == entry.id)
+            .ok_or_else(|| EpisodeReadError {
+                path: entry.file.clone(),
+                stream: None,
+                message: format!(
+                    "episode `{}` (index {}) is not an entry of {}",
+                    entry.id,
+                    entry.index,
+                    self.root.display()
+                ),
+                hint: "this is a bug in roboqc: entries must come from the same dataset".to_owned(),
+            })?;
+        let ctx = Context {
+            dataset: &self.name,
+            options: &self.options,
+        };
+        catch_unwind(AssertUnwindSafe(|| episode::read(plan, entry.index, &ctx))).unwrap_or_else(
+            |_| {
+                Err(EpisodeReadError {
+                    path: plan.file.clone(),
+                    stream: None,
+                    message: "the HDF5 reader panicked on this episode".to_owned(),
+                    hint: "this is a bug in roboqc; please report it with the file".to_owned(),
+                })
+            },
+        )
+    }
+}
+
+fn has_hdf5_extension(path: &Path) -> bool {
+    path.extension()
+        .and_then(|ext| ext.to_str())
+        .is_some_and(|ext| EXTENSIONS.iter().any(|e| ext.eq_ignore_ascii_case(e)))
+}
+
+/// HDF5 files directly in `dir` and in its immediate subdirectories, sorted by path.
+fn list_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        if path.is_dir() {
+            let Ok(inner) = std::fs::read_dir(&path) else {
+                continue;
+            };
+            files.extend(
+                inner
+                    .filter_map(Result::ok)
+                    .map(|entry| entry.path())
+                    .filter(|path| path.is_file() && has_hdf5_extension(path)),
+            );
+        } else if path.is_file() && has_hdf5_extension(&path) {
+            files.push(path);
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
+/// Lists the episodes of one file. `label` is the file's name inside a directory dataset
+/// (empty for a single file), used to make ids unique (`file.hdf5:demo_3`).
+fn list_file(path: &Path, label: &str) -> Result<Vec<Plan>, String> {
+    let file = catch_unwind(|| hdf5::File::open(path))
+        .map_err(|_| "the HDF5 library panicked while opening the file".to_owned())?
+        .map_err(|error| error.to_string())?;
+    let root = file.group("/").map_err(|error| error.to_string())?;
+    let mut names = Vec::new();
+    let (datasets, groups) = h5::members(&root);
+    names.extend(datasets);
+    let mut demos = Vec::new();
+    for group_name in groups {
+        if let Ok(group) = root.group(&group_name) {
+            let (inner_datasets, inner_groups) = h5::members(&group);
+            for child in inner_datasets.iter().chain(&inner_groups) {
+                names.push(format!("{group_name}/{child}"));
+            }
+            if group_name == "data" {
+                for demo in inner_groups
+                    .iter()
+                    .filter(|name| layout::is_demo_name(name))
+                {
+                    if let Ok(demo_group) = group.group(demo) {
+                        let (a, b) = h5::members(&demo_group);
+                        names.extend(a.iter().chain(&b).map(|c| format!("data/{demo}/{c}")));
+                    }
+                    demos.push(demo.clone());
+                }
+            }
+        }
+        names.push(group_name);
+    }
+    let layout = layout::detect_layout(&names);
+    let file_id = path
+        .file_name()
+        .map(|name| name.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    if !layout.has_demos() {
+        let id = if label.is_empty() {
+            file_id
+        } else {
+            label.to_owned()
+        };
+        return Ok(vec![Plan {
+            file: path.to_path_buf(),
+            layout: Ok(layout),
+            demo: None,
+            id,
+        }]);
+    }
+    demos.sort_by_key(|name| (layout::demo_number(name), name.clone()));
+    Ok(demos
+        .into_iter()
+        .map(|demo| Plan {
+            file: path.to_path_buf(),
+            layout: Ok(layout),
+            id: if label.is_empty() {
+                demo.clone()
+            } else {
+                format!("{label}:{demo}")
+            },
+            demo: Some(format!("data/{demo}")),
+        })
+        .collect())
+}
+
+/// The declared length of an entry without reading bulk data: `num_samples`, else the first
+/// dimension of the main dataset.
+fn declared_length(plan: &Plan) -> Option<u64> {
+    let layout = plan.layout.as_ref().ok()?;
+    let file = hdf5::File::open(&plan.file).ok()?;
+    let group = match &plan.demo {
+        Some(demo) => file.group(demo).ok()?,
+        None => file.group("/").ok()?,
+    };
+    if let Some(samples) = h5::attr_text(&group, "num_samples").and_then(|t| t.parse().ok()) {
+        return Some(samples);
+    }
+    let main = match layout {
+        Layout::Robomimic | Layout::Robosuite => "actions",
+        Layout::Aloha => "action",
+        Layout::Generic => return None,
+    };
+    h5::dataset(&group, main).and_then(|ds| h5::shape(&ds).first().map(|&n| n as u64))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recognises_extensions() {
+        assert!(has_hdf5_extension(Path::new("a/demo.hdf5")));
+        assert!(has_hdf5_extension(Path::new("x.H5")));
+        assert!(has_hdf5_extension(Path::new("x.he5")));
+        assert!(!has_hdf5_extension(Path::new("x.hdf")));
+        assert!(!has_hdf5_extension(Path::new("hdf5")));
+    }
+
+    #[test]
+    fn dataset_is_send_and_sync() {
+        fn assert_send_sync<T: Send + Sync>() {}
+        assert_send_sync::<Hdf5Dataset>();
+    }
+}
