@@ -20,17 +20,23 @@ const DEFAULT_VIDEO_PATH_V2: &str =
 const DEFAULT_VIDEO_PATH_V3: &str =
     "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4";
 
+#[expect(
+    clippy::too_many_lines,
+    reason = "one pass over the features in info.json order; splitting it would scatter the issue bookkeeping"
+)]
 pub(crate) fn read(
     dataset: &LeRobotDataset,
     record: &EpisodeRecord,
 ) -> Result<Episode, EpisodeReadError> {
     let info = &dataset.info;
-    let data_path = dataset.data_path(record).map_err(|message| EpisodeReadError {
-        path: dataset.root.join("meta/info.json"),
-        stream: None,
-        message,
-        hint: "fix `data_path` in meta/info.json".to_owned(),
-    })?;
+    let data_path = dataset
+        .data_path(record)
+        .map_err(|message| EpisodeReadError {
+            path: dataset.root.join("meta/info.json"),
+            stream: None,
+            message,
+            hint: "fix `data_path` in meta/info.json".to_owned(),
+        })?;
     if !data_path.is_file() {
         return Err(EpisodeReadError {
             path: data_path,
@@ -62,13 +68,14 @@ pub(crate) fn read(
         episode: record.index as i64,
         index_range: location.from_index.zip(location.to_index),
     });
-    let table = read_table(&data_path, &requests, selection).map_err(|message| EpisodeReadError {
-        path: data_path.clone(),
-        stream: None,
-        message,
-        hint: "the file is truncated or is not parquet: download or export this episode again"
-            .to_owned(),
-    })?;
+    let table =
+        read_table(&data_path, &requests, selection).map_err(|message| EpisodeReadError {
+            path: data_path.clone(),
+            stream: None,
+            message,
+            hint: "the file is truncated or is not parquet: download or export this episode again"
+                .to_owned(),
+        })?;
 
     let mut issues = Vec::new();
     let (timestamps, frame_index) = table_timestamps(&table, dataset.fps);
@@ -139,7 +146,7 @@ pub(crate) fn read(
                 source_files.extend(file);
             }
             FeatureClass::Image => {
-                if table.present.iter().any(|name| *name == feature.name) {
+                if table.present.contains(&feature.name) {
                     streams.push(Stream {
                         name: feature.name.clone(),
                         kind: StreamKind::Camera,
@@ -230,7 +237,10 @@ fn table_timestamps(table: &Table, fps: f64) -> (Timestamps, Option<Vec<i64>>) {
         .column("frame_index")
         .and_then(|column| column.as_ref().ok())
         .map(|column| column.values.clone());
-    let timestamps = match table.column("timestamp").and_then(|column| column.as_ref().ok()) {
+    let timestamps = match table
+        .column("timestamp")
+        .and_then(|column| column.as_ref().ok())
+    {
         Some(column) => {
             let provenance = if timestamps_are_nominal(&column.values, frame_index.as_deref(), fps)
             {
@@ -274,7 +284,10 @@ pub(crate) fn kind_of(name: &str) -> StreamKind {
         StreamKind::JointPosition
     } else if has("velocity") || words.iter().any(|word| matches!(*word, "vel" | "qvel")) {
         StreamKind::JointVelocity
-    } else if ["effort", "force", "torque", "wrench"].iter().any(|w| has(w)) {
+    } else if ["effort", "force", "torque", "wrench"]
+        .iter()
+        .any(|w| has(w))
+    {
         StreamKind::ForceTorque
     } else if ["eef", "ee_pos", "end_effector"].iter().any(|w| has(w)) {
         StreamKind::EePose
@@ -336,6 +349,10 @@ fn frame_size(feature: &Feature) -> Option<(u32, u32)> {
 }
 
 /// A camera stream, the read issue it comes with (if any), and the video file read (if any).
+#[expect(
+    clippy::too_many_lines,
+    reason = "the three outcomes (present, misplaced, missing) read best side by side"
+)]
 fn camera(
     dataset: &LeRobotDataset,
     record: &EpisodeRecord,
@@ -369,7 +386,10 @@ fn camera(
         Layout::V2 => fill_template(
             template,
             &[
-                ("episode_chunk", TemplateValue::Int(record.index / dataset.info.chunks_size)),
+                (
+                    "episode_chunk",
+                    TemplateValue::Int(record.index / dataset.info.chunks_size),
+                ),
                 ("episode_index", TemplateValue::Int(record.index)),
                 ("video_key", TemplateValue::Text(key)),
             ],
@@ -410,7 +430,11 @@ fn camera(
                 message: format!("cannot locate the video for camera {key}: {message}"),
                 hint: "fix `video_path` in meta/info.json".to_owned(),
             };
-            return (base(FrameSource::Missing { path }, Vec::new()), Some(issue), None);
+            return (
+                base(FrameSource::Missing { path }, Vec::new()),
+                Some(issue),
+                None,
+            );
         }
     };
     let expected_path = dataset.root.join(&expected);
@@ -445,7 +469,12 @@ fn camera(
             hint: "the dataset was copied without this video: download it again (videos are often in Git LFS: `git lfs pull`)".to_owned(),
         };
         return (
-            base(FrameSource::Missing { path: expected_path }, Vec::new()),
+            base(
+                FrameSource::Missing {
+                    path: expected_path,
+                },
+                Vec::new(),
+            ),
             Some(issue),
             None,
         );
@@ -476,7 +505,7 @@ fn camera(
 
 /// A video on disk that is evidently the one `expected` names, stored elsewhere: same file name
 /// (and chunk folder, when the template has one) and a path that mentions the camera key, or
-/// its last component (open_50 stores `observation.images.x` as `video/x/…`).
+/// its last component (`open_50` stores `observation.images.x` as `video/x/…`).
 fn misplaced_video<'a>(on_disk: &'a [PathBuf], expected: &Path, key: &str) -> Option<&'a Path> {
     let tail: Vec<_> = expected.components().rev().take(2).collect();
     let short_key = key.rsplit('.').next().unwrap_or(key);
@@ -501,7 +530,9 @@ fn misplaced_video<'a>(on_disk: &'a [PathBuf], expected: &Path, key: &str) -> Op
 
 fn declared(dataset: &LeRobotDataset, record: &EpisodeRecord) -> Declared {
     let mut declared = Declared {
-        length: record.length.map(|length| (length, record.meta_source.clone())),
+        length: record
+            .length
+            .map(|length| (length, record.meta_source.clone())),
         ..Declared::default()
     };
     for feature in &dataset.info.features {
@@ -547,7 +578,11 @@ mod tests {
         let shifted: Vec<f64> = (0..10).map(|i| f64::from(i) / fps).collect();
         assert!(timestamps_are_nominal(&shifted, Some(&frames[..10]), fps));
         // The boundary: 1e-4 s off is still nominal, 2e-4 s is not.
-        assert!(timestamps_are_nominal(&[0.0, 1.0 / fps + 0.9e-4], None, fps));
+        assert!(timestamps_are_nominal(
+            &[0.0, 1.0 / fps + 0.9e-4],
+            None,
+            fps
+        ));
         assert!(!timestamps_are_nominal(&[0.0, 1.0 / fps + 2e-4], None, fps));
     }
 
@@ -579,7 +614,11 @@ mod tests {
         );
         assert_eq!(found, Some(Path::new("video/image/chunk-000/file-000.mp4")));
         assert_eq!(
-            misplaced_video(&on_disk, Path::new("videos/image/chunk-000/file-001.mp4"), "image"),
+            misplaced_video(
+                &on_disk,
+                Path::new("videos/image/chunk-000/file-001.mp4"),
+                "image"
+            ),
             None
         );
     }

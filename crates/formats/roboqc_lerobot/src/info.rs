@@ -1,5 +1,7 @@
 //! `meta/info.json`: version, fps, path templates and the feature table.
 
+use std::fmt::Write as _;
+
 use serde_json::Value;
 
 /// The layout generations this crate reads. v2.0 and v2.1 differ only in where per-episode
@@ -255,14 +257,16 @@ pub(crate) fn fill_template(
             .iter()
             .find(|(key, _)| *key == name)
             .map(|(_, value)| *value)
-            .ok_or_else(|| format!("unknown placeholder `{{{name}}}` in path template `{template}`"))?;
+            .ok_or_else(|| {
+                format!("unknown placeholder `{{{name}}}` in path template `{template}`")
+            })?;
         match value {
             TemplateValue::Text(text) => out.push_str(text),
             TemplateValue::Int(number) => {
                 let width = parse_int_spec(spec).ok_or_else(|| {
                     format!("unsupported format `{placeholder}` in path template `{template}`")
                 })?;
-                out.push_str(&format!("{number:0width$}"));
+                write!(out, "{number:0width$}").map_err(|error| error.to_string())?;
             }
         }
         rest = &after[close + 1..];
@@ -292,7 +296,10 @@ mod tests {
     fn names_in_every_form_flatten() {
         assert_eq!(flatten_names(&json!(["a", "b"])), ["a", "b"]);
         assert_eq!(flatten_names(&json!([["a", "b", "c"]])), ["a", "b", "c"]);
-        assert_eq!(flatten_names(&json!({"motors": ["m0", "m1"]})), ["m0", "m1"]);
+        assert_eq!(
+            flatten_names(&json!({"motors": ["m0", "m1"]})),
+            ["m0", "m1"]
+        );
         assert!(flatten_names(&json!(null)).is_empty());
     }
 

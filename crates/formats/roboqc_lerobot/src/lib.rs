@@ -105,7 +105,9 @@ impl LeRobotError {
             Self::NotADataset { .. } => {
                 Some("point roboqc at the dataset's root folder, the one holding `meta/`")
             }
-            Self::ParseInfo { .. } => Some("the file is damaged; restore it from the dataset's source"),
+            Self::ParseInfo { .. } => {
+                Some("the file is damaged; restore it from the dataset's source")
+            }
             Self::InvalidInfo { hint, .. }
             | Self::UnsupportedVersion { hint, .. }
             | Self::Meta { hint, .. } => Some(hint),
@@ -153,10 +155,11 @@ impl LeRobotDataset {
                 path: root.to_path_buf(),
             });
         }
-        let text = std::fs::read_to_string(&info_path).map_err(|source| LeRobotError::ReadInfo {
-            path: info_path.clone(),
-            source,
-        })?;
+        let text =
+            std::fs::read_to_string(&info_path).map_err(|source| LeRobotError::ReadInfo {
+                path: info_path.clone(),
+                source,
+            })?;
         let json: serde_json::Value =
             serde_json::from_str(&text).map_err(|source| LeRobotError::ParseInfo {
                 path: info_path.clone(),
@@ -203,9 +206,10 @@ impl LeRobotDataset {
 
         let mut dataset = Self {
             root: root.to_path_buf(),
-            name: root
-                .file_name()
-                .map_or_else(|| root.to_string_lossy().into_owned(), |name| name.to_string_lossy().into_owned()),
+            name: root.file_name().map_or_else(
+                || root.to_string_lossy().into_owned(),
+                |name| name.to_string_lossy().into_owned(),
+            ),
             info,
             fps,
             records: Vec::new(),
@@ -259,7 +263,10 @@ impl LeRobotDataset {
             .ok_or_else(|| EpisodeReadError {
                 path: entry.file.clone(),
                 stream: None,
-                message: format!("episode {} is not listed in this dataset's meta files", entry.index),
+                message: format!(
+                    "episode {} is not listed in this dataset's meta files",
+                    entry.index
+                ),
                 hint: "read only entries returned by this dataset's `entries()`".to_owned(),
             })?;
         episode::read(self, record)
@@ -271,7 +278,10 @@ impl LeRobotDataset {
             None => fill_template(
                 &self.info.data_path,
                 &[
-                    ("episode_chunk", TemplateValue::Int(record.index / self.info.chunks_size)),
+                    (
+                        "episode_chunk",
+                        TemplateValue::Int(record.index / self.info.chunks_size),
+                    ),
                     ("episode_index", TemplateValue::Int(record.index)),
                 ],
             )?,
@@ -313,7 +323,9 @@ fn find_videos(root: &Path) -> Vec<PathBuf> {
         };
         for entry in entries.flatten() {
             let path = entry.path();
-            let Ok(kind) = entry.file_type() else { continue };
+            let Ok(kind) = entry.file_type() else {
+                continue;
+            };
             if kind.is_dir() {
                 let skip = depth == 0
                     && path

@@ -8,6 +8,9 @@ use serde_json::Value;
 
 use crate::table::{cell_numbers, cell_strings, cell_text, primitive_f64, read_batches};
 
+/// Feature → per-dimension (min, max), as declared by the stats.
+pub(crate) type Ranges = BTreeMap<String, (Vec<f64>, Vec<f64>)>;
+
 /// Everything the meta files say about one episode.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct EpisodeRecord {
@@ -17,7 +20,7 @@ pub(crate) struct EpisodeRecord {
     /// Scalar keys that are not LeRobot bookkeeping (operator, success, …), as text.
     pub extra: Vec<(String, String)>,
     /// Feature → per-dimension (min, max).
-    pub ranges: BTreeMap<String, (Vec<f64>, Vec<f64>)>,
+    pub ranges: Ranges,
     /// The file the row came from, relative to the root (`meta/episodes.jsonl`).
     pub meta_source: String,
     /// The file the ranges came from.
@@ -104,8 +107,7 @@ pub(crate) fn read_v2(root: &Path) -> Result<Vec<EpisodeRecord>, MetaProblem> {
         // Stats are declarations to compare with, not needed to read: a broken stats file
         // leaves the ranges empty instead of failing the dataset.
         let stats = read_jsonl(&stats_path).unwrap_or_default();
-        let mut by_episode: BTreeMap<u64, BTreeMap<String, (Vec<f64>, Vec<f64>)>> =
-            BTreeMap::new();
+        let mut by_episode: BTreeMap<u64, Ranges> = BTreeMap::new();
         for row in stats {
             let (Some(index), Some(Value::Object(features))) = (
                 row.get("episode_index").and_then(Value::as_u64),
@@ -118,7 +120,10 @@ pub(crate) fn read_v2(root: &Path) -> Result<Vec<EpisodeRecord>, MetaProblem> {
                 .filter_map(|(feature, stat)| {
                     Some((
                         feature.clone(),
-                        (flat_numbers(stat.get("min")?)?, flat_numbers(stat.get("max")?)?),
+                        (
+                            flat_numbers(stat.get("min")?)?,
+                            flat_numbers(stat.get("max")?)?,
+                        ),
                     ))
                 })
                 .collect();
@@ -127,7 +132,7 @@ pub(crate) fn read_v2(root: &Path) -> Result<Vec<EpisodeRecord>, MetaProblem> {
         for record in &mut records {
             if let Some(ranges) = by_episode.remove(&record.index) {
                 record.ranges = ranges;
-                record.ranges_source = "meta/episodes_stats.jsonl".to_owned();
+                "meta/episodes_stats.jsonl".clone_into(&mut record.ranges_source);
             }
         }
     }
@@ -173,7 +178,8 @@ pub(crate) fn read_v3(root: &Path) -> Result<Vec<EpisodeRecord>, MetaProblem> {
                 };
                 let mut record = EpisodeRecord {
                     index: index as u64,
-                    task: column("tasks").and_then(|tasks| cell_strings(tasks, row).into_iter().next()),
+                    task: column("tasks")
+                        .and_then(|tasks| cell_strings(tasks, row).into_iter().next()),
                     length: number("length", row).map(|length| length as u64),
                     meta_source: relative.clone(),
                     ..EpisodeRecord::default()
@@ -351,7 +357,10 @@ mod tests {
 
     #[test]
     fn stats_must_be_flat_numbers() {
-        assert_eq!(flat_numbers(&serde_json::json!([1, 2.5])), Some(vec![1.0, 2.5]));
+        assert_eq!(
+            flat_numbers(&serde_json::json!([1, 2.5])),
+            Some(vec![1.0, 2.5])
+        );
         assert_eq!(flat_numbers(&serde_json::json!([[[1]]])), None);
     }
 }

@@ -170,23 +170,24 @@ fn selected_rows(batch: &RecordBatch, selection: Option<Selection>) -> Result<Ve
     let Some(selection) = selection else {
         return Ok((0..batch.num_rows()).collect());
     };
-    let rows_where = |name: &str, keep: &dyn Fn(f64) -> bool| -> Option<Result<Vec<usize>, String>> {
-        let column = batch.column_by_name(name)?;
-        Some(
-            primitive_f64(column.as_ref())
-                .map(|values| {
-                    values
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, value)| keep(**value))
-                        .map(|(row, _)| row)
-                        .collect()
-                })
-                .ok_or_else(|| format!("the `{name}` column is not an integer column")),
-        )
-    };
+    let rows_where =
+        |name: &str, keep: &dyn Fn(f64) -> bool| -> Option<Result<Vec<usize>, String>> {
+            let column = batch.column_by_name(name)?;
+            Some(
+                primitive_f64(column.as_ref())
+                    .map(|values| {
+                        values
+                            .iter()
+                            .enumerate()
+                            .filter(|(_, value)| keep(**value))
+                            .map(|(row, _)| row)
+                            .collect()
+                    })
+                    .ok_or_else(|| format!("the `{name}` column is not an integer column")),
+            )
+        };
     let episode = selection.episode as f64;
-    if let Some(rows) = rows_where("episode_index", &|value| value == episode) {
+    if let Some(rows) = rows_where("episode_index", &|value| (value - episode).abs() < 0.5) {
         return rows;
     }
     if let Some((from, to)) = selection.index_range
@@ -194,7 +195,10 @@ fn selected_rows(batch: &RecordBatch, selection: Option<Selection>) -> Result<Ve
     {
         return rows;
     }
-    Err("the table has neither an `episode_index` nor an `index` column to select the episode by".to_owned())
+    Err(
+        "the table has neither an `episode_index` nor an `index` column to select the episode by"
+            .to_owned(),
+    )
 }
 
 /// Appends the selected rows of `array` to `column`, checking that every row holds
@@ -294,7 +298,7 @@ pub(crate) fn primitive_f64(array: &dyn Array) -> Option<Vec<f64>> {
             .collect()
     }
     Some(match array.data_type() {
-        DataType::Float16 => collect(array.as_primitive::<Float16Type>(), |v| v.to_f64()),
+        DataType::Float16 => collect(array.as_primitive::<Float16Type>(), f64::from),
         DataType::Float32 => collect(array.as_primitive::<Float32Type>(), f64::from),
         DataType::Float64 => collect(array.as_primitive::<Float64Type>(), |v| v),
         DataType::Int8 => collect(array.as_primitive::<Int8Type>(), f64::from),
@@ -402,7 +406,13 @@ mod tests {
         let plain = Int64Array::from(vec![Some(3), None, Some(5)]);
         let mut column = Column::default();
         append_rows(&plain, &[0, 2], &mut column).unwrap();
-        assert_eq!(column, Column { dims: 1, values: vec![3.0, 5.0] });
+        assert_eq!(
+            column,
+            Column {
+                dims: 1,
+                values: vec![3.0, 5.0]
+            }
+        );
 
         let mut fixed = FixedSizeListBuilder::new(Float32Builder::new(), 2);
         for row in [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]] {
@@ -410,7 +420,10 @@ mod tests {
             fixed.append(true);
         }
         let fixed = fixed.finish();
-        let mut column = Column { dims: 2, values: vec![] };
+        let mut column = Column {
+            dims: 2,
+            values: vec![],
+        };
         append_rows(&fixed, &[1, 2], &mut column).unwrap();
         assert_eq!(column.values, vec![3.0, 4.0, 5.0, 6.0]);
 
@@ -420,7 +433,10 @@ mod tests {
         ragged.values().append_slice(&[3.0]);
         ragged.append(true);
         let ragged = ragged.finish();
-        let mut column = Column { dims: 2, values: vec![] };
+        let mut column = Column {
+            dims: 2,
+            values: vec![],
+        };
         let error = append_rows(&ragged, &[0, 1], &mut column).unwrap_err();
         assert!(error.contains("1 values where 2"), "{error}");
     }
@@ -431,7 +447,13 @@ mod tests {
         let mut column = Column::default();
         assert!(append_rows(&strings, &[0], &mut column).is_err());
         assert_eq!(cell_text(&strings, 0).as_deref(), Some("a"));
-        assert_eq!(cell_text(&Float32Array::from(vec![0.5]), 0).as_deref(), Some("0.5"));
-        assert_eq!(cell_text(&Int64Array::from(vec![7]), 0).as_deref(), Some("7"));
+        assert_eq!(
+            cell_text(&Float32Array::from(vec![0.5]), 0).as_deref(),
+            Some("0.5")
+        );
+        assert_eq!(
+            cell_text(&Int64Array::from(vec![7]), 0).as_deref(),
+            Some("7")
+        );
     }
 }

@@ -66,8 +66,7 @@ pub(crate) fn select_span(mut times: Vec<f64>, from_secs: f64, to_secs: Option<f
     times
         .into_iter()
         .filter(|&t| {
-            t >= from_secs - TOLERANCE_SECS
-                && to_secs.is_none_or(|to| t < to - TOLERANCE_SECS)
+            t >= from_secs - TOLERANCE_SECS && to_secs.is_none_or(|to| t < to - TOLERANCE_SECS)
         })
         .map(|t| (t - from_secs).max(0.0))
         .collect()
@@ -79,7 +78,10 @@ mod tests {
 
     #[test]
     fn span_is_half_open_and_relative() {
-        let times: Vec<f64> = [3, 0, 1, 2, 5, 4].iter().map(|&i| f64::from(i) / 10.0).collect();
+        let times: Vec<f64> = [3, 0, 1, 2, 5, 4]
+            .iter()
+            .map(|&i| f64::from(i) / 10.0)
+            .collect();
         let span = select_span(times.clone(), 0.2, Some(0.4));
         assert_eq!(span.len(), 2);
         assert!((span[0] - 0.0).abs() < 1e-12 && (span[1] - 0.1).abs() < 1e-12);
@@ -91,7 +93,11 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("roboqc_lerobot_mp4_{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("garbage.mp4");
-        std::fs::write(&path, b"\x00\x00\x00\x10ftypisom\x00\x00\x02\x00junkjunkjunk").unwrap();
+        std::fs::write(
+            &path,
+            b"\x00\x00\x00\x10ftypisom\x00\x00\x02\x00junkjunkjunk",
+        )
+        .unwrap();
         assert!(frame_times(&path, 0.0, None).is_err());
         assert!(frame_times(&dir.join("absent.mp4"), 0.0, None).is_err());
         std::fs::remove_dir_all(&dir).ok();

@@ -62,7 +62,10 @@ fn g1_v21_reads_all_episodes_and_reports_missing_videos() {
     assert_eq!(frames.encoding.as_deref(), Some("av1"));
     assert_eq!(frames.size, Some((640, 480)));
     assert!(episode.read_issues.is_empty(), "{:?}", episode.read_issues);
-    assert_eq!(episode.declared.length, Some((393, "meta/episodes.jsonl".to_owned())));
+    assert_eq!(
+        episode.declared.length,
+        Some((393, "meta/episodes.jsonl".to_owned()))
+    );
     assert_eq!(
         episode.meta.task.as_deref(),
         Some("Pick up the yellow bottle on the table.")
@@ -79,7 +82,11 @@ fn g1_v21_reads_all_episodes_and_reports_missing_videos() {
     assert_eq!(frames.count, 0);
     let issue = &first.read_issues[0];
     assert_eq!(issue.kind, ReadIssueKind::MissingFile);
-    assert!(issue.message.contains("episode_000000.mp4"), "{}", issue.message);
+    assert!(
+        issue.message.contains("episode_000000.mp4"),
+        "{}",
+        issue.message
+    );
 }
 
 #[test]
@@ -122,7 +129,10 @@ fn open50_reports_the_video_layout_mismatch() {
         let episode = dataset.read_episode(entry).unwrap();
         assert!(episode.stream("actions").is_some());
         assert_eq!(episode.roles.action.as_ref().unwrap().stream, "actions");
-        assert_eq!(episode.roles.joint_positions.as_ref().unwrap().stream, "state");
+        assert_eq!(
+            episode.roles.joint_positions.as_ref().unwrap().stream,
+            "state"
+        );
         let issue = episode
             .read_issues
             .iter()
@@ -176,7 +186,13 @@ fn legacy_v1_is_refused_with_a_conversion_hint() {
         let error = LeRobotDataset::open(&root, &ReadOptions::default()).unwrap_err();
         assert!(matches!(error, LeRobotError::UnsupportedVersion { .. }));
         let text = error.to_string();
-        assert!(text.starts_with("unsupported LeRobot dataset version"), "{text}");
-        assert!(text.contains("\nhint: ") && text.contains("convert_dataset_v1_to_v2"), "{text}");
+        assert!(
+            text.starts_with("unsupported LeRobot dataset version"),
+            "{text}"
+        );
+        assert!(
+            text.contains("\nhint: ") && text.contains("convert_dataset_v1_to_v2"),
+            "{text}"
+        );
     }
 }
