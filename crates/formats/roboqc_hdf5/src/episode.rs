@@ -469,9 +469,20 @@ impl EpisodeReader<'_> {
         let to_u32 = |value: Option<&usize>| value.and_then(|&v| u32::try_from(v).ok());
         let compressed = shape.len() == 2 && h5::is_uint8(dataset);
         let (size, encoding) = if compressed {
-            // ACT's compressed episodes pad each JPEG to the longest one; the size is in the
-            // JPEG header, which this reader does not parse.
-            (None, Some("jpeg".to_owned()))
+            // ACT's compressed episodes pad each JPEG to the longest one; the size comes from
+            // the first frame's header (one row read, nothing decoded).
+            let first = if count > 0 {
+                dataset
+                    .read_slice_1d::<u8, _>((0_usize, ..))
+                    .ok()
+                    .map(|row| row.to_vec())
+            } else {
+                None
+            };
+            (
+                first.as_deref().and_then(layout::jpeg_size),
+                Some("jpeg".to_owned()),
+            )
         } else {
             let size = to_u32(shape.get(2)).zip(to_u32(shape.get(1)));
             let channels = if shape.len() >= 4 {

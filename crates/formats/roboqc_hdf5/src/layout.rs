@@ -260,6 +260,40 @@ pub fn most_common_length(lengths: &[usize]) -> Option<usize> {
         .map(|(length, _)| length)
 }
 
+/// Width and height from a JPEG's start-of-frame header, without decoding (`None` when the
+/// bytes are not a JPEG or end before the header).
+pub fn jpeg_size(bytes: &[u8]) -> Option<(u32, u32)> {
+    if bytes.get(..2)? != [0xFF, 0xD8] {
+        return None;
+    }
+    let u16_at = |at: usize| -> Option<usize> {
+        let pair = bytes.get(at..at + 2)?;
+        Some(usize::from(pair.first()?.to_owned()) << 8 | usize::from(*pair.get(1)?))
+    };
+    let mut at = 2;
+    loop {
+        if *bytes.get(at)? != 0xFF {
+            return None;
+        }
+        let marker = *bytes.get(at + 1)?;
+        match marker {
+            // Fill bytes before a marker.
+            0xFF => at += 1,
+            // Markers without a length (restart markers, TEM).
+            0x01 | 0xD0..=0xD7 => at += 2,
+            // Start of frame (all SOFn; C4, C8 and CC are DHT, JPG and DAC).
+            0xC0..=0xCF if !matches!(marker, 0xC4 | 0xC8 | 0xCC) => {
+                let height = u16_at(at + 5)?;
+                let width = u16_at(at + 7)?;
+                return Some((u32::try_from(width).ok()?, u32::try_from(height).ok()?));
+            }
+            // End of image or start of scan before any frame header: no size to find.
+            0xD9 | 0xDA => return None,
+            _ => at += 2 + u16_at(at + 2)?,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -368,6 +402,20 @@ mod tests {
         assert_eq!(unit, TimeUnit::Seconds);
         assert!(why.contains("assumed"), "{why}");
         assert!((TimeUnit::Millis.to_secs() - 1e-3).abs() < f64::EPSILON);
+    }
+
+    #[test]
+    fn reads_jpeg_size_from_the_frame_header() {
+        // SOI, an APP0 segment of length 4, then SOF0: precision 8, height 6, width 8.
+        let jpeg = [
+            0xFF, 0xD8, 0xFF, 0xE0, 0x00, 0x04, 0xAA, 0xBB, 0xFF, 0xC0, 0x00, 0x11, 0x08, 0x00,
+            0x06, 0x00, 0x08, 0x03,
+        ];
+        assert_eq!(jpeg_size(&jpeg), Some((8, 6)));
+        assert_eq!(jpeg_size(&jpeg[..14]), None, "cut inside the header");
+        assert_eq!(jpeg_size(&[0x89, b'P', b'N', b'G']), None);
+        assert_eq!(jpeg_size(&[0xFF, 0xD8, 0xFF, 0xD9]), None);
+        assert_eq!(jpeg_size(&[]), None);
     }
 
     #[test]

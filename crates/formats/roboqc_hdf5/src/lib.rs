@@ -334,7 +334,15 @@ fn declared_length(plan: &Plan) -> Option<u64> {
     let main = match layout {
         Layout::Robomimic | Layout::Robosuite => "actions",
         Layout::Aloha => "action",
-        Layout::Generic => return None,
+        Layout::Generic => {
+            // Shapes only: the most common first dimension is the episode's step count.
+            let lengths: Vec<usize> = h5::datasets_recursive(&group, &[])
+                .iter()
+                .filter_map(|path| h5::dataset(&group, path))
+                .filter_map(|ds| h5::shape(&ds).first().copied())
+                .collect();
+            return layout::most_common_length(&lengths).map(|n| n as u64);
+        }
     };
     h5::dataset(&group, main).and_then(|ds| h5::shape(&ds).first().map(|&n| n as u64))
 }

@@ -168,7 +168,9 @@ fn empty_demo_without_actions_is_still_returned() {
     assert_eq!(missing.stream.as_deref(), Some("actions"));
     assert!(episode.stream("actions").is_none());
     assert_eq!(
-        episode.stream("obs/robot0_eef_pos").map(|s| s.len()),
+        episode
+            .stream("obs/robot0_eef_pos")
+            .map(roboqc_model::Stream::len),
         Some(0)
     );
     assert_eq!(episode.meta.split.as_deref(), Some("train"));
@@ -245,6 +247,7 @@ fn aloha_jpeg_rows_are_referenced_as_jpeg() {
     };
     assert_eq!(frames.count, 5);
     assert_eq!(frames.encoding.as_deref(), Some("jpeg"));
+    assert_eq!(frames.size, Some((8, 6)), "from the first JPEG's header");
     assert!(episode.stream("compress_len").is_none());
     // One arm (7-D qpos): one gripper, column 6.
     assert_eq!(
@@ -257,6 +260,7 @@ fn aloha_jpeg_rows_are_referenced_as_jpeg() {
 fn generic_file_with_millisecond_timestamps() {
     let dataset = open("generic_ms.h5");
     assert_eq!(dataset.format().version, "generic");
+    assert_eq!(dataset.entries()[0].declared_length, Some(30));
     let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
     let width = episode.stream("gripper_width").unwrap();
     assert_eq!(width.kind, StreamKind::Gripper);

@@ -10,17 +10,18 @@ use roboqc_model::{ChannelRef, ReadOptions, StreamKind, TimeProvenance};
 use crate::{numeric, stream_names};
 
 fn real_dir() -> Option<PathBuf> {
-    match std::env::var_os("ROBOQC_REAL_DATA_DIR") {
-        Some(dir) => Some(PathBuf::from(dir)),
-        None => {
-            eprintln!("skipped: set ROBOQC_REAL_DATA_DIR to run the real-data tests");
-            None
-        }
+    let dir = std::env::var_os("ROBOQC_REAL_DATA_DIR").map(PathBuf::from);
+    if dir.is_none() {
+        eprintln!("skipped: set ROBOQC_REAL_DATA_DIR to run the real-data tests");
     }
+    dir
 }
 
-/// (file, first demo number, lengths, action dims, states dims, control rate recorded in file)
-const ROBOSUITE: &[(&str, u32, &[usize], usize, usize, bool)] = &[
+/// One robosuite demo file: (file, first demo number, lengths, action dims, states dims,
+/// whether the file records its control rate).
+type RobosuiteFile = (&'static str, u32, &'static [usize], usize, usize, bool);
+
+const ROBOSUITE: &[RobosuiteFile] = &[
     ("v1.0.1/door/panda/demo.hdf5", 1, &[261], 7, 23, false),
     ("v1.0.1/lift/panda/demo.hdf5", 1, &[412], 7, 32, false),
     (
