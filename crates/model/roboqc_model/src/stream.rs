@@ -203,7 +203,7 @@ impl NumericData {
         if dims == 0 {
             return Err(NumericDataError::NoColumns);
         }
-        if values.len() % dims != 0 {
+        if !values.len().is_multiple_of(dims) {
             return Err(NumericDataError::RaggedRows {
                 values: values.len(),
                 dims,

@@ -1,0 +1,187 @@
+//! The command line: `roboqc check`, `spec init`, `config show`, `checks`, `explain`.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+const ABOUT: &str = "Data quality checks for robot-learning datasets.";
+
+const LONG_ABOUT: &str = "\
+Data quality checks for robot-learning datasets.
+
+roboqc reads LeRobot (v2.0, v2.1, v3.0: parquet + mp4) and HDF5 datasets (robomimic, raw
+robosuite demos, ALOHA/ACT, or any layout described in roboqc.toml) and runs per-episode checks:
+frame completeness, frame indices, timestamps, camera/action sync, NaN/Inf, joint limits,
+saturation, jerk, gripper actuation, idle time, duration, annotations and metadata. Each episode
+gets PASS / WARN / FAIL, a composite score in [0, 1], and findings that say what to do.
+
+Thresholds live in a quality spec (roboqc.toml) you version with the dataset: `roboqc spec init`
+prints every key with its default.
+
+Exit codes: 0 = nothing at or above --fail-on, 1 = something is, 2 = roboqc could not run.";
+
+const AFTER_HELP: &str = "\
+Examples:
+  roboqc check path/to/dataset                    progress bar, summary table, exit 0/1/2
+  roboqc check path/to/dataset --format json      the machine-readable report
+  roboqc check ds --episodes 3,7-9 --select T --ignore T004 --fail-on warn
+  roboqc spec init > roboqc.toml                  every threshold and weight, commented
+  roboqc checks                                   every check: code, name, category, one line
+  roboqc explain T001                             one check's full documentation";
+
+/// `roboqc`.
+#[derive(Debug, Parser)]
+#[command(name = "roboqc", version, about = ABOUT, long_about = LONG_ABOUT, after_help = AFTER_HELP)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Check a dataset's episodes and report PASS / WARN / FAIL per episode.
+    Check(CheckArgs),
+    /// The quality spec (roboqc.toml).
+    #[command(subcommand)]
+    Spec(SpecCommand),
+    /// The resolved settings.
+    #[command(subcommand)]
+    Config(ConfigCommand),
+    /// List every check: code, name, category, one line.
+    Checks {
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = ListFormat::Table)]
+        format: ListFormat,
+    },
+    /// Show one check's full documentation (by code or name).
+    Explain {
+        /// A code such as T001, or a name such as dropped_frames.
+        check: String,
+    },
+}
+
+/// `roboqc spec …`.
+#[derive(Debug, Subcommand)]
+pub enum SpecCommand {
+    /// Print a commented roboqc.toml with every threshold and weight at its default.
+    Init,
+}
+
+/// `roboqc config …`.
+#[derive(Debug, Subcommand)]
+pub enum ConfigCommand {
+    /// Print the settings in force: the spec file found (or the defaults) with every value resolved.
+    Show {
+        /// The spec options.
+        #[command(flatten)]
+        spec: SpecArgs,
+        /// A dataset path, to find the roboqc.toml beside it as `check` would.
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = ConfigFormat::Toml)]
+        format: ConfigFormat,
+    },
+}
+
+/// Where the spec comes from.
+#[derive(Debug, Args, Clone)]
+pub struct SpecArgs {
+    /// The quality spec. Default: $ROBOQC_SPEC, else roboqc.toml in the dataset folder, else in
+    /// the current folder, else the built-in defaults.
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
+    /// A URDF whose joint limits to check against (overrides `[dataset] urdf`).
+    #[arg(long, value_name = "FILE")]
+    pub urdf: Option<PathBuf>,
+}
+
+/// `roboqc check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// The dataset: a LeRobot root folder (holding meta/), an HDF5 file, or a folder of HDF5 files.
+    pub path: PathBuf,
+    /// Output format on stdout.
+    #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
+    pub format: OutputFormat,
+    /// Write the report to this file instead of stdout.
+    #[arg(long, short, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Only these episodes, by index: `3,7-9`.
+    #[arg(long, value_name = "LIST")]
+    pub episodes: Option<String>,
+    /// Run only these checks: codes, prefixes or names, comma-separated (`T`, `T001`, `dropped_frames`).
+    #[arg(long, value_delimiter = ',', value_name = "CHECKS")]
+    pub select: Vec<String>,
+    /// Do not run these checks (same forms as --select).
+    #[arg(long, value_delimiter = ',', value_name = "CHECKS")]
+    pub ignore: Vec<String>,
+    /// Lowest severity that makes the exit code 1 (default: the spec's, which defaults to fail).
+    #[arg(long, value_enum)]
+    pub fail_on: Option<FailOn>,
+    /// Read the dataset as this format instead of detecting it.
+    #[arg(long, value_enum, default_value_t = DatasetFormat::Auto)]
+    pub dataset_format: DatasetFormat,
+    /// The spec options.
+    #[command(flatten)]
+    pub spec: SpecArgs,
+    /// Worker threads (default: one per core).
+    #[arg(long, short)]
+    pub jobs: Option<usize>,
+    /// Never draw the progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+/// Report formats.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum OutputFormat {
+    /// Tables for a terminal.
+    Table,
+    /// The versioned JSON report (docs/report-schema.md).
+    Json,
+    /// Markdown for CI job summaries.
+    Markdown,
+}
+
+/// Formats for `roboqc checks`.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum ListFormat {
+    /// A table.
+    Table,
+    /// JSON.
+    Json,
+}
+
+/// Formats for `roboqc config show`.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum ConfigFormat {
+    /// TOML, as in roboqc.toml.
+    Toml,
+    /// JSON.
+    Json,
+}
+
+/// `--fail-on` values.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum FailOn {
+    /// Any finding, even info.
+    Info,
+    /// Warnings and failures.
+    Warn,
+    /// Failures only.
+    Fail,
+}
+
+/// `--dataset-format` values.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum DatasetFormat {
+    /// Detect from the path.
+    Auto,
+    /// LeRobot.
+    Lerobot,
+    /// HDF5.
+    Hdf5,
+}

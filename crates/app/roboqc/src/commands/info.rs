@@ -1,0 +1,90 @@
+//! The commands that describe roboqc itself: `checks`, `explain`, `spec init`, `config show`.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use comfy_table::{ContentArrangement, Table, presets::UTF8_FULL_CONDENSED};
+use roboqc_checks::{SPEC_TEMPLATE, all_checks, find_check};
+
+use crate::cli::{ConfigFormat, ListFormat, SpecArgs};
+use crate::settings;
+
+/// `roboqc checks`.
+pub fn checks(format: ListFormat, out: &mut impl Write) -> Result<()> {
+    let infos = all_checks();
+    match format {
+        ListFormat::Json => {
+            let list: Vec<_> = infos
+                .iter()
+                .map(|i| serde_json::json!({"code": i.code, "name": i.name, "category": i.category.as_str(), "summary": i.summary}))
+                .collect();
+            writeln!(out, "{}", serde_json::to_string_pretty(&list)?)?;
+        }
+        ListFormat::Table => {
+            let mut table = Table::new();
+            table
+                .load_preset(UTF8_FULL_CONDENSED)
+                .set_content_arrangement(ContentArrangement::Dynamic)
+                .set_width(terminal_width())
+                .set_header(vec!["code", "name", "category", "what it checks"]);
+            for info in infos {
+                table.add_row(vec![info.code, info.name, info.category.as_str(), info.summary]);
+            }
+            writeln!(out, "{table}\n\n`roboqc explain CODE` shows a check's full documentation.")?;
+        }
+    }
+    Ok(())
+}
+
+/// `roboqc explain CODE`.
+pub fn explain(key: &str, out: &mut impl Write) -> Result<()> {
+    let Some(info) = find_check(key) else {
+        bail!("`{key}` is not a check\nhint: `roboqc checks` lists every code and name");
+    };
+    let doc: String = info.doc.lines().map(str::trim_start).collect::<Vec<_>>().join("\n").replace("**", "");
+    writeln!(out, "{} {} ({})\n\n{}", info.code, info.name, info.category.as_str(), doc.trim())?;
+    Ok(())
+}
+
+/// `roboqc spec init`.
+pub fn spec_init(out: &mut impl Write) -> Result<()> {
+    write!(out, "{SPEC_TEMPLATE}")?;
+    Ok(())
+}
+
+/// `roboqc config show`.
+pub fn config_show(args: &SpecArgs, dataset: Option<&PathBuf>, format: ConfigFormat, out: &mut impl Write) -> Result<()> {
+    let settings = settings::load(args, dataset.map(PathBuf::as_path))?;
+    let source = settings
+        .source
+        .as_ref()
+        .map_or_else(|| "built-in defaults (no roboqc.toml found)".to_owned(), |p| p.display().to_string());
+    match format {
+        ConfigFormat::Toml => {
+            writeln!(out, "# spec: {source}\n# spec hash: {}", settings.hash)?;
+            if !settings.limits.is_empty() {
+                writeln!(out, "# resolved limits (roboqc.toml [limits] over the URDF):")?;
+                for (name, (low, high)) in &settings.limits {
+                    writeln!(out, "#   {name} = [{low}, {high}]")?;
+                }
+            }
+            writeln!(out, "{}", toml::to_string_pretty(&settings.spec)?)?;
+        }
+        ConfigFormat::Json => {
+            let value = serde_json::json!({
+                "source": source,
+                "spec_hash": settings.hash,
+                "limits": settings.limits,
+                "spec": settings.spec,
+            });
+            writeln!(out, "{}", serde_json::to_string_pretty(&value)?)?;
+        }
+    }
+    Ok(())
+}
+
+/// The terminal's width, or 100 columns when it cannot be told.
+pub fn terminal_width() -> u16 {
+    console::Term::stdout().size_checked().map_or(100, |(_, w)| w.max(60))
+}

@@ -1,0 +1,41 @@
+//! The `roboqc` binary: parses the command line, runs the command, prints errors once, and turns
+//! the outcome into the exit code CI gates on (0 = ran, nothing at or above `--fail-on`;
+//! 1 = ran, something is; 2 = could not run).
+
+mod cli;
+mod commands;
+mod env;
+mod settings;
+
+use std::io::Write;
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use crate::cli::{Cli, Command, ConfigCommand, SpecCommand};
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let mut stdout = std::io::stdout().lock();
+    let outcome = match &cli.command {
+        Command::Check(args) => commands::check::run(args, &mut stdout),
+        Command::Spec(SpecCommand::Init) => commands::info::spec_init(&mut stdout).map(|()| false),
+        Command::Config(ConfigCommand::Show { spec, dataset, format }) => {
+            commands::info::config_show(spec, dataset.as_ref(), *format, &mut stdout).map(|()| false)
+        }
+        Command::Checks { format } => commands::info::checks(*format, &mut stdout).map(|()| false),
+        Command::Explain { check } => commands::info::explain(check, &mut stdout).map(|()| false),
+    };
+    let _ = stdout.flush();
+    match outcome {
+        Ok(false) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::from(1),
+        Err(error) => {
+            let text = format!("{error:#}");
+            // Library errors carry their hint after "\nhint: "; print it on its own line.
+            let mut stderr = std::io::stderr().lock();
+            let _ = writeln!(stderr, "{} {}", console::style("error:").red().bold(), text.replace("\nhint:", "\n  hint:"));
+            ExitCode::from(2)
+        }
+    }
+}

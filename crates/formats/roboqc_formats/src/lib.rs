@@ -1,0 +1,162 @@
+//! One entry point for every dataset format: [`open`] detects what a path holds and returns a
+//! [`Dataset`], a closed enum over the format readers, so the pipeline never needs to know
+//! which format it is checking.
+//!
+//! Detection is cheap and looks only at names: a folder with `meta/info.json` (or the legacy
+//! `meta_data/info.json`) is LeRobot; a `.hdf5`/`.h5` file, or a folder of them, is HDF5. An
+//! explicit [`FormatChoice`] skips detection. What this crate does not do: parse anything
+//! itself; each reader owns its format.
+
+use std::path::{Path, PathBuf};
+
+use roboqc_lerobot::{LeRobotDataset, LeRobotError};
+use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
+
+/// Which format to read a path as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FormatChoice {
+    /// Detect from the path.
+    #[default]
+    Auto,
+    /// LeRobot (v2.0, v2.1, v3.0).
+    LeRobot,
+    /// HDF5 (robomimic, robosuite, ALOHA/ACT, generic).
+    Hdf5,
+}
+
+impl FormatChoice {
+    /// Parses `auto`, `lerobot` or `hdf5`.
+    pub fn parse(text: &str) -> Option<Self> {
+        match text.to_ascii_lowercase().as_str() {
+            "auto" => Some(Self::Auto),
+            "lerobot" => Some(Self::LeRobot),
+            "hdf5" | "h5" => Some(Self::Hdf5),
+            _ => None,
+        }
+    }
+}
+
+/// A dataset that cannot be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    /// The path does not exist.
+    #[error("{} does not exist\nhint: give the dataset's root folder (LeRobot: the one holding meta/), an HDF5 file, or a folder of HDF5 files", path.display())]
+    NotFound {
+        /// The path.
+        path: PathBuf,
+    },
+    /// No reader recognises the path.
+    #[error("{} is not a dataset roboqc recognises (no meta/info.json, no .hdf5/.h5 files)\nhint: roboqc reads LeRobot folders and HDF5 (robomimic, robosuite, ALOHA); pass --dataset-format to force one", path.display())]
+    Unrecognised {
+        /// The path.
+        path: PathBuf,
+    },
+    /// HDF5 support was left out of this build.
+    #[error("{} looks like HDF5, but this roboqc was built without HDF5 support\nhint: rebuild with the `hdf5` feature (needs libhdf5-dev)", path.display())]
+    Hdf5Disabled {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The LeRobot reader refused it.
+    #[error(transparent)]
+    LeRobot(#[from] LeRobotError),
+    /// The HDF5 reader refused it.
+    #[cfg(feature = "hdf5")]
+    #[error(transparent)]
+    Hdf5(#[from] roboqc_hdf5::Hdf5Error),
+}
+
+/// An opened dataset of any supported format.
+#[derive(Debug)]
+pub enum Dataset {
+    /// A LeRobot dataset.
+    LeRobot(LeRobotDataset),
+    /// One HDF5 file or a folder of them.
+    #[cfg(feature = "hdf5")]
+    Hdf5(roboqc_hdf5::Hdf5Dataset),
+}
+
+/// Opens `path` as `choice` (detecting the format for [`FormatChoice::Auto`]).
+pub fn open(path: &Path, choice: FormatChoice, options: &ReadOptions) -> Result<Dataset, OpenError> {
+    if !path.exists() {
+        return Err(OpenError::NotFound { path: path.to_owned() });
+    }
+    let choice = match choice {
+        FormatChoice::Auto if LeRobotDataset::looks_like(path) => FormatChoice::LeRobot,
+        FormatChoice::Auto if looks_like_hdf5(path) => FormatChoice::Hdf5,
+        FormatChoice::Auto => return Err(OpenError::Unrecognised { path: path.to_owned() }),
+        explicit => explicit,
+    };
+    match choice {
+        FormatChoice::LeRobot => Ok(Dataset::LeRobot(LeRobotDataset::open(path, options)?)),
+        #[cfg(feature = "hdf5")]
+        FormatChoice::Hdf5 => Ok(Dataset::Hdf5(roboqc_hdf5::Hdf5Dataset::open(path, options)?)),
+        #[cfg(not(feature = "hdf5"))]
+        FormatChoice::Hdf5 => Err(OpenError::Hdf5Disabled { path: path.to_owned() }),
+        FormatChoice::Auto => Err(OpenError::Unrecognised { path: path.to_owned() }),
+    }
+}
+
+#[cfg(feature = "hdf5")]
+fn looks_like_hdf5(path: &Path) -> bool {
+    roboqc_hdf5::Hdf5Dataset::looks_like(path)
+}
+
+#[cfg(not(feature = "hdf5"))]
+fn looks_like_hdf5(path: &Path) -> bool {
+    let is_h5 = |p: &Path| p.extension().and_then(|e| e.to_str()).is_some_and(|e| matches!(e, "hdf5" | "h5" | "he5"));
+    is_h5(path)
+        || std::fs::read_dir(path).is_ok_and(|entries| entries.flatten().any(|entry| is_h5(&entry.path())))
+}
+
+impl Dataset {
+    /// Format family and version or layout.
+    pub fn format(&self) -> FormatInfo {
+        match self {
+            Self::LeRobot(dataset) => dataset.format(),
+            #[cfg(feature = "hdf5")]
+            Self::Hdf5(dataset) => dataset.format(),
+        }
+    }
+
+    /// The episodes, listed before any data is read.
+    pub fn entries(&self) -> &[EpisodeEntry] {
+        match self {
+            Self::LeRobot(dataset) => dataset.entries(),
+            #[cfg(feature = "hdf5")]
+            Self::Hdf5(dataset) => dataset.entries(),
+        }
+    }
+
+    /// Reads one episode (safe to call from several threads).
+    pub fn read_episode(&self, entry: &EpisodeEntry) -> Result<Episode, EpisodeReadError> {
+        match self {
+            Self::LeRobot(dataset) => dataset.read_episode(entry),
+            #[cfg(feature = "hdf5")]
+            Self::Hdf5(dataset) => dataset.read_episode(entry),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn choices_parse() {
+        assert_eq!(FormatChoice::parse("LeRobot"), Some(FormatChoice::LeRobot));
+        assert_eq!(FormatChoice::parse("h5"), Some(FormatChoice::Hdf5));
+        assert_eq!(FormatChoice::parse("rosbag"), None);
+    }
+
+    #[test]
+    fn missing_and_unrecognised_paths_are_errors() {
+        let missing = open(Path::new("/no/such/dataset"), FormatChoice::Auto, &ReadOptions::default());
+        assert!(matches!(missing, Err(OpenError::NotFound { .. })));
+        let dir = std::env::temp_dir().join(format!("roboqc-formats-empty-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let unrecognised = open(&dir, FormatChoice::Auto, &ReadOptions::default());
+        assert!(matches!(unrecognised, Err(OpenError::Unrecognised { .. })), "{unrecognised:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

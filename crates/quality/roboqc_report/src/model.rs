@@ -1,0 +1,231 @@
+//! The report's data, exactly as serialised to JSON.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use roboqc_checks::score::{Component, Weights, composite};
+use roboqc_checks::{CheckOutput, Finding, Severity, Verdict};
+use serde::Serialize;
+
+/// Version of the JSON layout. Bumped on any change a consumer could notice; additions of new
+/// optional keys bump the minor part in `docs/report-schema.md`, not this number.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// The highest score a failing episode can have.
+pub const FAIL_SCORE_CAP: f64 = 0.5;
+
+/// A whole run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The roboqc version that produced it.
+    pub roboqc_version: String,
+    /// Hash of the resolved quality spec.
+    pub spec_hash: String,
+    /// The spec file used, if any.
+    pub spec_path: Option<PathBuf>,
+    /// What was checked.
+    pub dataset: DatasetInfo,
+    /// One entry per checked episode, in dataset order.
+    pub episodes: Vec<EpisodeReport>,
+    /// Totals.
+    pub summary: Summary,
+}
+
+/// The dataset.
+#[derive(Debug, Clone, Serialize)]
+pub struct DatasetInfo {
+    /// The path given.
+    pub path: PathBuf,
+    /// Format family (`lerobot`, `hdf5`).
+    pub format: String,
+    /// Version or layout (`v2.1`, `robomimic`).
+    pub format_version: String,
+    /// Number of episodes in the dataset (checked or not).
+    pub episodes: usize,
+}
+
+/// One episode's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct EpisodeReport {
+    /// Episode index.
+    pub episode: u64,
+    /// The source's identifier (`episode_000003`, `demo_3`).
+    pub id: String,
+    /// The file it was read from.
+    pub source: PathBuf,
+    /// Task, when known.
+    pub task: Option<String>,
+    /// `pass`, `warn` or `fail`.
+    pub verdict: Verdict,
+    /// Composite score in [0, 1], or `null` when no component could be computed. An episode
+    /// that fails scores at most 0.5, the value a component has at its fail threshold: the
+    /// guide's components do not cover integrity (NaNs, dropped frames, unreadable files), and
+    /// "filter the bottom 15% by score" must never keep an episode the checks reject.
+    pub score: Option<f64>,
+    /// Whether `score` was capped at 0.5 because the episode fails.
+    pub score_capped: bool,
+    /// The components that went into the score.
+    pub components: BTreeMap<Component, f64>,
+    /// Components left out, with the reason.
+    pub components_left_out: BTreeMap<Component, String>,
+    /// Measurements (`desync_ms_max.<camera>`, `max_jerk_m_per_s3`, `idle_fraction`, …).
+    pub metrics: BTreeMap<String, f64>,
+    /// Findings, in check order.
+    pub findings: Vec<Finding>,
+}
+
+impl EpisodeReport {
+    /// Builds an episode's entry from its check output.
+    pub fn new(
+        entry: &roboqc_model::EpisodeEntry,
+        task: Option<String>,
+        output: CheckOutput,
+        weights: &Weights,
+    ) -> Self {
+        let verdict = Verdict::of(&output.findings);
+        let raw = composite(&output.components, weights);
+        let capped = verdict == Verdict::Fail && raw.is_some_and(|s| s > FAIL_SCORE_CAP);
+        let score = raw
+            .map(|s| if verdict == Verdict::Fail { s.min(FAIL_SCORE_CAP) } else { s })
+            .map(|s| (s * 1000.0).round() / 1000.0);
+        Self {
+            episode: entry.index,
+            id: entry.id.clone(),
+            source: entry.file.clone(),
+            task,
+            verdict,
+            score,
+            score_capped: capped,
+            components: output.components,
+            components_left_out: output.unavailable,
+            metrics: output.metrics,
+            findings: output.findings,
+        }
+    }
+
+    /// Findings at or above `severity`, worst first (stable within a severity).
+    pub fn worst(&self, severity: Severity) -> Vec<&Finding> {
+        let mut findings: Vec<&Finding> = self.findings.iter().filter(|f| f.severity >= severity).collect();
+        findings.sort_by(|a, b| b.severity.cmp(&a.severity));
+        findings
+    }
+}
+
+/// Totals of a run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Summary {
+    /// Episodes checked.
+    pub checked: usize,
+    /// Episodes that passed.
+    pub pass: usize,
+    /// Episodes with warnings and no failures.
+    pub warn: usize,
+    /// Episodes that failed.
+    pub fail: usize,
+    /// Episodes that could not be read at all.
+    pub unreadable: usize,
+    /// Mean composite score over the episodes that have one.
+    pub mean_score: Option<f64>,
+    /// Per check name: how many episodes have a finding of each severity.
+    pub by_check: BTreeMap<String, BTreeMap<Severity, usize>>,
+    /// Findings at `info` or above, counted by severity.
+    pub findings: BTreeMap<Severity, usize>,
+    /// The single most important thing to do, if anything needs doing.
+    pub top_action: Option<TopAction>,
+    /// Wall-clock time of the run, seconds.
+    pub elapsed_secs: f64,
+}
+
+/// The most important action: the check that fails (else warns) the most episodes.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct TopAction {
+    /// Check code.
+    pub code: String,
+    /// Check name.
+    pub check: String,
+    /// Its severity.
+    pub severity: Severity,
+    /// How many episodes it concerns.
+    pub episodes: usize,
+    /// One sentence: what and what to do.
+    pub message: String,
+}
+
+impl Summary {
+    /// Totals over the episode reports.
+    pub fn of(episodes: &[EpisodeReport], unreadable: usize, elapsed_secs: f64) -> Self {
+        let count = |verdict| episodes.iter().filter(|e| e.verdict == verdict).count();
+        let scores: Vec<f64> = episodes.iter().filter_map(|e| e.score).collect();
+        let mean_score = (!scores.is_empty())
+            .then(|| (scores.iter().sum::<f64>() / scores.len() as f64 * 1000.0).round() / 1000.0);
+        let mut by_check: BTreeMap<String, BTreeMap<Severity, usize>> = BTreeMap::new();
+        let mut findings: BTreeMap<Severity, usize> = BTreeMap::new();
+        // (code, name) → (episodes at worst severity, that severity, first hint)
+        let mut worst_per_check: BTreeMap<(&str, &str), (Severity, usize, &Finding)> = BTreeMap::new();
+        for episode in episodes {
+            let mut seen: BTreeMap<(&str, &str), (Severity, &Finding)> = BTreeMap::new();
+            for finding in &episode.findings {
+                *findings.entry(finding.severity).or_default() += 1;
+                let key = (finding.code, finding.check);
+                let slot = seen.entry(key).or_insert((finding.severity, finding));
+                if finding.severity > slot.0 {
+                    *slot = (finding.severity, finding);
+                }
+            }
+            for (key, (severity, finding)) in seen {
+                *by_check.entry(key.1.to_owned()).or_default().entry(severity).or_default() += 1;
+                if severity == Severity::Info {
+                    continue;
+                }
+                let slot = worst_per_check.entry(key).or_insert((severity, 0, finding));
+                if severity > slot.0 {
+                    *slot = (severity, 0, finding);
+                }
+                if severity == slot.0 {
+                    slot.1 += 1;
+                }
+            }
+        }
+        let top_action = worst_per_check
+            .iter()
+            .max_by(|a, b| (a.1.0, a.1.1).cmp(&(b.1.0, b.1.1)).then_with(|| b.0.cmp(a.0)))
+            .map(|((code, name), (severity, count, finding))| TopAction {
+                code: (*code).to_owned(),
+                check: (*name).to_owned(),
+                severity: *severity,
+                episodes: *count,
+                message: format!(
+                    "{count} of {} episodes {} {name} ({code}): {}",
+                    episodes.len(),
+                    if *severity == Severity::Fail { "fail" } else { "warn on" },
+                    if finding.hint.is_empty() { finding.message.as_str() } else { finding.hint.as_str() }
+                ),
+            });
+        Self {
+            checked: episodes.len(),
+            pass: count(Verdict::Pass),
+            warn: count(Verdict::Warn),
+            fail: count(Verdict::Fail),
+            unreadable,
+            mean_score,
+            by_check,
+            findings,
+            top_action,
+            elapsed_secs: (elapsed_secs * 1000.0).round() / 1000.0,
+        }
+    }
+}
+
+impl Report {
+    /// The worst severity among all findings (`None` when there are none).
+    pub fn worst_severity(&self) -> Option<Severity> {
+        self.episodes.iter().flat_map(|e| &e.findings).map(|f| f.severity).max()
+    }
+
+    /// JSON, pretty-printed.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|error| format!("{{\"error\": \"this is a bug in roboqc: {error}\"}}"))
+    }
+}
