@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Installs the Debian packages roboqc needs to build and test, and (with --python) a small
+# Python venv with the ecosystem writers used to regenerate fixtures and sample data.
+# Safe to run again: apt and pip are no-ops when everything is present.
+set -euo pipefail
+SUDO=""
+if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
+PACKAGES=(pkg-config libhdf5-dev build-essential)
+missing=()
+for p in "${PACKAGES[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "installing Debian packages: ${missing[*]}" >&2
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+if ! command -v cargo >/dev/null 2>&1; then
+  echo "error: cargo not found; install Rust (https://rustup.rs) first" >&2
+  exit 2
+fi
+if [ "${1:-}" = "--python" ]; then
+  VENV="${ROBOQC_VENV:-$HOME/.cache/roboqc-venv}"
+  [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
+  "$VENV/bin/pip" install -q numpy pyarrow h5py pandas
+  command -v ffmpeg >/dev/null 2>&1 || { $SUDO apt-get update -qq; DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends ffmpeg >/dev/null; }
+  echo "python venv ready: $VENV" >&2
+fi
