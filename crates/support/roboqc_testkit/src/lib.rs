@@ -1,6 +1,7 @@
 //! Builders for test episodes: [`EpisodeBuilder::clean`] makes an episode that passes every
 //! check (smooth minimum-jerk motion, a gripper that closes and opens, a camera at the table's
-//! rate), and each builder method injects exactly one defect, so a check's test can show the
+//! rate) when it lasts at least 5 s (shorter ones make the same strokes faster, and a 3 s
+//! episode's end effector really is jerky), and each builder method injects exactly one defect, so a check's test can show the
 //! clean case, the defect and the boundary. Deterministic: the "noise" is a fixed hash.
 //!
 //! Not for production code, and not a substitute for fixtures written by the ecosystem's own
@@ -56,6 +57,8 @@ pub struct EpisodeBuilder {
     pub meta: EpisodeMetadata,
     /// Declarations.
     pub declared: Declared,
+    /// Column names of state and action (default [`STATE_NAMES`]).
+    pub names: Vec<String>,
 }
 
 impl EpisodeBuilder {
@@ -114,7 +117,31 @@ impl EpisodeBuilder {
                 ..EpisodeMetadata::default()
             },
             declared: Declared::default(),
+            names: STATE_NAMES.iter().map(|s| (*s).to_owned()).collect(),
         }
+    }
+
+    /// Names the state/action columns as LeRobot does: `joint_1.pos`, …, `gripper.pos`.
+    #[must_use]
+    pub fn lerobot_names(mut self) -> Self {
+        self.names = STATE_NAMES.iter().map(|s| format!("{s}.pos")).collect();
+        self
+    }
+
+    /// Freezes state and action at their first row for the whole episode (nothing moves).
+    #[must_use]
+    pub fn frozen(mut self) -> Self {
+        let first = self.state[0].clone();
+        self.state = vec![first.clone(); self.rows];
+        self.action = vec![first; self.rows];
+        self
+    }
+
+    /// Sets every value of state and action column `dim` in `rows` to `value`.
+    #[must_use]
+    pub fn values(self, dim: usize, rows: std::ops::Range<usize>, value: f64) -> Self {
+        self.state_values(dim, rows.clone(), value)
+            .action_values(dim, rows, value)
     }
 
     /// Sets every value of `action` column `dim` in `rows` to `value`.
@@ -263,7 +290,7 @@ impl EpisodeBuilder {
         self
     }
 
-    /// Makes every timestamp nominal (like LeRobot's frame_index / fps).
+    /// Makes every timestamp nominal (like LeRobot's `frame_index / fps`).
     #[must_use]
     pub fn nominal_timestamps(mut self) -> Self {
         self.table_provenance = TimeProvenance::Nominal;
@@ -296,8 +323,12 @@ impl EpisodeBuilder {
     }
 
     /// Builds the episode.
+    ///
+    /// # Panics
+    ///
+    /// When a builder method left rows of unequal length (a bug in the testkit).
     pub fn build(self) -> Episode {
-        let names: Vec<String> = STATE_NAMES.iter().map(|s| (*s).to_owned()).collect();
+        let names = self.names.clone();
         let table = |name: &str, kind, rows: &[Vec<f64>]| Stream {
             name: name.to_owned(),
             kind,

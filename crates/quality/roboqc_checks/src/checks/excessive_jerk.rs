@@ -64,7 +64,21 @@ impl Check for ExcessiveJerk {
             );
             return;
         };
-        let columns: Vec<(usize, Vec<f64>)> = dims.iter().map(|d| (*d, data.column(*d))).collect();
+        // Gripper channels open and close in steps: against a mostly flat channel's median jerk
+        // every actuation is a "spike". gripper_never_actuated covers them.
+        let gripper_dims: Vec<usize> = episode
+            .roles
+            .grippers
+            .iter()
+            .filter(|g| g.stream == stream.name)
+            .filter_map(|g| episode.resolve(g))
+            .flat_map(|(_, _, dims)| dims)
+            .collect();
+        let columns: Vec<(usize, Vec<f64>)> = dims
+            .iter()
+            .filter(|d| !gripper_dims.contains(d))
+            .map(|d| (*d, data.column(*d)))
+            .collect();
         self.joints(cx, stream, data.names(), &columns, out);
     }
 }

@@ -64,6 +64,23 @@ impl Check for IrregularTimestamps {
                 })
                 .map(f64::abs)
                 .collect();
+            // The wrap above caps each residual at half a period, so a sample more than half a
+            // period off lands on its neighbour's grid point. Two consecutive samples on the same
+            // grid point reveal it: one of them is off by at least `period - step`. (Repeated
+            // timestamps are non_monotonic_timestamps' finding.)
+            let slot = |t: i64| (((t - origin) as f64 - offset) / period).round();
+            let collisions: Vec<(usize, f64)> = nanos
+                .windows(2)
+                .enumerate()
+                .filter(|(_, pair)| pair[1] > pair[0] && slot(pair[0]) == slot(pair[1]))
+                .map(|(i, pair)| (i + 1, period - (pair[1] - pair[0]) as f64))
+                .collect();
+            let mut jitter = jitter;
+            for (row, off) in collisions {
+                if let Some(j) = jitter.get_mut(row) {
+                    *j = j.max(off);
+                }
+            }
             let max_jitter = jitter.iter().copied().fold(0.0, f64::max);
             let p95_jitter = percentile(&jitter, 0.95).unwrap_or(0.0);
             let max_fraction = max_jitter / period;

@@ -118,6 +118,7 @@ impl Check for MetadataMismatch {
                         ),
                     )
                     .stream(name)
+                    .measured(actual, Some(stated), "value")
                     .hint("recompute the per-episode statistics (LeRobot episodes_stats) from the data"),
                 );
             }
