@@ -143,11 +143,11 @@ mod tests {
     #[test]
     fn savgol_jerk_is_exact_on_cubics_and_zero_on_quadratics() {
         let h = 0.05;
-        let cubic: Vec<f64> = (0..40).map(|i| 2.0 * (i as f64 * h).powi(3)).collect();
+        let cubic: Vec<f64> = (0..40).map(|i| 2.0 * (f64::from(i) * h).powi(3)).collect();
         let jerk = savgol_jerk(&cubic, 4, h);
         assert_eq!(jerk.len(), 40 - 8);
         assert!(jerk.iter().all(|j| (j - 12.0).abs() < 1e-6), "{jerk:?}");
-        let quadratic: Vec<f64> = (0..40).map(|i| (i as f64 * h).powi(2) + 1.0).collect();
+        let quadratic: Vec<f64> = (0..40).map(|i| (f64::from(i) * h).powi(2) + 1.0).collect();
         assert!(savgol_jerk(&quadratic, 4, h).iter().all(|j| j.abs() < 1e-6));
         assert!(savgol_jerk(&cubic[..5], 4, h).is_empty());
     }

@@ -37,6 +37,10 @@ impl Check for CameraActionDesync {
         &Self::INFO
     }
 
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one pass per camera: nominal, measure, classify, report"
+    )]
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
         let thresholds = &cx.settings.spec.checks.camera_action_desync;
         let episode = cx.episode;
@@ -118,7 +122,10 @@ impl Check for CameraActionDesync {
             } else {
                 continue;
             };
-            let worst = abs_ms.iter().position(|v| *v == max_ms).unwrap_or(0);
+            let worst = abs_ms
+                .iter()
+                .position(|v| v.total_cmp(&max_ms).is_eq())
+                .unwrap_or(0);
             let (kind, hint) = if constant {
                 (
                     format!(

@@ -48,7 +48,7 @@ impl Check for ExcessiveJerk {
             && dims.len() == 3
         {
             let columns: Vec<Vec<f64>> = dims.iter().map(|d| data.column(*d)).collect();
-            self.end_effector(cx, stream, &columns, out);
+            Self::end_effector(cx, stream, &columns, out);
             return;
         }
         let source = episode
@@ -79,7 +79,7 @@ impl Check for ExcessiveJerk {
             .filter(|d| !gripper_dims.contains(d))
             .map(|d| (*d, data.column(*d)))
             .collect();
-        self.joints(cx, stream, data.names(), &columns, out);
+        Self::joints(cx, stream, data.names(), &columns, out);
     }
 }
 
@@ -92,7 +92,6 @@ impl ExcessiveJerk {
     }
 
     fn end_effector(
-        &self,
         cx: &EpisodeContext<'_>,
         stream: &Stream,
         columns: &[Vec<f64>],
@@ -193,7 +192,6 @@ impl ExcessiveJerk {
     }
 
     fn joints(
-        &self,
         cx: &EpisodeContext<'_>,
         stream: &Stream,
         names: &[String],

@@ -33,6 +33,10 @@ impl Check for IrregularTimestamps {
         &Self::INFO
     }
 
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one pass per timeline: jitter, then gaps"
+    )]
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
         let thresholds = &cx.settings.spec.checks.irregular_timestamps;
         for timeline in cx.timelines() {
@@ -72,7 +76,9 @@ impl Check for IrregularTimestamps {
             let collisions: Vec<(usize, f64)> = nanos
                 .windows(2)
                 .enumerate()
-                .filter(|(_, pair)| pair[1] > pair[0] && slot(pair[0]) == slot(pair[1]))
+                .filter(|(_, pair)| {
+                    pair[1] > pair[0] && slot(pair[0]).total_cmp(&slot(pair[1])).is_eq()
+                })
                 .map(|(i, pair)| (i + 1, period - (pair[1] - pair[0]) as f64))
                 .collect();
             let mut jitter = jitter;
@@ -92,7 +98,10 @@ impl Check for IrregularTimestamps {
                 } else {
                     Severity::Warn
                 };
-                let worst = jitter.iter().position(|j| *j == max_jitter).unwrap_or(0);
+                let worst = jitter
+                    .iter()
+                    .position(|j| j.total_cmp(&max_jitter).is_eq())
+                    .unwrap_or(0);
                 out.push(
                     Finding::new(
                         &Self::INFO,

@@ -33,6 +33,10 @@ impl Check for MetadataMismatch {
         &Self::INFO
     }
 
+    #[expect(
+        clippy::too_many_lines,
+        reason = "four declarations compared in one pass"
+    )]
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
         let episode = cx.episode;
         let declared = &episode.declared;

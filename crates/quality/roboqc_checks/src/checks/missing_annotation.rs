@@ -71,16 +71,15 @@ impl Check for MissingAnnotation {
                 }
             }
         }
-        match meta.success {
-            Some(success) => out.component(Component::Success, if success { 1.0 } else { 0.0 }),
-            None => {
-                out.unavailable(Component::Success, "no success label");
-                if thresholds.require_success {
-                    out.push(
-                        Finding::new(&Self::INFO, Severity::Fail, "the episode has no success label, and the spec requires one")
-                            .hint("label success during collection or review (LeRobot: a `success` key in meta/episodes.jsonl; robomimic: a `success` attribute on the demo)"),
-                    );
-                }
+        if let Some(success) = meta.success {
+            out.component(Component::Success, if success { 1.0 } else { 0.0 });
+        } else {
+            out.unavailable(Component::Success, "no success label");
+            if thresholds.require_success {
+                out.push(
+                    Finding::new(&Self::INFO, Severity::Fail, "the episode has no success label, and the spec requires one")
+                        .hint("label success during collection or review (LeRobot: a `success` key in meta/episodes.jsonl; robomimic: a `success` attribute on the demo)"),
+                );
             }
         }
     }

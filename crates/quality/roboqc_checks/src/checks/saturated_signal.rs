@@ -50,7 +50,7 @@ impl Check for SaturatedSignal {
                         let finite = column.iter().copied().filter(|v| v.is_finite());
                         let low = finite.clone().fold(f64::INFINITY, f64::min);
                         let high = finite.fold(f64::NEG_INFINITY, f64::max);
-                        if !(high > low) {
+                        if high <= low {
                             continue; // constant column: idle or never actuated, not clipping
                         }
                         (low, high, "observed extreme")

@@ -66,7 +66,8 @@ impl Check for ValueOutOfRange {
                         .filter(|v| v.is_finite())
                         .fold(f64::NAN, |acc, v| {
                             if acc.is_nan()
-                                || (v - (low + high) / 2.0).abs() > (acc - (low + high) / 2.0).abs()
+                                || (v - f64::midpoint(low, high)).abs()
+                                    > (acc - f64::midpoint(low, high)).abs()
                             {
                                 v
                             } else {

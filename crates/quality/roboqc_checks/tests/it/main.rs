@@ -2,6 +2,20 @@
 //! above), the injected defect (the finding, with its code, severity, stream and value), and the
 //! threshold boundary. Episodes come from `roboqc_testkit`, one defect each.
 
+#![expect(
+    clippy::float_cmp,
+    reason = "thresholds and values are copied verbatim, so exact comparison is the point"
+)]
+#![expect(
+    clippy::unwrap_used,
+    clippy::missing_panics_doc,
+    reason = "tests and their helpers panic on purpose"
+)]
+#![expect(
+    clippy::doc_markdown,
+    reason = "comments name checks and fields in prose"
+)]
+
 mod annotation;
 mod integrity;
 mod motion;

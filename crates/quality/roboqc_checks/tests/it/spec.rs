@@ -45,7 +45,7 @@ fn unknown_entries_are_errors() {
         Selection::new(&[], &["dropped_frame".to_owned()]),
         Err(SelectionError("dropped_frame".to_owned()))
     );
-    assert!(Selection::new(&["".to_owned()], &[]).is_err());
+    assert!(Selection::new(&[String::new()], &[]).is_err());
     let message = SelectionError("Z9".to_owned()).to_string();
     assert!(message.contains("hint:"), "{message}");
 }
