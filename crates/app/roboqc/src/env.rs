@@ -4,8 +4,14 @@
 pub const ROBOQC_SPEC: &str = "ROBOQC_SPEC";
 /// Folder of real robot datasets for the opt-in real-data tests (laid out like the workplace's
 /// `shared/data/real`). Only tests read it.
-#[expect(dead_code, reason = "listed so every variable roboqc honours is in one place; the test suites read it")]
+#[expect(
+    dead_code,
+    reason = "listed so every variable roboqc honours is in one place; the test suites read it"
+)]
 pub const ROBOQC_REAL_DATA_DIR: &str = "ROBOQC_REAL_DATA_DIR";
 /// Set to anything to turn colour off (<https://no-color.org>); honoured through `console`.
-#[expect(dead_code, reason = "listed so every variable roboqc honours is in one place; `console` reads it")]
+#[expect(
+    dead_code,
+    reason = "listed so every variable roboqc honours is in one place; `console` reads it"
+)]
 pub const NO_COLOR: &str = "NO_COLOR";

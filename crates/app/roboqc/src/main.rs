@@ -20,9 +20,12 @@ fn main() -> ExitCode {
     let outcome = match &cli.command {
         Command::Check(args) => commands::check::run(args, &mut stdout),
         Command::Spec(SpecCommand::Init) => commands::info::spec_init(&mut stdout).map(|()| false),
-        Command::Config(ConfigCommand::Show { spec, dataset, format }) => {
-            commands::info::config_show(spec, dataset.as_ref(), *format, &mut stdout).map(|()| false)
-        }
+        Command::Config(ConfigCommand::Show {
+            spec,
+            dataset,
+            format,
+        }) => commands::info::config_show(spec, dataset.as_ref(), *format, &mut stdout)
+            .map(|()| false),
         Command::Checks { format } => commands::info::checks(*format, &mut stdout).map(|()| false),
         Command::Explain { check } => commands::info::explain(check, &mut stdout).map(|()| false),
     };
@@ -34,7 +37,12 @@ fn main() -> ExitCode {
             let text = format!("{error:#}");
             // Library errors carry their hint after "\nhint: "; print it on its own line.
             let mut stderr = std::io::stderr().lock();
-            let _ = writeln!(stderr, "{} {}", console::style("error:").red().bold(), text.replace("\nhint:", "\n  hint:"));
+            let _ = writeln!(
+                stderr,
+                "{} {}",
+                console::style("error:").red().bold(),
+                text.replace("\nhint:", "\n  hint:")
+            );
             ExitCode::from(2)
         }
     }

@@ -17,7 +17,13 @@ pub fn find_spec(args: &SpecArgs, dataset: Option<&Path>) -> Option<PathBuf> {
     if let Some(path) = std::env::var_os(env::ROBOQC_SPEC).filter(|v| !v.is_empty()) {
         return Some(PathBuf::from(path));
     }
-    let dataset_dir = dataset.map(|path| if path.is_dir() { path.to_path_buf() } else { path.parent().map(Path::to_path_buf).unwrap_or_default() });
+    let dataset_dir = dataset.map(|path| {
+        if path.is_dir() {
+            path.to_path_buf()
+        } else {
+            path.parent().map(Path::to_path_buf).unwrap_or_default()
+        }
+    });
     dataset_dir
         .into_iter()
         .chain(std::iter::once(PathBuf::from(".")))
@@ -36,5 +42,10 @@ pub fn load(args: &SpecArgs, dataset: Option<&Path>) -> Result<Settings> {
     };
     let spec = Spec::load(&path)?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    Ok(Settings::resolve(spec, &base, args.urdf.as_deref(), Some(path))?)
+    Ok(Settings::resolve(
+        spec,
+        &base,
+        args.urdf.as_deref(),
+        Some(path),
+    )?)
 }

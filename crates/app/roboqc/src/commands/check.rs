@@ -8,13 +8,15 @@ use std::io::Write;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use roboqc_checks::{CheckOutput, EpisodeSummary, Runner, Selection, Settings, Severity};
 use roboqc_formats::{Dataset, FormatChoice};
 use roboqc_model::{EpisodeEntry, EpisodeReadError, ReadOptions};
-use roboqc_report::{DatasetInfo, EpisodeReport, Report, SCHEMA_VERSION, Summary, render_markdown, render_terminal};
+use roboqc_report::{
+    DatasetInfo, EpisodeReport, Report, SCHEMA_VERSION, Summary, render_markdown, render_terminal,
+};
 
 use crate::cli::{CheckArgs, DatasetFormat, FailOn, OutputFormat};
 use crate::commands::info::terminal_width;
@@ -25,8 +27,18 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
     let started = Instant::now();
     let settings = settings::load(&args.spec, Some(&args.path))?;
     let spec = &settings.spec;
-    let select = if args.select.is_empty() { spec.checks.select.clone() } else { args.select.clone() };
-    let ignore: Vec<String> = spec.checks.ignore.iter().chain(&args.ignore).cloned().collect();
+    let select = if args.select.is_empty() {
+        spec.checks.select.clone()
+    } else {
+        args.select.clone()
+    };
+    let ignore: Vec<String> = spec
+        .checks
+        .ignore
+        .iter()
+        .chain(&args.ignore)
+        .cloned()
+        .collect();
     let selection = Selection::new(&select, &ignore)?;
     let fail_on = match args.fail_on {
         Some(FailOn::Info) => Severity::Info,
@@ -38,8 +50,9 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
         DatasetFormat::Lerobot => FormatChoice::LeRobot,
         DatasetFormat::Hdf5 => FormatChoice::Hdf5,
         DatasetFormat::Auto => match &spec.dataset.format {
-            Some(text) => FormatChoice::parse(text)
-                .with_context(|| format!("[dataset] format = {text:?} is not one of auto, lerobot, hdf5"))?,
+            Some(text) => FormatChoice::parse(text).with_context(|| {
+                format!("[dataset] format = {text:?} is not one of auto, lerobot, hdf5")
+            })?,
             None => FormatChoice::Auto,
         },
     };
@@ -105,10 +118,13 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
         OutputFormat::Table => render_terminal(&report, terminal_width()),
     };
     match &args.output {
-        Some(path) => std::fs::write(path, text).with_context(|| format!("cannot write the report to {}", path.display()))?,
+        Some(path) => std::fs::write(path, text)
+            .with_context(|| format!("cannot write the report to {}", path.display()))?,
         None => stdout.write_all(text.as_bytes())?,
     }
-    Ok(report.worst_severity().is_some_and(|worst| worst >= fail_on))
+    Ok(report
+        .worst_severity()
+        .is_some_and(|worst| worst >= fail_on))
 }
 
 fn read_options(settings: &Settings) -> ReadOptions {
@@ -116,13 +132,20 @@ fn read_options(settings: &Settings) -> ReadOptions {
     ReadOptions {
         fps: dataset.fps,
         streams: dataset.layout.clone(),
-        timestamps: dataset.timestamps.clone().map(|path| (path, dataset.timestamps_to_secs.unwrap_or(1.0))),
+        timestamps: dataset
+            .timestamps
+            .clone()
+            .map(|path| (path, dataset.timestamps_to_secs.unwrap_or(1.0))),
     }
 }
 
 /// Reads and checks one episode. A panic anywhere below (a bug in a reader or a check) becomes
 /// an unreadable-episode finding that says so, and the run goes on.
-fn check_one(dataset: &Dataset, runner: &Runner, entry: &EpisodeEntry) -> (CheckOutput, Option<EpisodeSummary>, Option<String>) {
+fn check_one(
+    dataset: &Dataset,
+    runner: &Runner,
+    entry: &EpisodeEntry,
+) -> (CheckOutput, Option<EpisodeSummary>, Option<String>) {
     let attempt = catch_unwind(AssertUnwindSafe(|| match dataset.read_episode(entry) {
         Ok(mut episode) => {
             let (output, summary) = runner.check_episode(&mut episode);
@@ -140,11 +163,15 @@ fn check_one(dataset: &Dataset, runner: &Runner, entry: &EpisodeEntry) -> (Check
             path: entry.file.clone(),
             stream: None,
             message: format!("this is a bug in roboqc: it panicked on this episode ({message})"),
-            hint: "please report it with this episode attached; the other episodes were checked".to_owned(),
+            hint: "please report it with this episode attached; the other episodes were checked"
+                .to_owned(),
         };
         (runner.unreadable(&error), None, entry.task.clone())
     })
 }
+
+const EPISODES_HINT: &str =
+    "give 0-based episode indices and ranges, comma-separated: `--episodes 3,7-9`";
 
 /// The entries named by `--episodes 3,7-9` (all when `None`).
 fn select_entries(entries: &[EpisodeEntry], list: Option<&str>) -> Result<Vec<EpisodeEntry>> {
@@ -156,13 +183,13 @@ fn select_entries(entries: &[EpisodeEntry], list: Option<&str>) -> Result<Vec<Ep
         let parse = |t: &str| {
             t.trim()
                 .parse::<u64>()
-                .with_context(|| format!("--episodes: `{part}` is not an index or a range like 7-9"))
+                .map_err(|error| anyhow!("--episodes: `{part}` is not an index or a range like 7-9 ({error})\nhint: {EPISODES_HINT}"))
         };
         match part.split_once('-') {
             Some((a, b)) => {
                 let (a, b) = (parse(a)?, parse(b)?);
                 if b < a {
-                    bail!("--episodes: the range `{part}` is empty");
+                    bail!("--episodes: the range `{part}` is empty\nhint: {EPISODES_HINT}");
                 }
                 wanted.extend(a..=b);
             }
@@ -177,9 +204,15 @@ fn select_entries(entries: &[EpisodeEntry], list: Option<&str>) -> Result<Vec<Ep
             (Some(a), Some(b)) => format!("{a}–{b}"),
             _ => "none".to_owned(),
         };
-        bail!("--episodes: episode {missing} is not in the dataset (its episodes: {range})");
+        bail!(
+            "--episodes: episode {missing} is not in the dataset (its episodes: {range})\nhint: episodes are 0-based indices; `--format json` lists every episode's index"
+        );
     }
-    Ok(entries.iter().filter(|e| wanted.contains(&e.index)).cloned().collect())
+    Ok(entries
+        .iter()
+        .filter(|e| wanted.contains(&e.index))
+        .cloned()
+        .collect())
 }
 
 fn progress_bar(total: u64, hidden: bool) -> ProgressBar {
@@ -187,7 +220,9 @@ fn progress_bar(total: u64, hidden: bool) -> ProgressBar {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-    if let Ok(style) = ProgressStyle::with_template("{spinner} checking {pos}/{len} episodes [{bar:30}] {per_sec} eta {eta}") {
+    if let Ok(style) = ProgressStyle::with_template(
+        "{spinner} checking {pos}/{len} episodes [{bar:30}] {per_sec} eta {eta}",
+    ) {
         bar.set_style(style.progress_chars("=> "));
     }
     bar

@@ -29,9 +29,17 @@ pub fn checks(format: ListFormat, out: &mut impl Write) -> Result<()> {
                 .set_width(terminal_width())
                 .set_header(vec!["code", "name", "category", "what it checks"]);
             for info in infos {
-                table.add_row(vec![info.code, info.name, info.category.as_str(), info.summary]);
+                table.add_row(vec![
+                    info.code,
+                    info.name,
+                    info.category.as_str(),
+                    info.summary,
+                ]);
             }
-            writeln!(out, "{table}\n\n`roboqc explain CODE` shows a check's full documentation.")?;
+            writeln!(
+                out,
+                "{table}\n\n`roboqc explain CODE` shows a check's full documentation."
+            )?;
         }
     }
     Ok(())
@@ -42,8 +50,21 @@ pub fn explain(key: &str, out: &mut impl Write) -> Result<()> {
     let Some(info) = find_check(key) else {
         bail!("`{key}` is not a check\nhint: `roboqc checks` lists every code and name");
     };
-    let doc: String = info.doc.lines().map(str::trim_start).collect::<Vec<_>>().join("\n").replace("**", "");
-    writeln!(out, "{} {} ({})\n\n{}", info.code, info.name, info.category.as_str(), doc.trim())?;
+    let doc: String = info
+        .doc
+        .lines()
+        .map(str::trim_start)
+        .collect::<Vec<_>>()
+        .join("\n")
+        .replace("**", "");
+    writeln!(
+        out,
+        "{} {} ({})\n\n{}",
+        info.code,
+        info.name,
+        info.category.as_str(),
+        doc.trim()
+    )?;
     Ok(())
 }
 
@@ -54,17 +75,25 @@ pub fn spec_init(out: &mut impl Write) -> Result<()> {
 }
 
 /// `roboqc config show`.
-pub fn config_show(args: &SpecArgs, dataset: Option<&PathBuf>, format: ConfigFormat, out: &mut impl Write) -> Result<()> {
+pub fn config_show(
+    args: &SpecArgs,
+    dataset: Option<&PathBuf>,
+    format: ConfigFormat,
+    out: &mut impl Write,
+) -> Result<()> {
     let settings = settings::load(args, dataset.map(PathBuf::as_path))?;
-    let source = settings
-        .source
-        .as_ref()
-        .map_or_else(|| "built-in defaults (no roboqc.toml found)".to_owned(), |p| p.display().to_string());
+    let source = settings.source.as_ref().map_or_else(
+        || "built-in defaults (no roboqc.toml found)".to_owned(),
+        |p| p.display().to_string(),
+    );
     match format {
         ConfigFormat::Toml => {
             writeln!(out, "# spec: {source}\n# spec hash: {}", settings.hash)?;
             if !settings.limits.is_empty() {
-                writeln!(out, "# resolved limits (roboqc.toml [limits] over the URDF):")?;
+                writeln!(
+                    out,
+                    "# resolved limits (roboqc.toml [limits] over the URDF):"
+                )?;
                 for (name, (low, high)) in &settings.limits {
                     writeln!(out, "#   {name} = [{low}, {high}]")?;
                 }
@@ -86,5 +115,7 @@ pub fn config_show(args: &SpecArgs, dataset: Option<&PathBuf>, format: ConfigFor
 
 /// The terminal's width, or 100 columns when it cannot be told.
 pub fn terminal_width() -> u16 {
-    console::Term::stdout().size_checked().map_or(100, |(_, w)| w.max(60))
+    console::Term::stdout()
+        .size_checked()
+        .map_or(100, |(_, w)| w.max(60))
 }
