@@ -57,7 +57,7 @@ pub enum Command {
     },
     /// Show one check's full documentation (by code or name).
     Explain {
-        /// A code such as T001, or a name such as dropped_frames.
+        /// A code such as `T001`, or a name such as `dropped_frames`.
         check: String,
     },
 }
@@ -89,7 +89,7 @@ pub enum ConfigCommand {
 /// Where the spec comes from.
 #[derive(Debug, Args, Clone)]
 pub struct SpecArgs {
-    /// The quality spec. Default: $ROBOQC_SPEC, else roboqc.toml in the dataset folder, else in
+    /// The quality spec. Default: `$ROBOQC_SPEC`, else roboqc.toml in the dataset folder, else in
     /// the current folder, else the built-in defaults.
     #[arg(long, value_name = "FILE")]
     pub spec: Option<PathBuf>,

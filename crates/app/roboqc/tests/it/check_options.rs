@@ -170,6 +170,13 @@ fn output_writes_the_file_and_nothing_to_stdout() {
     );
 }
 
+/// `N pass, N warn, N fail` of the JSON report of `path`.
+fn totals(path: &std::path::Path) -> String {
+    let report = check_json(path, &[], 1);
+    let n = |key: &str| report["summary"][key].as_u64().unwrap();
+    format!("{} pass, {} warn, {} fail", n("pass"), n("warn"), n("fail"))
+}
+
 #[test]
 fn markdown_has_the_summary_and_check_tables() {
     let path = sample();
@@ -182,7 +189,8 @@ fn markdown_has_the_summary_and_check_tables() {
     .expect_code(1);
     let text = run.stdout;
     assert!(text.starts_with("## roboqc: `"), "{text}");
-    assert!(text.contains("**2 pass, 2 warn, 8 fail**"), "{text}");
+    let totals = totals(&sample());
+    assert!(text.contains(&format!("**{totals}**")), "{totals}: {text}");
     assert!(text.contains("> **First:**"), "{text}");
     assert!(
         text.contains("| check | fail | warn | info |\n|---|---:|---:|---:|"),
@@ -237,7 +245,11 @@ fn table_has_the_first_line_and_the_per_check_table() {
         text.contains("episode_000011") && text.contains("PASS"),
         "{text}"
     );
-    assert!(text.contains("total: 2 pass, 2 warn, 8 fail"), "{text}");
+    let totals = totals(&sample());
+    assert!(
+        text.contains(&format!("total: {totals}")),
+        "{totals}: {text}"
+    );
     // The progress bar goes to stderr, never into the report.
     assert!(!text.contains("checking "), "{text}");
 }

@@ -101,7 +101,7 @@ fn roboqc_cmd() -> Command {
         .current_dir(empty_cwd())
         .env_remove("ROBOQC_SPEC")
         .env("NO_COLOR", "1")
-        .timeout(Duration::from_secs(300));
+        .timeout(Duration::from_mins(5));
     command
 }
 
