@@ -43,7 +43,7 @@ pub enum Hdf5Error {
         /// The path.
         path: PathBuf,
     },
-    /// A directory holds no HDF5 files (directly or one level down).
+    /// A directory holds no HDF5 files (directly or up to four folders down).
     #[error(
         "no .hdf5/.h5/.he5 files in {path}\nhint: point roboqc at an HDF5 file or a folder holding them"
     )]
@@ -77,7 +77,7 @@ pub struct Hdf5Dataset {
 
 impl Hdf5Dataset {
     /// Whether `path` is a file ending `.hdf5`/`.h5`/`.he5` or a directory holding such files
-    /// (directly or in its immediate subdirectories). Only names are looked at.
+    /// (directly or up to four folders down). Only names are looked at.
     pub fn looks_like(path: &Path) -> bool {
         if path.is_file() {
             return has_hdf5_extension(path);
@@ -230,27 +230,31 @@ fn has_hdf5_extension(path: &Path) -> bool {
         .is_some_and(|ext| EXTENSIONS.iter().any(|e| ext.eq_ignore_ascii_case(e)))
 }
 
-/// HDF5 files directly in `dir` and in its immediate subdirectories, sorted by path.
+/// HDF5 files in `dir` and its subfolders (up to [`MAX_DEPTH`] levels), sorted by path.
 fn list_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     let mut files = Vec::new();
+    collect_files(dir, MAX_DEPTH, &mut files)?;
+    files.sort();
+    Ok(files)
+}
+
+/// How deep below the dataset folder HDF5 files are looked for: recorders nest them by task and
+/// robot (`lift/panda/demo.hdf5`), but an unbounded walk of a home folder helps nobody.
+const MAX_DEPTH: usize = 4;
+
+fn collect_files(dir: &Path, depth: usize, files: &mut Vec<PathBuf>) -> std::io::Result<()> {
     for entry in std::fs::read_dir(dir)? {
         let path = entry?.path();
         if path.is_dir() {
-            let Ok(inner) = std::fs::read_dir(&path) else {
-                continue;
-            };
-            files.extend(
-                inner
-                    .filter_map(Result::ok)
-                    .map(|entry| entry.path())
-                    .filter(|path| path.is_file() && has_hdf5_extension(path)),
-            );
+            if depth > 0 {
+                // An unreadable subfolder is skipped, not fatal: the rest is still a dataset.
+                let _ = collect_files(&path, depth - 1, files);
+            }
         } else if path.is_file() && has_hdf5_extension(&path) {
             files.push(path);
         }
     }
-    files.sort();
-    Ok(files)
+    Ok(())
 }
 
 /// Lists the episodes of one file. `label` is the file's name inside a directory dataset

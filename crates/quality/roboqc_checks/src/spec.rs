@@ -284,8 +284,11 @@ thresholds!(
         fail_m_per_s3: f64 = 10.0,
         /// Smoothing window of the Savitzky–Golay jerk estimate, seconds.
         window_secs: f64 = 0.3,
-        /// A joint-jerk sample above this multiple of the episode's median is a spike.
-        spike_factor: f64 = 25.0,
+        /// A joint sample this far from its rolling median, as a share of the joint's range of
+        /// motion in the episode, is a teleop glitch.
+        glitch_fraction: f64 = 0.1,
+        /// Width of the rolling median for glitches, seconds.
+        glitch_window_secs: f64 = 0.2,
         /// Fail when spikes cover more than this fraction of the episode.
         spike_fail_fraction: f64 = 0.05,
     }
@@ -508,7 +511,7 @@ fn validate(spec: &Spec) -> Result<(), SpecError> {
         ));
     }
     for (name, [low, high]) in &spec.limits {
-        if !(low < high) {
+        if low >= high || low.is_nan() || high.is_nan() {
             return Err(invalid(
                 &format!("limits.{name}"),
                 format!("[{low}, {high}]"),

@@ -3,7 +3,7 @@ use roboqc_model::{NANOS_PER_SEC, Stream};
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
 use crate::score::{Component, zone_score};
-use crate::series::{frame_range, median, runs, savgol_jerk};
+use crate::series::{frame_range, median, percentile, runs, savgol_jerk};
 
 declare_check! {
     /// **What it checks.** The jerk (third derivative of position) of the end-effector
@@ -11,16 +11,20 @@ declare_check! {
     /// differences amplify sensor noise by fps³ and would flag every episode). With an
     /// end-effector position in metres: the maximum jerk magnitude in m/s³, plus the normalised
     /// jerk (dimensionless, duration- and distance-independent) as a metric. Without one, it
-    /// falls back to the joint trajectory, whose units vary (rad, deg, %), so it looks for
-    /// **jerk spikes**: samples above `spike_factor` × the column's median |jerk|, grouped into
-    /// windows — the signature of teleop glitches (tracking loss, a hand-controller jump).
+    /// falls back to the joint positions, whose units vary (rad, deg, %), and looks for
+    /// **teleop glitches**: a sample that jumps away from its neighbours (its distance to the
+    /// rolling median over `glitch_window_secs`) by more than `glitch_fraction` of the joint's
+    /// range of motion in the episode (at least the stream's median range) (and well above its sensor noise), grouped into windows —
+    /// the signature of tracking loss or a hand-controller jump. Gripper columns are left to
+    /// `gripper_never_actuated`. Without joint positions (only actions, which may be deltas)
+    /// smoothness is reported as not computable.
     ///
     /// **Why it matters.** Jerky teleoperation teaches jerky, hesitant policies; spikes are
     /// usually tracking glitches that no robot should imitate.
     ///
     /// **Thresholds.** `[checks.excessive_jerk]`: end effector warns above `warn_m_per_s3` (5)
-    /// and fails above `fail_m_per_s3` (10, the pipeline guide's threshold). Joint spikes warn;
-    /// spike windows covering more than `spike_fail_fraction` (5%) of the episode fail.
+    /// and fails above `fail_m_per_s3` (10, the pipeline guide's threshold). Joint glitches
+    /// warn; glitch windows covering more than `spike_fail_fraction` (5%) of the episode fail.
     ///
     /// **How to fix.** Trim or discard the glitch windows reported; check the teleop device's
     /// tracking (line of sight, battery, latency) and the operator's technique. Keep episodes with
@@ -29,7 +33,7 @@ declare_check! {
         code: "M001",
         name: "excessive_jerk",
         category: Motion,
-        summary: "end-effector jerk (m/s³) or joint-trajectory jerk spikes",
+        summary: "end-effector jerk (m/s³) or joint-trajectory teleop glitches",
     }
 }
 
@@ -55,12 +59,11 @@ impl Check for ExcessiveJerk {
             .roles
             .joint_positions
             .as_ref()
-            .or(episode.roles.action.as_ref())
             .and_then(|r| episode.resolve(r));
         let Some((stream, data, dims)) = source else {
             out.unavailable(
                 Component::Smoothness,
-                "no end-effector, joint or action stream identified",
+                "no end-effector or joint-position stream identified (set [streams] joint_positions)",
             );
             return;
         };
@@ -199,26 +202,62 @@ impl ExcessiveJerk {
         out: &mut CheckOutput,
     ) {
         let thresholds = &cx.settings.spec.checks.excessive_jerk;
-        let Some((half, period)) = Self::window(cx, stream) else {
+        let Some(rate) = cx.rate_hz(stream) else {
             return;
         };
+        // Joint units differ (rad, deg, %), and a joint's jerk against its own median flags every
+        // movement of a joint that mostly rests. A teleop glitch is a jump away from the
+        // neighbouring samples and back: a Hampel test on position (distance to the rolling
+        // median) against a share of the joint's own range of motion finds exactly that, and a
+        // fast but continuous movement stays close to its rolling median.
+        let half = ((thresholds.glitch_window_secs * rate / 2.0).round() as usize).max(2);
         let rows = columns.first().map_or(0, |(_, c)| c.len());
         let mut spike = vec![false; rows];
-        let mut worst: Option<(f64, usize, usize)> = None; // (ratio to median, row, dim)
+        let mut worst: Option<(f64, usize, usize)> = None; // (share of range, row, dim)
         let mut estimated = false;
-        for (dim, column) in columns {
-            let jerk = savgol_jerk(column, half, period);
-            let abs: Vec<f64> = jerk.iter().map(|j| j.abs()).collect();
-            let Some(typical) = median(&abs).filter(|m| *m > 0.0) else {
-                continue; // a constant (or almost constant) joint has no jerk to compare with
-            };
+        let range_of = |column: &[f64]| match (percentile(column, 0.01), percentile(column, 0.99)) {
+            (Some(low), Some(high)) => high - low,
+            _ => 0.0,
+        };
+        // A joint that barely moves in this episode has a tiny range, and a sensor wiggle would
+        // be a large share of it: judge each joint against at least the stream's median range.
+        let ranges: Vec<f64> = columns.iter().map(|(_, c)| range_of(c)).collect();
+        let stream_range = median(&ranges).unwrap_or(0.0);
+        for ((dim, column), own_range) in columns.iter().zip(&ranges) {
+            if column.len() < 2 * half + 1 || *own_range <= 0.0 {
+                continue; // a joint that does not move has no glitch to find
+            }
+            let range = own_range.max(stream_range);
             estimated = true;
-            for (i, value) in abs.iter().enumerate() {
-                let ratio = value / typical;
-                if ratio > thresholds.spike_factor {
-                    spike[i + half] = true;
-                    if worst.is_none_or(|(r, _, _)| ratio > r) {
-                        worst = Some((ratio, i + half, *dim));
+            // Interior samples only: at the edges the window is one-sided and a movement that
+            // starts or ends the episode would look like a jump.
+            let deviations: Vec<f64> = (0..column.len())
+                .map(|i| {
+                    if i < half || i + half >= column.len() {
+                        return 0.0;
+                    }
+                    median(&column[i - half..=i + half]).map_or(0.0, |m| (column[i] - m).abs())
+                })
+                .collect();
+            // Two floors keep noise from "glitching": sensor noise (robust spread of the
+            // deviations) and the column's typical non-zero step, which for a quantised joint
+            // that flickers between two encoder counts is the whole of its range.
+            let noise = median(&deviations[half..column.len() - half]).unwrap_or(0.0) * 1.4826;
+            let steps: Vec<f64> = column
+                .windows(2)
+                .map(|pair| (pair[1] - pair[0]).abs())
+                .filter(|step| *step > 0.0)
+                .collect();
+            let typical_step = median(&steps).unwrap_or(0.0);
+            let limit = (thresholds.glitch_fraction * range)
+                .max(8.0 * noise)
+                .max(3.0 * typical_step);
+            for (i, deviation) in deviations.iter().enumerate() {
+                if deviation.is_finite() && *deviation > limit {
+                    spike[i] = true;
+                    let share = deviation / range;
+                    if worst.is_none_or(|(r, _, _)| share > r) {
+                        worst = Some((share, i, *dim));
                     }
                 }
             }
@@ -230,7 +269,7 @@ impl ExcessiveJerk {
             );
             return;
         }
-        // Spikes closer than one filter window belong to one glitch.
+        // Spikes closer than one window belong to one glitch.
         let mut windows: Vec<(usize, usize)> = Vec::new();
         for (start, end) in runs(rows, |i| spike[i]) {
             match windows.last_mut() {
@@ -249,7 +288,7 @@ impl ExcessiveJerk {
             Component::Smoothness,
             zone_score(fraction, 0.0, thresholds.spike_fail_fraction),
         );
-        let Some((ratio, row, dim)) = worst else {
+        let Some((share, row, dim)) = worst else {
             return;
         };
         let severity = if fraction > thresholds.spike_fail_fraction {
@@ -285,12 +324,13 @@ impl ExcessiveJerk {
                 &Self::INFO,
                 severity,
                 format!(
-                    "{} has {} jerk spike window(s) covering {:.1}% of the episode ({}); the worst, {ratio:.0}× the typical jerk, is {}[{dim}] ({name}) at row {row}",
+                    "{} has {} teleop glitch window(s) covering {:.1}% of the episode ({}); the worst, {}[{dim}] ({name}) at row {row}, jumps {:.0}% of its range of motion away from its neighbours",
                     stream.name,
                     windows.len(),
                     fraction * 100.0,
                     listed.join(", "),
-                    stream.name
+                    stream.name,
+                    share * 100.0
                 ),
             )
             .stream(format!("{}[{dim}]", stream.name))

@@ -131,7 +131,7 @@ fn m001_one_joint_glitch_warns_and_many_fail() {
     let long = run(
         "M001",
         EpisodeBuilder::clean(30.0, 30.0)
-            .glitch(1, 450..452, 0.05)
+            .glitch(1, 450..452, 0.08)
             .build(),
     );
     let finding = single(&long, "M001");
@@ -150,9 +150,10 @@ fn m001_one_joint_glitch_warns_and_many_fail() {
     let many = run(
         "M001",
         clean()
-            .glitch(1, 60..62, 0.05)
-            .glitch(2, 150..152, 0.05)
-            .glitch(3, 240..242, 0.05)
+            // 0.08 rad is over 10% of each joint's range of motion (0.4–0.6 rad).
+            .glitch(1, 60..62, 0.08)
+            .glitch(2, 150..152, 0.08)
+            .glitch(3, 240..242, 0.08)
             .build(),
     );
     let finding = single(&many, "M001");
@@ -162,10 +163,34 @@ fn m001_one_joint_glitch_warns_and_many_fail() {
 }
 
 #[test]
+fn m001_glitch_below_its_share_of_the_range_is_not_flagged() {
+    // joint_4 moves 0.7 rad: a 0.05 rad jump is 7% of that, under the default 10%.
+    // (Glitches are judged against at least the median range of the stream, ~0.55 rad here.)
+    let small = run(
+        "M001",
+        EpisodeBuilder::clean(30.0, 30.0)
+            .glitch(4, 450..452, 0.05)
+            .build(),
+    );
+    assert_clean(&small, "M001");
+    let stricter = run_with(
+        settings("[checks.excessive_jerk]\nglitch_fraction = 0.05\n"),
+        "M001",
+        EpisodeBuilder::clean(30.0, 30.0)
+            .glitch(4, 450..452, 0.05)
+            .build(),
+    );
+    assert_eq!(
+        single(&stricter, "M001").stream.as_deref(),
+        Some("observation.state[4]")
+    );
+}
+
+#[test]
 fn m001_spike_fraction_boundary() {
     let episode = || {
         EpisodeBuilder::clean(30.0, 30.0)
-            .glitch(1, 450..452, 0.05)
+            .glitch(1, 450..452, 0.08)
             .build()
     };
     let fraction = single(&run("M001", episode()), "M001").value.unwrap();
