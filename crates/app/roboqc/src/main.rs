@@ -33,6 +33,14 @@ fn main() -> ExitCode {
     match outcome {
         Ok(false) => ExitCode::SUCCESS,
         Ok(true) => ExitCode::from(1),
+        // `roboqc checks | head`: the reader left; that is not a failure of ours.
+        Err(error)
+            if error
+                .downcast_ref::<std::io::Error>()
+                .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe) =>
+        {
+            ExitCode::SUCCESS
+        }
         Err(error) => {
             let text = format!("{error:#}");
             // Library errors carry their hint after "\nhint: "; print it on its own line.

@@ -77,23 +77,39 @@ pub enum Dataset {
 }
 
 /// Opens `path` as `choice` (detecting the format for [`FormatChoice::Auto`]).
-pub fn open(path: &Path, choice: FormatChoice, options: &ReadOptions) -> Result<Dataset, OpenError> {
+pub fn open(
+    path: &Path,
+    choice: FormatChoice,
+    options: &ReadOptions,
+) -> Result<Dataset, OpenError> {
     if !path.exists() {
-        return Err(OpenError::NotFound { path: path.to_owned() });
+        return Err(OpenError::NotFound {
+            path: path.to_owned(),
+        });
     }
     let choice = match choice {
         FormatChoice::Auto if LeRobotDataset::looks_like(path) => FormatChoice::LeRobot,
         FormatChoice::Auto if looks_like_hdf5(path) => FormatChoice::Hdf5,
-        FormatChoice::Auto => return Err(OpenError::Unrecognised { path: path.to_owned() }),
+        FormatChoice::Auto => {
+            return Err(OpenError::Unrecognised {
+                path: path.to_owned(),
+            });
+        }
         explicit => explicit,
     };
     match choice {
         FormatChoice::LeRobot => Ok(Dataset::LeRobot(LeRobotDataset::open(path, options)?)),
         #[cfg(feature = "hdf5")]
-        FormatChoice::Hdf5 => Ok(Dataset::Hdf5(roboqc_hdf5::Hdf5Dataset::open(path, options)?)),
+        FormatChoice::Hdf5 => Ok(Dataset::Hdf5(roboqc_hdf5::Hdf5Dataset::open(
+            path, options,
+        )?)),
         #[cfg(not(feature = "hdf5"))]
-        FormatChoice::Hdf5 => Err(OpenError::Hdf5Disabled { path: path.to_owned() }),
-        FormatChoice::Auto => Err(OpenError::Unrecognised { path: path.to_owned() }),
+        FormatChoice::Hdf5 => Err(OpenError::Hdf5Disabled {
+            path: path.to_owned(),
+        }),
+        FormatChoice::Auto => Err(OpenError::Unrecognised {
+            path: path.to_owned(),
+        }),
     }
 }
 
@@ -104,9 +120,14 @@ fn looks_like_hdf5(path: &Path) -> bool {
 
 #[cfg(not(feature = "hdf5"))]
 fn looks_like_hdf5(path: &Path) -> bool {
-    let is_h5 = |p: &Path| p.extension().and_then(|e| e.to_str()).is_some_and(|e| matches!(e, "hdf5" | "h5" | "he5"));
+    let is_h5 = |p: &Path| {
+        p.extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| matches!(e, "hdf5" | "h5" | "he5"))
+    };
     is_h5(path)
-        || std::fs::read_dir(path).is_ok_and(|entries| entries.flatten().any(|entry| is_h5(&entry.path())))
+        || std::fs::read_dir(path)
+            .is_ok_and(|entries| entries.flatten().any(|entry| is_h5(&entry.path())))
 }
 
 impl Dataset {
@@ -151,12 +172,19 @@ mod tests {
 
     #[test]
     fn missing_and_unrecognised_paths_are_errors() {
-        let missing = open(Path::new("/no/such/dataset"), FormatChoice::Auto, &ReadOptions::default());
+        let missing = open(
+            Path::new("/no/such/dataset"),
+            FormatChoice::Auto,
+            &ReadOptions::default(),
+        );
         assert!(matches!(missing, Err(OpenError::NotFound { .. })));
         let dir = std::env::temp_dir().join(format!("roboqc-formats-empty-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let unrecognised = open(&dir, FormatChoice::Auto, &ReadOptions::default());
-        assert!(matches!(unrecognised, Err(OpenError::Unrecognised { .. })), "{unrecognised:?}");
+        assert!(
+            matches!(unrecognised, Err(OpenError::Unrecognised { .. })),
+            "{unrecognised:?}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

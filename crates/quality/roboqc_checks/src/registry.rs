@@ -198,9 +198,8 @@ impl Runner {
     /// The output for an episode that could not be read at all.
     pub fn unreadable(&self, error: &EpisodeReadError) -> CheckOutput {
         let mut out = CheckOutput::default();
-        if self.selection.enabled(&UnreadableEpisode::INFO) {
-            out.push(UnreadableEpisode::from_error(error));
-        }
+        // Reported whatever the selection: an episode no check could look at must never pass.
+        out.push(UnreadableEpisode::from_error(error));
         for component in Component::ALL {
             out.unavailable(component, "the episode could not be read");
         }

@@ -530,11 +530,11 @@ fn hash_of(spec: &Spec, limits: &BTreeMap<String, (f64, f64)>) -> String {
     // serde_json over BTreeMaps and structs is deterministic: same settings, same hash.
     let text = serde_json::to_string(&(spec, limits)).unwrap_or_default();
     let digest = Sha256::digest(text.as_bytes());
-    digest
-        .iter()
-        .take(8)
-        .map(|byte| format!("{byte:02x}"))
-        .collect()
+    digest.iter().take(8).fold(String::new(), |mut hex, byte| {
+        use std::fmt::Write as _;
+        let _ = write!(hex, "{byte:02x}");
+        hex
+    })
 }
 
 #[cfg(test)]

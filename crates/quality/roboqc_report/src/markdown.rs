@@ -24,8 +24,13 @@ pub fn render_markdown(report: &Report) -> String {
         s.pass,
         s.warn,
         s.fail,
-        if s.unreadable > 0 { format!(" ({} unreadable)", s.unreadable) } else { String::new() },
-        s.mean_score.map_or_else(|| "n/a".to_owned(), |m| format!("{m:.2}")),
+        if s.unreadable > 0 {
+            format!(" ({} unreadable)", s.unreadable)
+        } else {
+            String::new()
+        },
+        s.mean_score
+            .map_or_else(|| "n/a".to_owned(), |m| format!("{m:.2}")),
         report.spec_hash,
         report.roboqc_version
     );
@@ -36,13 +41,26 @@ pub fn render_markdown(report: &Report) -> String {
         let _ = writeln!(out, "| check | fail | warn | info |\n|---|---:|---:|---:|");
         for (check, counts) in &s.by_check {
             let n = |sev| counts.get(&sev).copied().unwrap_or(0);
-            let _ = writeln!(out, "| `{check}` | {} | {} | {} |", n(Severity::Fail), n(Severity::Warn), n(Severity::Info));
+            let _ = writeln!(
+                out,
+                "| `{check}` | {} | {} | {} |",
+                n(Severity::Fail),
+                n(Severity::Warn),
+                n(Severity::Info)
+            );
         }
         out.push('\n');
     }
-    let flagged: Vec<_> = report.episodes.iter().filter(|e| e.verdict != Verdict::Pass).collect();
+    let flagged: Vec<_> = report
+        .episodes
+        .iter()
+        .filter(|e| e.verdict != Verdict::Pass)
+        .collect();
     if !flagged.is_empty() {
-        let _ = writeln!(out, "| episode | verdict | score | findings |\n|---|---|---:|---|");
+        let _ = writeln!(
+            out,
+            "| episode | verdict | score | findings |\n|---|---|---:|---|"
+        );
         for episode in flagged {
             let findings: Vec<String> = episode
                 .worst(Severity::Warn)
@@ -54,7 +72,9 @@ pub fn render_markdown(report: &Report) -> String {
                 "| {} | {} | {} | {} |",
                 episode.id,
                 episode.verdict.as_str(),
-                episode.score.map_or_else(|| "–".to_owned(), |v| format!("{v:.2}")),
+                episode
+                    .score
+                    .map_or_else(|| "–".to_owned(), |v| format!("{v:.2}")),
                 findings.join("<br>")
             );
         }

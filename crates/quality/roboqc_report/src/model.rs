@@ -88,7 +88,13 @@ impl EpisodeReport {
         let raw = composite(&output.components, weights);
         let capped = verdict == Verdict::Fail && raw.is_some_and(|s| s > FAIL_SCORE_CAP);
         let score = raw
-            .map(|s| if verdict == Verdict::Fail { s.min(FAIL_SCORE_CAP) } else { s })
+            .map(|s| {
+                if verdict == Verdict::Fail {
+                    s.min(FAIL_SCORE_CAP)
+                } else {
+                    s
+                }
+            })
             .map(|s| (s * 1000.0).round() / 1000.0);
         Self {
             episode: entry.index,
@@ -107,8 +113,12 @@ impl EpisodeReport {
 
     /// Findings at or above `severity`, worst first (stable within a severity).
     pub fn worst(&self, severity: Severity) -> Vec<&Finding> {
-        let mut findings: Vec<&Finding> = self.findings.iter().filter(|f| f.severity >= severity).collect();
-        findings.sort_by(|a, b| b.severity.cmp(&a.severity));
+        let mut findings: Vec<&Finding> = self
+            .findings
+            .iter()
+            .filter(|f| f.severity >= severity)
+            .collect();
+        findings.sort_by_key(|f| std::cmp::Reverse(f.severity));
         findings
     }
 }
@@ -163,7 +173,8 @@ impl Summary {
         let mut by_check: BTreeMap<String, BTreeMap<Severity, usize>> = BTreeMap::new();
         let mut findings: BTreeMap<Severity, usize> = BTreeMap::new();
         // (code, name) → (episodes at worst severity, that severity, first hint)
-        let mut worst_per_check: BTreeMap<(&str, &str), (Severity, usize, &Finding)> = BTreeMap::new();
+        let mut worst_per_check: BTreeMap<(&str, &str), (Severity, usize, &Finding)> =
+            BTreeMap::new();
         for episode in episodes {
             let mut seen: BTreeMap<(&str, &str), (Severity, &Finding)> = BTreeMap::new();
             for finding in &episode.findings {
@@ -175,7 +186,11 @@ impl Summary {
                 }
             }
             for (key, (severity, finding)) in seen {
-                *by_check.entry(key.1.to_owned()).or_default().entry(severity).or_default() += 1;
+                *by_check
+                    .entry(key.1.to_owned())
+                    .or_default()
+                    .entry(severity)
+                    .or_default() += 1;
                 if severity == Severity::Info {
                     continue;
                 }
@@ -190,7 +205,11 @@ impl Summary {
         }
         let top_action = worst_per_check
             .iter()
-            .max_by(|a, b| (a.1.0, a.1.1).cmp(&(b.1.0, b.1.1)).then_with(|| b.0.cmp(a.0)))
+            .max_by(|a, b| {
+                (a.1.0, a.1.1)
+                    .cmp(&(b.1.0, b.1.1))
+                    .then_with(|| b.0.cmp(a.0))
+            })
             .map(|((code, name), (severity, count, finding))| TopAction {
                 code: (*code).to_owned(),
                 check: (*name).to_owned(),
@@ -199,8 +218,16 @@ impl Summary {
                 message: format!(
                     "{count} of {} episodes {} {name} ({code}): {}",
                     episodes.len(),
-                    if *severity == Severity::Fail { "fail" } else { "warn on" },
-                    if finding.hint.is_empty() { finding.message.as_str() } else { finding.hint.as_str() }
+                    if *severity == Severity::Fail {
+                        "fail"
+                    } else {
+                        "warn on"
+                    },
+                    if finding.hint.is_empty() {
+                        finding.message.as_str()
+                    } else {
+                        finding.hint.as_str()
+                    }
                 ),
             });
         Self {
@@ -221,11 +248,16 @@ impl Summary {
 impl Report {
     /// The worst severity among all findings (`None` when there are none).
     pub fn worst_severity(&self) -> Option<Severity> {
-        self.episodes.iter().flat_map(|e| &e.findings).map(|f| f.severity).max()
+        self.episodes
+            .iter()
+            .flat_map(|e| &e.findings)
+            .map(|f| f.severity)
+            .max()
     }
 
     /// JSON, pretty-printed.
     pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).unwrap_or_else(|error| format!("{{\"error\": \"this is a bug in roboqc: {error}\"}}"))
+        serde_json::to_string_pretty(self)
+            .unwrap_or_else(|error| format!("{{\"error\": \"this is a bug in roboqc: {error}\"}}"))
     }
 }

@@ -1,8 +1,4 @@
 //! Integration tests of `roboqc_hdf5`: committed h5py fixtures, and opt-in real data.
-#![expect(
-    clippy::unwrap_used,
-    reason = "a test should stop at the first surprise, with the value in the message"
-)]
 
 mod fixtures;
 mod real_data;

@@ -194,6 +194,10 @@ impl ExcessiveJerk {
         );
     }
 
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one pass: per-joint glitch test, window merging, the finding"
+    )]
     fn joints(
         cx: &EpisodeContext<'_>,
         stream: &Stream,
@@ -231,14 +235,7 @@ impl ExcessiveJerk {
             estimated = true;
             // Interior samples only: at the edges the window is one-sided and a movement that
             // starts or ends the episode would look like a jump.
-            let deviations: Vec<f64> = (0..column.len())
-                .map(|i| {
-                    if i < half || i + half >= column.len() {
-                        return 0.0;
-                    }
-                    median(&column[i - half..=i + half]).map_or(0.0, |m| (column[i] - m).abs())
-                })
-                .collect();
+            let deviations = rolling_median_deviation(column, half);
             // Two floors keep noise from "glitching": sensor noise (robust spread of the
             // deviations) and the column's typical non-zero step, which for a quantised joint
             // that flickers between two encoder counts is the whole of its range.
@@ -339,4 +336,23 @@ impl ExcessiveJerk {
             .hint("teleop glitches (tracking loss, controller jumps): trim these windows or discard the episode, and check the teleop device's tracking"),
         );
     }
+}
+
+/// `|x[i] - median(x[i-half..=i+half])|` for interior samples, 0 at the edges. One reused
+/// buffer and a selection instead of a sort per sample: this is the hot loop of the check.
+fn rolling_median_deviation(column: &[f64], half: usize) -> Vec<f64> {
+    let mut out = vec![0.0; column.len()];
+    let mut window: Vec<f64> = Vec::with_capacity(2 * half + 1);
+    for i in half..column.len().saturating_sub(half) {
+        window.clear();
+        window.extend_from_slice(&column[i - half..=i + half]);
+        let (_, middle, _) = window.select_nth_unstable_by(half, f64::total_cmp);
+        let deviation = (column[i] - *middle).abs();
+        out[i] = if deviation.is_finite() {
+            deviation
+        } else {
+            0.0
+        };
+    }
+    out
 }
