@@ -75,7 +75,11 @@ fn i001_unreadable_episode_fails_and_leaves_every_component_out() {
         Settings::defaults(),
         Selection::new(&[], &["unreadable_episode".to_owned()]).unwrap(),
     );
-    assert!(ignoring.unreadable(&error).findings.is_empty());
+    // An episode no check could read must never pass, whatever the selection.
+    assert_eq!(
+        single(&ignoring.unreadable(&error), "I001").severity,
+        Severity::Fail
+    );
 }
 
 #[test]
