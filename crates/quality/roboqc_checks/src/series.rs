@@ -13,15 +13,20 @@ pub fn median(values: &[f64]) -> Option<f64> {
 
 /// The `q`-quantile (0..=1) of finite values, by linear interpolation.
 pub fn percentile(values: &[f64], q: f64) -> Option<f64> {
-    let mut sorted: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-    if sorted.is_empty() {
+    let mut finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    if finite.is_empty() {
         return None;
     }
-    sorted.sort_by(f64::total_cmp);
-    let position = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
+    // Two selections (O(n)) instead of a sort: medians run per column per episode.
+    let position = q.clamp(0.0, 1.0) * (finite.len() - 1) as f64;
     let low = position.floor() as usize;
-    let high = position.ceil() as usize;
-    let (a, b) = (sorted.get(low)?, sorted.get(high)?);
+    let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
+    let a = *a;
+    let b = if position > low as f64 {
+        upper.iter().copied().fold(f64::INFINITY, f64::min)
+    } else {
+        a
+    };
     Some(a + (b - a) * (position - low as f64))
 }
 
