@@ -18,7 +18,7 @@ ALLOWED = {  # layer -> layers it may depend on (normal dependencies)
 }
 SAME_LAYER_OK = {("roboqc_formats", "roboqc_lerobot"), ("roboqc_formats", "roboqc_hdf5"), ("roboqc_report", "roboqc_checks")}
 
-meta = json.loads(subprocess.check_output(["cargo", "metadata", "--format-version", "1", "--no-deps", "--offline"]))
+meta = json.loads(subprocess.check_output(["cargo", "metadata", "--format-version", "1", "--no-deps"]))
 layer_of = {}
 for package in meta["packages"]:
     parts = package["manifest_path"].split("/crates/")[-1].split("/")
