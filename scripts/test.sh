@@ -13,4 +13,10 @@ echo "== cargo clippy -D warnings" >&2
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== cargo test" >&2
 if [ -n "${ROBOQC_REAL_DATA_DIR:-}" ]; then echo "real-data tests on: $ROBOQC_REAL_DATA_DIR" >&2; else echo "real-data tests skipped: ROBOQC_REAL_DATA_DIR is not set" >&2; fi
-cargo test --workspace --locked
+log="$(mktemp)"
+trap 'rm -f "$log"' EXIT
+cargo test --workspace --locked 2>&1 | tee "$log"
+# One closing line for the whole suite (cargo prints one per test binary, the last often a
+# doc-test run with 0 tests).
+awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1); if ($i ~ /^ignored;?$/) s += $(i-1) } }
+     END { printf "roboqc: %d passed, %d failed, %d skipped\n", p, f, s }' "$log"
