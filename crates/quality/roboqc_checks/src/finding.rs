@@ -26,6 +26,19 @@ impl Severity {
         }
     }
 
+    /// The zone of a "higher is worse" measurement: `Some((Fail, fail))` above `fail`,
+    /// `Some((Warn, warn))` above `warn`, `None` in the green zone. The threshold returned is
+    /// the one crossed, for [`Finding::measured`].
+    pub fn zone(value: f64, warn: f64, fail: f64) -> Option<(Self, f64)> {
+        if value > fail {
+            Some((Self::Fail, fail))
+        } else if value > warn {
+            Some((Self::Warn, warn))
+        } else {
+            None
+        }
+    }
+
     /// Parses `info`, `warn`/`warning` or `fail`.
     pub fn parse(text: &str) -> Option<Self> {
         match text.to_ascii_lowercase().as_str() {

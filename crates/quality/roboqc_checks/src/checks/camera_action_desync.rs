@@ -115,11 +115,7 @@ impl Check for CameraActionDesync {
             out.metric(format!("desync_ms_max.{}", camera.name), max_ms);
             out.metric(format!("desync_ms_median.{}", camera.name), median_abs);
             out.component(Component::Sync, zone_score(max_ms, warn_ms, fail_ms));
-            let severity = if max_ms > fail_ms {
-                Severity::Fail
-            } else if max_ms > warn_ms {
-                Severity::Warn
-            } else {
+            let Some((severity, crossed)) = Severity::zone(max_ms, warn_ms, fail_ms) else {
                 continue;
             };
             let worst = abs_ms
@@ -160,12 +156,12 @@ impl Check for CameraActionDesync {
                         "camera {} is up to {max_ms:.1} ms away from the nearest {} timestamp (limit {}: {:.1} ms): {kind}",
                         camera.name,
                         action.name,
-                        if severity == Severity::Fail { "fail" } else { "warn" },
-                        if severity == Severity::Fail { fail_ms } else { warn_ms }
+                        severity.as_str(),
+                        crossed
                     ),
                 )
                 .stream(&camera.name)
-                .measured(max_ms, Some(if severity == Severity::Fail { fail_ms } else { warn_ms }), "ms")
+                .measured(max_ms, Some(crossed), "ms")
                 .range(crate::series::frame_range(&camera.timestamps.nanos, worst, worst))
                 .hint(hint),
             );

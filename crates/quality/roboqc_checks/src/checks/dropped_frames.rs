@@ -67,11 +67,9 @@ impl Check for DroppedFrames {
                 );
                 continue;
             }
-            let severity = if fraction > thresholds.fail {
-                Severity::Fail
-            } else if fraction > thresholds.warn {
-                Severity::Warn
-            } else {
+            let Some((severity, crossed)) =
+                Severity::zone(fraction, thresholds.warn, thresholds.fail)
+            else {
                 continue;
             };
             out.push(
@@ -85,7 +83,7 @@ impl Check for DroppedFrames {
                     ),
                 )
                 .stream(&camera.name)
-                .measured(fraction, Some(if severity == Severity::Fail { thresholds.fail } else { thresholds.warn }), "ratio")
+                .measured(fraction, Some(crossed), "ratio")
                 .hint("check the camera's USB connection and bandwidth (one camera per USB controller, or lower its resolution/fps) and the recorder's CPU load; re-record this episode"),
             );
         }

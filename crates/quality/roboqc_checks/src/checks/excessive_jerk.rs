@@ -164,19 +164,12 @@ impl ExcessiveJerk {
             Component::Smoothness,
             zone_score(max, thresholds.warn_m_per_s3, thresholds.fail_m_per_s3),
         );
-        let severity = if max > thresholds.fail_m_per_s3 {
-            Severity::Fail
-        } else if max > thresholds.warn_m_per_s3 {
-            Severity::Warn
-        } else {
+        let Some((severity, limit)) =
+            Severity::zone(max, thresholds.warn_m_per_s3, thresholds.fail_m_per_s3)
+        else {
             return;
         };
         let row = worst + half;
-        let limit = if severity == Severity::Fail {
-            thresholds.fail_m_per_s3
-        } else {
-            thresholds.warn_m_per_s3
-        };
         out.push(
             Finding::new(
                 &Self::INFO,

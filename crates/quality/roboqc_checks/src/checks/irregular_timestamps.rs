@@ -92,12 +92,9 @@ impl Check for IrregularTimestamps {
             let max_fraction = max_jitter / period;
             out.metric(format!("jitter_ms_p95.{}", stream.name), p95_jitter / 1e6);
             let label = timeline.label();
-            if max_fraction > thresholds.jitter_warn {
-                let severity = if max_fraction > thresholds.jitter_fail {
-                    Severity::Fail
-                } else {
-                    Severity::Warn
-                };
+            if let Some((severity, crossed)) =
+                Severity::zone(max_fraction, thresholds.jitter_warn, thresholds.jitter_fail)
+            {
                 let worst = jitter
                     .iter()
                     .position(|j| j.total_cmp(&max_jitter).is_eq())
@@ -115,7 +112,7 @@ impl Check for IrregularTimestamps {
                         ),
                     )
                     .stream(&stream.name)
-                    .measured(max_fraction, Some(if severity == Severity::Fail { thresholds.jitter_fail } else { thresholds.jitter_warn }), "period fraction")
+                    .measured(max_fraction, Some(crossed), "period fraction")
                     .range(frame_range(nanos, worst, worst))
                     .hint("timestamp at capture (driver or hardware stamps) instead of on receipt, and reduce load on the recording machine"),
                 );

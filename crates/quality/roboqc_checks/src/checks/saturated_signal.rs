@@ -77,13 +77,10 @@ impl Check for SaturatedSignal {
                             continue;
                         };
                         let secs = (t1 - t0) as f64 / NANOS_PER_SEC;
-                        if secs <= thresholds.warn_secs {
+                        let Some((severity, crossed)) =
+                            Severity::zone(secs, thresholds.warn_secs, thresholds.fail_secs)
+                        else {
                             continue;
-                        }
-                        let severity = if secs > thresholds.fail_secs {
-                            Severity::Fail
-                        } else {
-                            Severity::Warn
                         };
                         out.push(
                             Finding::new(
@@ -95,7 +92,7 @@ impl Check for SaturatedSignal {
                                 ),
                             )
                             .stream(format!("{}[{dim}]", stream.name))
-                            .measured(secs, Some(if severity == Severity::Fail { thresholds.fail_secs } else { thresholds.warn_secs }), "s")
+                            .measured(secs, Some(crossed), "s")
                             .range(frame_range(nanos, start, end))
                             .hint("the signal is clipped: keep the arm away from its joint limits (re-plan the layout), raise a software command clamp, or use a sensor with a larger range"),
                         );
