@@ -83,6 +83,9 @@ pub struct Timestamps {
     pub nanos: Vec<i64>,
     /// Where they come from.
     pub provenance: TimeProvenance,
+    /// When the recorder received each sample (ROS bag `log_time`), kept beside capture stamps
+    /// so that latency and clock offsets can be measured. `None` when the source stores one time.
+    pub receipt: Option<Vec<i64>>,
 }
 
 impl Timestamps {
@@ -91,6 +94,7 @@ impl Timestamps {
         Self {
             nanos: secs.into_iter().map(secs_to_nanos).collect(),
             provenance,
+            receipt: None,
         }
     }
 
@@ -99,6 +103,16 @@ impl Timestamps {
         Self {
             nanos: (0..count).map(|i| secs_to_nanos(i as f64 / fps)).collect(),
             provenance: TimeProvenance::Nominal,
+            receipt: None,
+        }
+    }
+
+    /// Measured timestamps already in nanoseconds.
+    pub fn measured(nanos: Vec<i64>, provenance: TimeProvenance) -> Self {
+        Self {
+            nanos,
+            provenance,
+            receipt: None,
         }
     }
 

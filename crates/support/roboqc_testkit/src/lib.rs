@@ -332,10 +332,7 @@ impl EpisodeBuilder {
         let table = |name: &str, kind, rows: &[Vec<f64>]| Stream {
             name: name.to_owned(),
             kind,
-            timestamps: Timestamps {
-                nanos: self.table_nanos.clone(),
-                provenance: self.table_provenance,
-            },
+            timestamps: Timestamps::measured(self.table_nanos.clone(), self.table_provenance),
             frame_index: Some(self.frame_index.clone()),
             unit: Some("rad".to_owned()),
             data: StreamData::Numeric(
@@ -371,10 +368,7 @@ impl EpisodeBuilder {
             streams.push(Stream {
                 name: name.clone(),
                 kind: StreamKind::Camera,
-                timestamps: Timestamps {
-                    nanos: nanos.clone(),
-                    provenance: *provenance,
-                },
+                timestamps: Timestamps::measured(nanos.clone(), *provenance),
                 frame_index: None,
                 unit: None,
                 data: StreamData::Frames(FrameData {
