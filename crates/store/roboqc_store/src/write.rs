@@ -1,0 +1,303 @@
+//! Writing runs and results. Every episode is one transaction: its result row (inserted, or
+//! updated when the same identity was checked before), its findings and metrics (replaced), and
+//! the link to the run that wrote it.
+
+use roboqc_checks::Severity;
+use roboqc_report::EpisodeReport;
+
+use crate::sql::{Sql, Value};
+use crate::{ResultIdentity, Store, StoreError, now_rfc3339};
+
+/// A run about to start.
+#[derive(Debug, Clone)]
+pub struct NewRun {
+    /// `check` or `watch`.
+    pub command: String,
+    /// roboqc version.
+    pub roboqc_version: String,
+    /// Hash of the resolved spec.
+    pub spec_hash: String,
+    /// Enabled check codes, comma-separated.
+    pub checks: String,
+    /// The dataset, absolute.
+    pub dataset_path: String,
+    /// Its format (`lerobot v2.1`).
+    pub dataset_format: String,
+}
+
+/// How a run ended. A run killed before it could say stays `running` with no end time;
+/// `roboqc history` shows it as interrupted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunStatus {
+    /// Every episode it set out to check was written.
+    Complete,
+    /// Stopped early on request (Ctrl-C).
+    Stopped,
+}
+
+impl RunStatus {
+    fn as_str(self) -> &'static str {
+        match self {
+            Self::Complete => "complete",
+            Self::Stopped => "stopped",
+        }
+    }
+}
+
+/// One episode's result, ready to write.
+#[derive(Debug, Clone)]
+pub struct EpisodeRecord<'a> {
+    /// What the result depends on.
+    pub identity: &'a ResultIdentity,
+    /// The dataset's format (`lerobot v2.1`).
+    pub dataset_format: &'a str,
+    /// The episode's entry of the report.
+    pub report: &'a EpisodeReport,
+    /// Operator, when the dataset records one.
+    pub operator: Option<&'a str>,
+    /// Recording session.
+    pub session: Option<&'a str>,
+    /// Success label.
+    pub success: Option<bool>,
+    /// `watch`: seconds from the episode being complete to this write.
+    pub latency_secs: Option<f64>,
+}
+
+fn opt_text(text: Option<&str>) -> Value {
+    Value::Text(text.map(str::to_owned))
+}
+
+impl Store {
+    /// Records the start of a run; returns its id.
+    pub fn begin_run(&mut self, run: &NewRun) -> Result<String, StoreError> {
+        let started_at = now_rfc3339();
+        let host = std::env::var("HOSTNAME")
+            .ok()
+            .or_else(|| std::fs::read_to_string("/etc/hostname").ok())
+            .map(|h| h.trim().to_owned())
+            .filter(|h| !h.is_empty())
+            .unwrap_or_else(|| "unknown".to_owned());
+        let run_id = format!(
+            "{}-{}-{:04x}",
+            started_at.replace([':', '-', '.'], ""),
+            std::process::id(),
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.subsec_nanos() & 0xffff)
+                .unwrap_or_default()
+        );
+        self.transaction(|tx| {
+            tx.exec(
+                "INSERT INTO runs (run_id, command, status, started_at, roboqc_version, spec_hash,
+                                   checks, dataset_path, dataset_format, host)
+                 VALUES ($1, $2, 'running', $3, $4, $5, $6, $7, $8, $9)",
+                &[
+                    Value::text(&run_id),
+                    Value::text(&run.command),
+                    Value::text(started_at),
+                    Value::text(&run.roboqc_version),
+                    Value::text(&run.spec_hash),
+                    Value::text(&run.checks),
+                    Value::text(&run.dataset_path),
+                    Value::text(&run.dataset_format),
+                    Value::text(host),
+                ],
+            )?;
+            Ok(())
+        })?;
+        Ok(run_id)
+    }
+
+    /// Records how a run ended.
+    pub fn finish_run(&mut self, run_id: &str, status: RunStatus) -> Result<(), StoreError> {
+        self.transaction(|tx| {
+            tx.exec(
+                "UPDATE runs SET status = $1, finished_at = $2 WHERE run_id = $3",
+                &[
+                    Value::text(status.as_str()),
+                    Value::text(now_rfc3339()),
+                    Value::text(run_id),
+                ],
+            )?;
+            Ok(())
+        })
+    }
+
+    /// Whether a result with this identity is already stored (the watcher's "seen it").
+    pub fn has_result(&mut self, identity: &ResultIdentity) -> Result<bool, StoreError> {
+        let rows = self.reader().query(
+            "SELECT 1 FROM results WHERE result_id = $1",
+            &[Value::text(identity.result_id())],
+        )?;
+        Ok(!rows.is_empty())
+    }
+
+    /// Writes one episode's result for `run_id`, in one transaction. Returns `true` when the
+    /// result is new, `false` when an existing one (same identity) was updated.
+    pub fn write_result(
+        &mut self,
+        run_id: &str,
+        record: &EpisodeRecord<'_>,
+    ) -> Result<bool, StoreError> {
+        let report_json = serde_json::to_string(record.report).map_err(|e| StoreError::Sql {
+            statement: "serialise the episode report".to_owned(),
+            message: e.to_string(),
+        })?;
+        self.transaction(|tx| write_in(tx, run_id, record, &report_json))
+    }
+}
+
+fn write_in(
+    tx: &mut dyn Sql,
+    run_id: &str,
+    record: &EpisodeRecord<'_>,
+    report_json: &str,
+) -> Result<bool, StoreError> {
+    let identity = record.identity;
+    let report = record.report;
+    let result_id = identity.result_id();
+    let now = now_rfc3339();
+    let count = |severity: Severity| {
+        Value::Int(Some(
+            report
+                .findings
+                .iter()
+                .filter(|f| f.severity == severity)
+                .count() as i64,
+        ))
+    };
+    let existed = !tx
+        .query(
+            "SELECT 1 FROM results WHERE result_id = $1",
+            &[Value::text(&result_id)],
+        )?
+        .is_empty();
+    tx.exec(
+        "INSERT INTO results (result_id, dataset_path, dataset_format, episode_index, episode_id,
+                              source, content_hash, spec_hash, checks, roboqc_version, verdict,
+                              score, task, operator, session, success, fail_count, warn_count,
+                              info_count, first_run_id, last_run_id, first_checked_at,
+                              last_checked_at, times_checked, report_json)
+         VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, $16, $17, $18,
+                 $19, $20, $20, $21, $21, 1, $22)
+         ON CONFLICT (result_id) DO UPDATE SET
+             dataset_format = excluded.dataset_format,
+             episode_index = excluded.episode_index,
+             source = excluded.source,
+             verdict = excluded.verdict,
+             score = excluded.score,
+             task = excluded.task,
+             operator = excluded.operator,
+             session = excluded.session,
+             success = excluded.success,
+             fail_count = excluded.fail_count,
+             warn_count = excluded.warn_count,
+             info_count = excluded.info_count,
+             last_run_id = excluded.last_run_id,
+             last_checked_at = excluded.last_checked_at,
+             times_checked = results.times_checked + 1,
+             report_json = excluded.report_json",
+        &[
+            Value::text(&result_id),
+            Value::text(&identity.dataset_path),
+            Value::text(record.dataset_format),
+            Value::Int(Some(report.episode as i64)),
+            Value::text(&identity.episode_id),
+            Value::text(report.source.display().to_string()),
+            Value::text(&identity.content_hash),
+            Value::text(&identity.spec_hash),
+            Value::text(&identity.checks),
+            Value::text(&identity.roboqc_version),
+            Value::text(report.verdict.as_str()),
+            Value::Real(report.score),
+            opt_text(report.task.as_deref()),
+            opt_text(record.operator),
+            opt_text(record.session),
+            Value::Int(record.success.map(i64::from)),
+            count(Severity::Fail),
+            count(Severity::Warn),
+            count(Severity::Info),
+            Value::text(run_id),
+            Value::text(&now),
+            Value::text(report_json),
+        ],
+    )?;
+    let id = Value::text(&result_id);
+    replace_findings_and_metrics(tx, &id, report)?;
+    link_to_run(tx, run_id, &id, &now, record.latency_secs)?;
+    Ok(!existed)
+}
+
+/// Replaces the result's findings and metrics with the report's.
+fn replace_findings_and_metrics(
+    tx: &mut dyn Sql,
+    id: &Value,
+    report: &EpisodeReport,
+) -> Result<(), StoreError> {
+    tx.exec(
+        "DELETE FROM findings WHERE result_id = $1",
+        std::slice::from_ref(id),
+    )?;
+    tx.exec(
+        "DELETE FROM metrics WHERE result_id = $1",
+        std::slice::from_ref(id),
+    )?;
+    for (seq, finding) in report.findings.iter().enumerate() {
+        tx.exec(
+            "INSERT INTO findings (result_id, seq, code, check_name, severity, stream, value,
+                                   threshold, unit, start_secs, end_secs, message, hint)
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13)",
+            &[
+                id.clone(),
+                Value::Int(Some(seq as i64)),
+                Value::text(finding.code),
+                Value::text(finding.check),
+                Value::text(finding.severity.as_str()),
+                opt_text(finding.stream.as_deref()),
+                Value::Real(finding.value.filter(|v| v.is_finite())),
+                Value::Real(finding.threshold.filter(|v| v.is_finite())),
+                opt_text(finding.unit),
+                Value::Real(finding.range.as_ref().map(|r| r.start_secs)),
+                Value::Real(finding.range.as_ref().map(|r| r.end_secs)),
+                Value::text(&finding.message),
+                Value::text(&finding.hint),
+            ],
+        )?;
+    }
+    for (name, value) in report.metrics.iter().filter(|(_, v)| v.is_finite()) {
+        tx.exec(
+            "INSERT INTO metrics (result_id, name, value) VALUES ($1, $2, $3)",
+            &[id.clone(), Value::text(name), Value::Real(Some(*value))],
+        )?;
+    }
+    Ok(())
+}
+
+/// Records that `run_id` wrote the result, and refreshes the run's count.
+fn link_to_run(
+    tx: &mut dyn Sql,
+    run_id: &str,
+    id: &Value,
+    now: &str,
+    latency_secs: Option<f64>,
+) -> Result<(), StoreError> {
+    tx.exec(
+        "INSERT INTO run_results (run_id, result_id, written_at, latency_secs)
+         VALUES ($1, $2, $3, $4)
+         ON CONFLICT (run_id, result_id) DO UPDATE SET
+             written_at = excluded.written_at, latency_secs = excluded.latency_secs",
+        &[
+            Value::text(run_id),
+            id.clone(),
+            Value::text(now),
+            Value::Real(latency_secs),
+        ],
+    )?;
+    tx.exec(
+        "UPDATE runs SET episodes_written =
+             (SELECT COUNT(*) FROM run_results WHERE run_id = $1)
+         WHERE run_id = $1",
+        &[Value::text(run_id)],
+    )?;
+    Ok(())
+}
