@@ -51,6 +51,9 @@ pub struct Declared {
     pub ranges: BTreeMap<String, (Vec<f64>, Vec<f64>, String)>,
     /// Declared video frame rate per camera, Hz.
     pub video_fps: BTreeMap<String, f64>,
+    /// Declared presence of real content per stream (RLDS `episode_metadata/has_image_0`:
+    /// `false` means the stream holds placeholders), with the place that declares it.
+    pub content: BTreeMap<String, (bool, String)>,
 }
 
 /// A declared feature shape.

@@ -313,6 +313,24 @@ pub enum FrameSource {
         /// The column holding the images.
         column: String,
     },
+    /// Encoded images (JPEG, PNG), one per step, inside one record of a container file: an RLDS
+    /// TFRecord `tf.train.Example` whose bytes feature `feature` holds the episode's frames.
+    /// The per-frame sizes and CRC-32C digests let checks recognise empty or repeated
+    /// (placeholder) frames without decoding anything.
+    Record {
+        /// The container file (a TFRecord shard).
+        path: PathBuf,
+        /// Byte offset of the record's data in the file.
+        offset: u64,
+        /// Length of the record's data in bytes.
+        len: u64,
+        /// The feature holding the images (`steps/observation/image_0`).
+        feature: String,
+        /// Encoded size of each frame in bytes.
+        frame_sizes: Vec<u64>,
+        /// CRC-32C of each frame's encoded bytes.
+        frame_crc32c: Vec<u32>,
+    },
     /// The source names a file that is not there.
     Missing {
         /// The expected location.

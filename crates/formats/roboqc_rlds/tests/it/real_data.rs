@@ -1,0 +1,105 @@
+//! Opt-in tests on the real datasets described in `shared/data/real/README.md`.
+//! Run with `ROBOQC_REAL_DATA_DIR=/path/to/real cargo test -p roboqc_rlds`.
+
+use std::path::PathBuf;
+
+use roboqc_model::{FrameSource, ReadOptions, StreamData, StreamKind, TimeProvenance};
+use roboqc_rlds::RldsDataset;
+
+fn real_dir() -> Option<PathBuf> {
+    if let Some(dir) = std::env::var_os("ROBOQC_REAL_DATA_DIR") {
+        return Some(PathBuf::from(dir));
+    }
+    eprintln!("skipped: set ROBOQC_REAL_DATA_DIR to run the real-data tests");
+    None
+}
+
+#[test]
+fn octo_bridge_debug_reads_all_50_episodes() {
+    let Some(dir) = real_dir() else {
+        return;
+    };
+    let root = dir.join("octo_bridge_debug");
+    assert!(RldsDataset::looks_like(&root));
+    // Found from two levels above the version folder.
+    let dataset = RldsDataset::open(&root, &ReadOptions::default()).unwrap();
+    assert!(dataset.root().ends_with("bridge_dataset/1.0.0"));
+    assert_eq!(dataset.format().format, "rlds");
+    assert_eq!(dataset.format().version, "1.0.0");
+    let entries = dataset.entries();
+    assert_eq!(entries.len(), 50);
+    assert_eq!(entries[0].id, "train_000000");
+    assert_eq!(entries[25].id, "val_000000");
+    let mut instructions = 0;
+    for entry in entries {
+        let episode = dataset.read_episode(entry).unwrap();
+        assert!(
+            episode.read_issues.is_empty(),
+            "{}: {:?}",
+            entry.id,
+            episode.read_issues
+        );
+        let state = episode.stream("observation/state").unwrap();
+        assert_eq!(state.kind, StreamKind::JointPosition);
+        assert_eq!(state.len(), 10);
+        assert_eq!(state.timestamps.provenance, TimeProvenance::Nominal);
+        let StreamData::Numeric(action) = &episode.stream("action").unwrap().data else {
+            panic!("action is not numeric")
+        };
+        assert_eq!((action.rows(), action.dims()), (10, 7));
+        assert_eq!(episode.cameras().count(), 4);
+        for flag in ["is_first", "is_last", "is_terminal", "reward", "discount"] {
+            assert_eq!(episode.stream(flag).unwrap().len(), 10, "{flag}");
+        }
+        assert_eq!(
+            episode.meta.split.as_deref(),
+            Some(if entry.index < 25 { "train" } else { "val" })
+        );
+        assert!(
+            episode.meta.extra["file_path"].starts_with("/nfs/kun2/users/homer/datasets/bridge_da")
+        );
+        assert!(episode.meta.episode_id.is_some());
+        assert!(!episode.declared.content["observation/image_0"].0);
+        assert!(episode.declared.content["language_instruction"].0);
+        if episode.meta.language_instruction.is_some() {
+            instructions += 1;
+        }
+    }
+    assert_eq!(instructions, 50);
+
+    let first = dataset.read_episode(&entries[0]).unwrap();
+    assert_eq!(first.meta.episode_id.as_deref(), Some("5"));
+    assert!(
+        first
+            .meta
+            .language_instruction
+            .as_deref()
+            .unwrap()
+            .starts_with("put cup from counter or drying rack into")
+    );
+    assert!(first.meta.extra["fps_source"].starts_with("default 10 Hz"));
+    let camera = first.stream("observation/image_0").unwrap();
+    let StreamData::Frames(frames) = &camera.data else {
+        panic!("image_0 is not a camera")
+    };
+    assert_eq!(frames.count, 10);
+    assert_eq!(frames.size, Some((64, 64)));
+    assert_eq!(frames.encoding.as_deref(), Some("jpeg"));
+    let FrameSource::Record {
+        frame_sizes,
+        frame_crc32c,
+        ..
+    } = &frames.source
+    else {
+        panic!("not a record reference")
+    };
+    assert_eq!(&frame_sizes[..3], [3807, 3791, 3813]);
+    assert_eq!(frame_crc32c.len(), 10);
+    let StreamData::Numeric(is_first) = &first.stream("is_first").unwrap().data else {
+        panic!("is_first is not numeric")
+    };
+    assert_eq!(
+        is_first.column(0),
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    );
+}
