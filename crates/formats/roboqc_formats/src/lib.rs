@@ -3,7 +3,9 @@
 //! which format it is checking.
 //!
 //! Detection is cheap and looks only at names: a folder with `meta/info.json` (or the legacy
-//! `meta_data/info.json`) is LeRobot; a `.hdf5`/`.h5` file, or a folder of them, is HDF5. An
+//! `meta_data/info.json`) is LeRobot; a folder holding (up to three levels down) TFRecord shards
+//! (`*.tfrecord-NNNNN-of-NNNNN`, with TFDS's `dataset_info.json`) is RLDS; a `.hdf5`/`.h5`
+//! file, or a folder of them, is HDF5. An
 //! explicit [`FormatChoice`] skips detection. What this crate does not do: parse anything
 //! itself; each reader owns its format.
 
@@ -11,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use roboqc_lerobot::{LeRobotDataset, LeRobotError};
 use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
+use roboqc_rlds::{RldsDataset, RldsError};
 
 /// Which format to read a path as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -22,15 +25,18 @@ pub enum FormatChoice {
     LeRobot,
     /// HDF5 (robomimic, robosuite, ALOHA/ACT, generic).
     Hdf5,
+    /// RLDS / TFDS (TFRecord shards of `tf.train.Example` episodes).
+    Rlds,
 }
 
 impl FormatChoice {
-    /// Parses `auto`, `lerobot` or `hdf5`.
+    /// Parses `auto`, `lerobot`, `hdf5` or `rlds` (also `tfds`, `tfrecord`).
     pub fn parse(text: &str) -> Option<Self> {
         match text.to_ascii_lowercase().as_str() {
             "auto" => Some(Self::Auto),
             "lerobot" => Some(Self::LeRobot),
             "hdf5" | "h5" => Some(Self::Hdf5),
+            "rlds" | "tfds" | "tfrecord" => Some(Self::Rlds),
             _ => None,
         }
     }
@@ -46,7 +52,7 @@ pub enum OpenError {
         path: PathBuf,
     },
     /// No reader recognises the path.
-    #[error("{} is not a dataset roboqc recognises (no meta/info.json, no .hdf5/.h5 files)\nhint: roboqc reads LeRobot folders and HDF5 (robomimic, robosuite, ALOHA); pass --dataset-format to force one", path.display())]
+    #[error("{} is not a dataset roboqc recognises (no meta/info.json, no .tfrecord shards, no .hdf5/.h5 files)\nhint: roboqc reads LeRobot folders, RLDS/TFDS folders and HDF5 (robomimic, robosuite, ALOHA); pass --dataset-format to force one", path.display())]
     Unrecognised {
         /// The path.
         path: PathBuf,
@@ -60,6 +66,9 @@ pub enum OpenError {
     /// The LeRobot reader refused it.
     #[error(transparent)]
     LeRobot(#[from] LeRobotError),
+    /// The RLDS reader refused it.
+    #[error(transparent)]
+    Rlds(#[from] RldsError),
     /// The HDF5 reader refused it.
     #[cfg(feature = "hdf5")]
     #[error(transparent)]
@@ -74,6 +83,8 @@ pub enum Dataset {
     /// One HDF5 file or a folder of them.
     #[cfg(feature = "hdf5")]
     Hdf5(roboqc_hdf5::Hdf5Dataset),
+    /// An RLDS / TFDS dataset.
+    Rlds(RldsDataset),
 }
 
 /// Opens `path` as `choice` (detecting the format for [`FormatChoice::Auto`]).
@@ -89,6 +100,7 @@ pub fn open(
     }
     let choice = match choice {
         FormatChoice::Auto if LeRobotDataset::looks_like(path) => FormatChoice::LeRobot,
+        FormatChoice::Auto if RldsDataset::looks_like(path) => FormatChoice::Rlds,
         FormatChoice::Auto if looks_like_hdf5(path) => FormatChoice::Hdf5,
         FormatChoice::Auto => {
             return Err(OpenError::Unrecognised {
@@ -99,6 +111,7 @@ pub fn open(
     };
     match choice {
         FormatChoice::LeRobot => Ok(Dataset::LeRobot(LeRobotDataset::open(path, options)?)),
+        FormatChoice::Rlds => Ok(Dataset::Rlds(RldsDataset::open(path, options)?)),
         #[cfg(feature = "hdf5")]
         FormatChoice::Hdf5 => Ok(Dataset::Hdf5(roboqc_hdf5::Hdf5Dataset::open(
             path, options,
@@ -135,6 +148,7 @@ impl Dataset {
     pub fn format(&self) -> FormatInfo {
         match self {
             Self::LeRobot(dataset) => dataset.format(),
+            Self::Rlds(dataset) => dataset.format(),
             #[cfg(feature = "hdf5")]
             Self::Hdf5(dataset) => dataset.format(),
         }
@@ -144,6 +158,7 @@ impl Dataset {
     pub fn entries(&self) -> &[EpisodeEntry] {
         match self {
             Self::LeRobot(dataset) => dataset.entries(),
+            Self::Rlds(dataset) => dataset.entries(),
             #[cfg(feature = "hdf5")]
             Self::Hdf5(dataset) => dataset.entries(),
         }
@@ -153,6 +168,7 @@ impl Dataset {
     pub fn read_episode(&self, entry: &EpisodeEntry) -> Result<Episode, EpisodeReadError> {
         match self {
             Self::LeRobot(dataset) => dataset.read_episode(entry),
+            Self::Rlds(dataset) => dataset.read_episode(entry),
             #[cfg(feature = "hdf5")]
             Self::Hdf5(dataset) => dataset.read_episode(entry),
         }
@@ -167,6 +183,8 @@ mod tests {
     fn choices_parse() {
         assert_eq!(FormatChoice::parse("LeRobot"), Some(FormatChoice::LeRobot));
         assert_eq!(FormatChoice::parse("h5"), Some(FormatChoice::Hdf5));
+        assert_eq!(FormatChoice::parse("TFDS"), Some(FormatChoice::Rlds));
+        assert_eq!(FormatChoice::parse("tfrecord"), Some(FormatChoice::Rlds));
         assert_eq!(FormatChoice::parse("rosbag"), None);
     }
 
