@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Checks that crates depend only on the layers ARCHITECTURE.md allows.
 
-Layers, lowest first: model < formats, quality < store < app; support (test builders) may be used by
+Layers, lowest first: model < formats, media, quality < store < app; support (test builders) may be used by
 any crate's tests but by no library. A crate may depend on crates of its own layer only where
 listed in SAME_LAYER_OK.
 """
@@ -12,9 +12,10 @@ import sys
 ALLOWED = {  # layer -> layers it may depend on (normal dependencies)
     "model": set(),
     "formats": {"model"},
+    "media": {"model"},  # decoding pixels (roboqc_pixels): beside formats, used by the app
     "quality": {"model"},
     "store": {"model", "quality"},
-    "app": {"model", "formats", "quality", "store"},
+    "app": {"model", "formats", "media", "quality", "store"},
     "support": {"model"},
 }
 SAME_LAYER_OK = {("roboqc_formats", "roboqc_lerobot"), ("roboqc_formats", "roboqc_hdf5"), ("roboqc_formats", "roboqc_rlds"), ("roboqc_report", "roboqc_checks")}

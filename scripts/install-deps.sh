@@ -5,7 +5,7 @@
 set -euo pipefail
 SUDO=""
 if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
-PACKAGES=(pkg-config libhdf5-dev build-essential)
+PACKAGES=(pkg-config libhdf5-dev build-essential libavcodec-dev libavformat-dev libavutil-dev libswscale-dev libclang-dev)
 missing=()
 for p in "${PACKAGES[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then

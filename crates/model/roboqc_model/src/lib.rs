@@ -12,12 +12,16 @@
 
 mod channel;
 mod metadata;
+mod pixels;
 mod source;
 mod stream;
 
 pub use channel::{ChannelRef, ChannelRefError};
 pub use metadata::{
     Declared, DeclaredShape, EpisodeMetadata, ReadIssue, ReadIssueKind, parse_bool,
+};
+pub use pixels::{
+    CameraPixels, DecodedFrame, DepthImage, EpisodePixels, FrameFailure, FrameImage, LumaImage,
 };
 pub use source::{EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
 pub use stream::{

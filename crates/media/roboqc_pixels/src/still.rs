@@ -1,0 +1,219 @@
+//! Single images: JPEG / PNG bytes (ROS `CompressedImage`, RLDS, ALOHA's compressed rows,
+//! LeRobot `image` features) and raw arrays in the `sensor_msgs/Image` encodings.
+
+use image::{DynamicImage, ImageFormat, RgbImage};
+#[cfg(test)]
+use roboqc_model::LumaImage;
+use roboqc_model::{DepthImage, FrameImage};
+
+use crate::working::{luma_from_rgb, to_working};
+
+/// A decoded still: the working image, and colour for a thumbnail when the source has it.
+pub(crate) type Still = (FrameImage, Option<RgbImage>);
+
+/// Decodes JPEG or PNG bytes (the format is sniffed from the bytes). For a depth stream
+/// (`depth`), a 16-bit PNG holds millimetres (the ROS and `RealSense` convention) and 0 is
+/// invalid; an 8-bit image in a depth stream is judged as grey.
+pub fn decode_compressed(bytes: &[u8], depth: bool) -> Result<Still, String> {
+    let format =
+        image::guess_format(bytes).map_err(|error| format!("not a JPEG or PNG image: {error}"))?;
+    if !matches!(format, ImageFormat::Jpeg | ImageFormat::Png) {
+        return Err(format!(
+            "{format:?} images are not supported (JPEG and PNG are)"
+        ));
+    }
+    let image = image::load_from_memory_with_format(bytes, format)
+        .map_err(|error| format!("the {format:?} image cannot be decoded: {error}"))?;
+    let (width, height) = (image.width(), image.height());
+    match image {
+        DynamicImage::ImageLuma16(grey) if depth => {
+            let metres = grey.as_raw().iter().map(|&mm| millimetres(mm)).collect();
+            Ok((
+                FrameImage::Depth(DepthImage {
+                    width,
+                    height,
+                    metres,
+                }),
+                None,
+            ))
+        }
+        other => {
+            let rgb = other.to_rgb8();
+            let luma = luma_from_rgb(rgb.as_raw(), 3, false);
+            let working = to_working(width, height, width as usize, &luma, false)
+                .ok_or_else(|| format!("the image has an unusable size {width}×{height}"))?;
+            Ok((FrameImage::Luma(working), Some(rgb)))
+        }
+    }
+}
+
+/// Decodes one raw frame in a `sensor_msgs/Image` encoding: `rgb8`, `bgr8`, `rgba8`, `bgra8`,
+/// `mono8` / `8UC1`, `mono16` (grey, scaled to 8 bits), `16UC1` (depth in millimetres, 0 is
+/// invalid) and `32FC1` (depth in metres; 0, NaN and ±∞ are invalid). `step` is the row length in
+/// bytes (`width × bytes per pixel` when rows are packed); `big_endian` is the message's
+/// `is_bigendian`.
+pub fn decode_raw(
+    bytes: &[u8],
+    encoding: &str,
+    width: u32,
+    height: u32,
+    step: Option<usize>,
+    big_endian: bool,
+) -> Result<Still, String> {
+    let (cols, lines) = (width as usize, height as usize);
+    let bytes_per_pixel = match encoding.to_ascii_lowercase().as_str() {
+        "rgb8" | "bgr8" | "8uc3" => 3,
+        "rgba8" | "bgra8" | "8uc4" | "32fc1" => 4,
+        "mono8" | "8uc1" => 1,
+        "mono16" | "16uc1" => 2,
+        other => return Err(format!("the raw encoding `{other}` is not supported")),
+    };
+    let step = step.unwrap_or(cols * bytes_per_pixel);
+    if cols == 0
+        || lines == 0
+        || step < cols * bytes_per_pixel
+        || bytes.len() < step * (lines - 1) + cols * bytes_per_pixel
+    {
+        return Err(format!(
+            "{} bytes do not hold a {width}×{height} {encoding} image with rows of {step} bytes",
+            bytes.len()
+        ));
+    }
+    let rows = || {
+        bytes
+            .chunks(step)
+            .take(lines)
+            .map(move |row| row.get(..cols * bytes_per_pixel).unwrap_or_default())
+    };
+    let u16_at = |pair: &[u8]| match *pair {
+        [hi, lo] if big_endian => u16::from_be_bytes([hi, lo]),
+        [lo, hi] => u16::from_le_bytes([lo, hi]),
+        _ => 0,
+    };
+    let depth = |metres: Vec<f32>| {
+        Ok((
+            FrameImage::Depth(DepthImage {
+                width,
+                height,
+                metres,
+            }),
+            None,
+        ))
+    };
+    match encoding.to_ascii_lowercase().as_str() {
+        "16uc1" => depth(
+            rows()
+                .flat_map(|row| row.chunks_exact(2).map(|p| millimetres(u16_at(p))))
+                .collect(),
+        ),
+        "32fc1" => depth(
+            rows()
+                .flat_map(|row| {
+                    row.chunks_exact(4).map(|p| {
+                        let raw = match <[u8; 4]>::try_from(p) {
+                            Ok(quad) if big_endian => f32::from_be_bytes(quad),
+                            Ok(quad) => f32::from_le_bytes(quad),
+                            Err(_) => f32::NAN,
+                        };
+                        if raw.is_finite() && raw > 0.0 {
+                            raw
+                        } else {
+                            f32::NAN
+                        }
+                    })
+                })
+                .collect(),
+        ),
+        kind => {
+            let (luma, rgb): (Vec<u8>, Option<Vec<u8>>) = match kind {
+                "mono8" | "8uc1" => (rows().flatten().copied().collect(), None),
+                "mono16" => (
+                    rows()
+                        .flat_map(|row| row.chunks_exact(2).map(|p| (u16_at(p) >> 8) as u8))
+                        .collect(),
+                    None,
+                ),
+                _ => {
+                    let bgr = kind.starts_with("bgr");
+                    let packed: Vec<u8> = rows().flatten().copied().collect();
+                    let rgb: Vec<u8> = packed
+                        .chunks_exact(bytes_per_pixel)
+                        .flat_map(|px| match *px {
+                            [blue, green, red, ..] if bgr => [red, green, blue],
+                            [red, green, blue, ..] => [red, green, blue],
+                            _ => [0, 0, 0],
+                        })
+                        .collect();
+                    (luma_from_rgb(&rgb, 3, false), Some(rgb))
+                }
+            };
+            let working = to_working(width, height, cols, &luma, false)
+                .ok_or_else(|| format!("the image has an unusable size {width}×{height}"))?;
+            let rgb = rgb.and_then(|data| RgbImage::from_raw(width, height, data));
+            Ok((FrameImage::Luma(working), rgb))
+        }
+    }
+}
+
+/// 16-bit depth in millimetres to metres; 0 (no return) is invalid.
+fn millimetres(mm: u16) -> f32 {
+    if mm == 0 {
+        f32::NAN
+    } else {
+        f32::from(mm) / 1000.0
+    }
+}
+
+/// A grey working image from a plain grey buffer (used by tests and by readers of `mono8`).
+#[cfg(test)]
+fn luma_of(still: &Still) -> Option<&LumaImage> {
+    match &still.0 {
+        FrameImage::Luma(luma) => Some(luma),
+        FrameImage::Depth(_) => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn raw_encodings() {
+        let rgb = decode_raw(&[255, 0, 0, 0, 0, 255], "rgb8", 2, 1, None, false).unwrap();
+        assert_eq!(luma_of(&rgb).unwrap().data, vec![77, 29]);
+        let bgr = decode_raw(&[255, 0, 0, 0, 0, 255], "bgr8", 2, 1, None, false).unwrap();
+        assert_eq!(luma_of(&bgr).unwrap().data, vec![29, 77]);
+        let mono16 = decode_raw(&[0x00, 0x80, 0xff, 0xff], "mono16", 2, 1, None, false).unwrap();
+        assert_eq!(luma_of(&mono16).unwrap().data, vec![128, 255]);
+        let FrameImage::Depth(depth) = decode_raw(&[0xe8, 0x03, 0, 0], "16UC1", 2, 1, None, false)
+            .unwrap()
+            .0
+        else {
+            panic!("16UC1 is depth");
+        };
+        assert!((depth.metres[0] - 1.0).abs() < 1e-6 && depth.metres[1].is_nan());
+        let mut floats = 1.5_f32.to_le_bytes().to_vec();
+        floats.extend(0.0_f32.to_le_bytes());
+        let FrameImage::Depth(depth) = decode_raw(&floats, "32FC1", 2, 1, None, false).unwrap().0
+        else {
+            panic!("32FC1 is depth");
+        };
+        assert!((depth.metres[0] - 1.5).abs() < 1e-6 && depth.metres[1].is_nan());
+    }
+
+    #[test]
+    fn raw_rows_with_padding_and_short_buffers() {
+        // 2×2 mono8 with rows padded to 4 bytes.
+        let padded = [1, 2, 0, 0, 3, 4, 0, 0];
+        let still = decode_raw(&padded, "mono8", 2, 2, Some(4), false).unwrap();
+        assert_eq!(luma_of(&still).unwrap().data, vec![1, 2, 3, 4]);
+        assert!(decode_raw(&[0; 3], "rgb8", 2, 1, None, false).is_err());
+        assert!(decode_raw(&[0; 8], "yuv422", 2, 2, None, false).is_err());
+    }
+
+    #[test]
+    fn garbage_is_an_error() {
+        assert!(decode_compressed(b"not an image", false).is_err());
+        assert!(decode_compressed(&[0xff, 0xd8, 0xff, 0xe0, 0, 0], false).is_err());
+    }
+}
