@@ -4,6 +4,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+pub use crate::recording::DbArgs;
+
 const ABOUT: &str = "Data quality checks for robot-learning datasets.";
 
 const LONG_ABOUT: &str = "\
@@ -55,6 +57,11 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = ListFormat::Table)]
         format: ListFormat,
     },
+    /// Recent runs and pass rates over time, per operator, task, session or dataset, from the
+    /// quality database.
+    History(HistoryArgs),
+    /// Every finding of one episode, and its earlier results, from the quality database.
+    Show(ShowArgs),
     /// Show one check's full documentation (by code or name).
     Explain {
         /// A code such as `T001`, or a name such as `dropped_frames`.
@@ -133,6 +140,66 @@ pub struct CheckArgs {
     /// Never draw the progress bar.
     #[arg(long)]
     pub no_progress: bool,
+    /// The quality database the results are stored in.
+    #[command(flatten)]
+    pub db: DbArgs,
+    /// Do not store the results in the quality database.
+    #[arg(long, conflicts_with = "db")]
+    pub no_db: bool,
+}
+
+/// `roboqc history`.
+#[derive(Debug, Args)]
+pub struct HistoryArgs {
+    /// Only this dataset.
+    #[arg(long, value_name = "PATH")]
+    pub dataset: Option<PathBuf>,
+    /// Only results since: a duration (`7d`, `12h`) or a date (`2026-12-01`).
+    #[arg(long, value_name = "WHEN")]
+    pub since: Option<String>,
+    /// Group the pass rate by this.
+    #[arg(long, value_enum, default_value_t = GroupByArg::Day)]
+    pub by: GroupByArg,
+    /// How many recent runs to list.
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = ListFormat::Table)]
+    pub format: ListFormat,
+    /// The quality database.
+    #[command(flatten)]
+    pub db: DbArgs,
+}
+
+/// `--by` values.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum GroupByArg {
+    /// UTC day of the first check.
+    Day,
+    /// Operator.
+    Operator,
+    /// Task.
+    Task,
+    /// Recording session.
+    Session,
+    /// Dataset.
+    Dataset,
+}
+
+/// `roboqc show`.
+#[derive(Debug, Args)]
+pub struct ShowArgs {
+    /// The episode: its id (`episode_000003`, `demo_3`) or its index.
+    pub episode: String,
+    /// The dataset it belongs to (default: the one that has it and was checked last).
+    #[arg(long, value_name = "PATH")]
+    pub dataset: Option<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = ListFormat::Table)]
+    pub format: ListFormat,
+    /// The quality database.
+    #[command(flatten)]
+    pub db: DbArgs,
 }
 
 /// Report formats.

@@ -2,6 +2,8 @@
 
 /// Path of the quality spec to use when `--spec` is not given.
 pub const ROBOQC_SPEC: &str = "ROBOQC_SPEC";
+/// The quality database (`--db`): a SQLite path or a `postgres://` URL.
+pub const ROBOQC_DB: &str = "ROBOQC_DB";
 /// Folder of real robot datasets for the opt-in real-data tests (laid out like the workplace's
 /// `shared/data/real`). Only tests read it.
 #[expect(

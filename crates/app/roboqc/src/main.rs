@@ -5,6 +5,7 @@
 mod cli;
 mod commands;
 mod env;
+mod recording;
 mod settings;
 
 use std::io::Write;
@@ -27,6 +28,8 @@ fn main() -> ExitCode {
         }) => commands::info::config_show(spec, dataset.as_ref(), *format, &mut stdout)
             .map(|()| false),
         Command::Checks { format } => commands::info::checks(*format, &mut stdout).map(|()| false),
+        Command::History(args) => commands::history::history(args, &mut stdout).map(|()| false),
+        Command::Show(args) => commands::history::show(args, &mut stdout).map(|()| false),
         Command::Explain { check } => commands::info::explain(check, &mut stdout).map(|()| false),
     };
     let _ = stdout.flush();

@@ -61,6 +61,9 @@ pub struct EpisodeRecord<'a> {
     pub success: Option<bool>,
     /// `watch`: seconds from the episode being complete to this write.
     pub latency_secs: Option<f64>,
+    /// This write amends a result the same run wrote before (dataset-level findings added
+    /// after every episode was checked): not counted as another check.
+    pub amends: bool,
 }
 
 fn opt_text(text: Option<&str>) -> Value {
@@ -195,7 +198,7 @@ fn write_in(
              info_count = excluded.info_count,
              last_run_id = excluded.last_run_id,
              last_checked_at = excluded.last_checked_at,
-             times_checked = results.times_checked + 1,
+             times_checked = results.times_checked + $23,
              report_json = excluded.report_json",
         &[
             Value::text(&result_id),
@@ -220,6 +223,7 @@ fn write_in(
             Value::text(run_id),
             Value::text(&now),
             Value::text(report_json),
+            Value::Int(Some(i64::from(!record.amends))),
         ],
     )?;
     let id = Value::text(&result_id);

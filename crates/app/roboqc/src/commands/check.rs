@@ -6,47 +6,81 @@
 use std::collections::BTreeSet;
 use std::io::Write;
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
-use roboqc_checks::{CheckOutput, EpisodeSummary, Runner, Selection, Settings, Severity};
+use roboqc_checks::score::Weights;
+use roboqc_checks::{
+    CheckOutput, EpisodeSummary, Runner, Selection, Settings, Severity, all_checks,
+};
 use roboqc_formats::{Dataset, FormatChoice};
 use roboqc_model::{EpisodeEntry, EpisodeReadError, ReadOptions};
 use roboqc_report::{
     DatasetInfo, EpisodeReport, Report, SCHEMA_VERSION, Summary, render_markdown, render_terminal,
 };
+use roboqc_store::RunStatus;
 
-use crate::cli::{CheckArgs, DatasetFormat, FailOn, OutputFormat};
+use crate::cli::{CheckArgs, DatasetFormat, FailOn, OutputFormat, SpecArgs};
 use crate::commands::info::terminal_width;
+use crate::recording::{EpisodeFacts, Recorder, RunIdentity, dataset_key};
 use crate::settings;
 
-/// Runs `roboqc check`; returns whether something is at or above `--fail-on`.
-pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
-    let started = Instant::now();
-    let settings = settings::load(&args.spec, Some(&args.path))?;
+/// What every command that checks episodes needs: the settings, the opened dataset, the
+/// runner, and the severity the exit code gates on.
+pub(crate) struct Plan {
+    /// The opened dataset.
+    pub dataset: Dataset,
+    /// The checks, configured.
+    pub runner: Runner,
+    /// Score weights.
+    pub weights: Weights,
+    /// Lowest severity that makes the exit code 1.
+    pub fail_on: Severity,
+    /// Identity of this run's results (dataset, spec, enabled checks).
+    pub identity: RunIdentity,
+}
+
+/// The options that decide which checks run, and how the dataset is read.
+pub(crate) struct PlanOptions<'a> {
+    /// `--select`.
+    pub select: &'a [String],
+    /// `--ignore`.
+    pub ignore: &'a [String],
+    /// `--fail-on`.
+    pub fail_on: Option<FailOn>,
+    /// `--dataset-format`.
+    pub dataset_format: DatasetFormat,
+    /// `--spec`, `--urdf`.
+    pub spec: &'a SpecArgs,
+}
+
+/// Resolves the spec, the check selection and the format, and opens the dataset.
+pub(crate) fn plan(path: &Path, options: &PlanOptions<'_>) -> Result<Plan> {
+    let settings = settings::load(options.spec, Some(path))?;
     let spec = &settings.spec;
-    let select = if args.select.is_empty() {
+    let select = if options.select.is_empty() {
         spec.checks.select.clone()
     } else {
-        args.select.clone()
+        options.select.to_vec()
     };
     let ignore: Vec<String> = spec
         .checks
         .ignore
         .iter()
-        .chain(&args.ignore)
+        .chain(options.ignore)
         .cloned()
         .collect();
     let selection = Selection::new(&select, &ignore)?;
-    let fail_on = match args.fail_on {
+    let fail_on = match options.fail_on {
         Some(FailOn::Info) => Severity::Info,
         Some(FailOn::Warn) => Severity::Warn,
         Some(FailOn::Fail) => Severity::Fail,
         None => Severity::parse(&spec.checks.fail_on).unwrap_or(Severity::Fail),
     };
-    let choice = match args.dataset_format {
+    let choice = match options.dataset_format {
         DatasetFormat::Lerobot => FormatChoice::LeRobot,
         DatasetFormat::Hdf5 => FormatChoice::Hdf5,
         DatasetFormat::Auto => match &spec.dataset.format {
@@ -56,62 +90,116 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
             None => FormatChoice::Auto,
         },
     };
-    let options = read_options(&settings);
-    let dataset = roboqc_formats::open(&args.path, choice, &options)?;
-    let entries = select_entries(dataset.entries(), args.episodes.as_deref())?;
+    let read = read_options(&settings);
+    let dataset = roboqc_formats::open(path, choice, &read)?;
+    let checks: Vec<&str> = all_checks()
+        .into_iter()
+        .filter(|info| selection.enabled(info))
+        .map(|info| info.code)
+        .collect();
+    let format = dataset.format();
+    let identity = RunIdentity {
+        dataset_path: dataset_key(path),
+        dataset_format: format!("{} {}", format.format, format.version),
+        spec_hash: settings.hash.clone(),
+        checks: checks.join(","),
+    };
     let weights = settings.spec.score.weights.clone();
-    let runner = Runner::new(settings, selection);
+    Ok(Plan {
+        dataset,
+        runner: Runner::new(settings, selection),
+        weights,
+        fail_on,
+        identity,
+    })
+}
+
+/// Runs `roboqc check`; returns whether something is at or above `--fail-on`.
+pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
+    let started = Instant::now();
+    let Plan {
+        dataset,
+        runner,
+        weights,
+        fail_on,
+        identity,
+    } = plan(
+        &args.path,
+        &PlanOptions {
+            select: &args.select,
+            ignore: &args.ignore,
+            fail_on: args.fail_on,
+            dataset_format: args.dataset_format,
+            spec: &args.spec,
+        },
+    )?;
+    let entries = select_entries(dataset.entries(), args.episodes.as_deref())?;
+    let recorder = if args.no_db {
+        None
+    } else {
+        Recorder::start(&args.db, "check", identity)?
+    };
 
     let progress = progress_bar(entries.len() as u64, args.no_progress);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()
         .context("cannot start the worker threads")?;
-    let results: Vec<(CheckOutput, Option<EpisodeSummary>, Option<String>)> = pool.install(|| {
+    let results: Vec<Checked> = pool.install(|| {
         entries
             .par_iter()
             .map(|entry| {
-                let result = check_one(&dataset, &runner, entry);
+                let checked = check_one(&dataset, &runner, entry);
+                if let Some(recorder) = &recorder {
+                    let report = EpisodeReport::new(
+                        entry,
+                        checked.facts.task.clone(),
+                        checked.output.clone(),
+                        &weights,
+                    );
+                    recorder.record(&report, &checked.facts, None);
+                }
                 progress.inc(1);
-                result
+                checked
             })
             .collect()
     });
     progress.finish_and_clear();
 
-    let (mut outputs, summaries, tasks): (Vec<_>, Vec<_>, Vec<_>) = results.into_iter().fold(
-        (Vec::new(), Vec::new(), Vec::new()),
-        |(mut o, mut s, mut t), (output, summary, task)| {
-            o.push(output);
-            s.push(summary);
-            t.push(task);
-            (o, s, t)
-        },
-    );
+    let mut outputs: Vec<CheckOutput> = Vec::with_capacity(results.len());
+    let mut summaries = Vec::with_capacity(results.len());
+    let mut facts = Vec::with_capacity(results.len());
+    for checked in results {
+        outputs.push(checked.output);
+        summaries.push(checked.summary);
+        facts.push(checked.facts);
+    }
+    let before: Vec<usize> = outputs.iter().map(|o| o.findings.len()).collect();
     runner.finish(&summaries, &mut outputs);
     let unreadable = summaries.iter().filter(|s| s.is_none()).count();
     let episodes: Vec<EpisodeReport> = entries
         .iter()
         .zip(outputs)
-        .zip(tasks)
-        .map(|((entry, output), task)| EpisodeReport::new(entry, task, output, &weights))
+        .zip(&facts)
+        .map(|((entry, output), facts)| {
+            EpisodeReport::new(entry, facts.task.clone(), output, &weights)
+        })
         .collect();
-    let format = dataset.format();
+    if let Some(recorder) = recorder {
+        // The dataset-level checks (M004) add findings after every episode was written:
+        // update those results, then close the run.
+        for ((episode, facts), before) in episodes.iter().zip(&facts).zip(before) {
+            if episode.findings.len() != before {
+                recorder.amend(episode, facts);
+            }
+        }
+        match recorder.finish(RunStatus::Complete) {
+            Ok(line) => eprintln!("{line}"),
+            Err(error) => eprintln!("warning: {error:#}"),
+        }
+    }
     let summary = Summary::of(&episodes, unreadable, started.elapsed().as_secs_f64());
-    let report = Report {
-        schema_version: SCHEMA_VERSION,
-        roboqc_version: env!("CARGO_PKG_VERSION").to_owned(),
-        spec_hash: runner.settings().hash.clone(),
-        spec_path: runner.settings().source.clone(),
-        dataset: DatasetInfo {
-            path: args.path.clone(),
-            format: format.format,
-            format_version: format.version,
-            episodes: dataset.entries().len(),
-        },
-        episodes,
-        summary,
-    };
+    let report = assemble_report(&args.path, &dataset, &runner, episodes, summary);
     let text = match args.format {
         OutputFormat::Json => report.to_json() + "\n",
         OutputFormat::Markdown => render_markdown(&report),
@@ -127,7 +215,32 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
         .is_some_and(|worst| worst >= fail_on))
 }
 
-fn read_options(settings: &Settings) -> ReadOptions {
+/// The report of a run over `dataset`.
+pub(crate) fn assemble_report(
+    path: &Path,
+    dataset: &Dataset,
+    runner: &Runner,
+    episodes: Vec<EpisodeReport>,
+    summary: Summary,
+) -> Report {
+    let format = dataset.format();
+    Report {
+        schema_version: SCHEMA_VERSION,
+        roboqc_version: env!("CARGO_PKG_VERSION").to_owned(),
+        spec_hash: runner.settings().hash.clone(),
+        spec_path: runner.settings().source.clone(),
+        dataset: DatasetInfo {
+            path: path.to_owned(),
+            format: format.format,
+            format_version: format.version,
+            episodes: dataset.entries().len(),
+        },
+        episodes,
+        summary,
+    }
+}
+
+pub(crate) fn read_options(settings: &Settings) -> ReadOptions {
     let dataset = &settings.spec.dataset;
     ReadOptions {
         fps: dataset.fps,
@@ -139,19 +252,49 @@ fn read_options(settings: &Settings) -> ReadOptions {
     }
 }
 
+/// One episode, checked.
+pub(crate) struct Checked {
+    /// Its findings, components and metrics.
+    pub output: CheckOutput,
+    /// What the dataset-level checks need (`None`: the episode could not be read).
+    pub summary: Option<EpisodeSummary>,
+    /// Metadata and files, for the database.
+    pub facts: EpisodeFacts,
+}
+
 /// Reads and checks one episode. A panic anywhere below (a bug in a reader or a check) becomes
 /// an unreadable-episode finding that says so, and the run goes on.
-fn check_one(
-    dataset: &Dataset,
-    runner: &Runner,
-    entry: &EpisodeEntry,
-) -> (CheckOutput, Option<EpisodeSummary>, Option<String>) {
+pub(crate) fn check_one(dataset: &Dataset, runner: &Runner, entry: &EpisodeEntry) -> Checked {
+    let fallback_facts = || EpisodeFacts {
+        task: entry.task.clone(),
+        files: vec![entry.file.clone()],
+        ..EpisodeFacts::default()
+    };
     let attempt = catch_unwind(AssertUnwindSafe(|| match dataset.read_episode(entry) {
         Ok(mut episode) => {
             let (output, summary) = runner.check_episode(&mut episode);
-            (output, Some(summary), episode.meta.task.clone())
+            let meta = &episode.meta;
+            let mut files = meta.source_files.clone();
+            if files.is_empty() {
+                files.push(entry.file.clone());
+            }
+            Checked {
+                output,
+                summary: Some(summary),
+                facts: EpisodeFacts {
+                    task: meta.task.clone(),
+                    operator: meta.operator.clone(),
+                    session: meta.session.clone(),
+                    success: meta.success,
+                    files,
+                },
+            }
         }
-        Err(error) => (runner.unreadable(&error), None, entry.task.clone()),
+        Err(error) => Checked {
+            output: runner.unreadable(&error),
+            summary: None,
+            facts: fallback_facts(),
+        },
     }));
     attempt.unwrap_or_else(|panic| {
         let message = panic
@@ -166,7 +309,11 @@ fn check_one(
             hint: "please report it with this episode attached; the other episodes were checked"
                 .to_owned(),
         };
-        (runner.unreadable(&error), None, entry.task.clone())
+        Checked {
+            output: runner.unreadable(&error),
+            summary: None,
+            facts: fallback_facts(),
+        }
     })
 }
 
@@ -174,7 +321,10 @@ const EPISODES_HINT: &str =
     "give 0-based episode indices and ranges, comma-separated: `--episodes 3,7-9`";
 
 /// The entries named by `--episodes 3,7-9` (all when `None`).
-fn select_entries(entries: &[EpisodeEntry], list: Option<&str>) -> Result<Vec<EpisodeEntry>> {
+pub(crate) fn select_entries(
+    entries: &[EpisodeEntry],
+    list: Option<&str>,
+) -> Result<Vec<EpisodeEntry>> {
     let Some(list) = list else {
         return Ok(entries.to_vec());
     };

@@ -94,12 +94,21 @@ impl Run {
     }
 }
 
+/// One quality database for this test process, so that tests never write the user's own.
+fn test_db() -> PathBuf {
+    static DB: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    DB.get_or_init(|| tempfile::tempdir().unwrap())
+        .path()
+        .join("roboqc.db")
+}
+
 /// The binary, run from [`empty_cwd`] with `$ROBOQC_SPEC` unset and colour off.
 fn roboqc_cmd() -> Command {
     let mut command = Command::cargo_bin("roboqc").unwrap();
     command
         .current_dir(empty_cwd())
         .env_remove("ROBOQC_SPEC")
+        .env("ROBOQC_DB", test_db())
         .env("NO_COLOR", "1")
         .timeout(Duration::from_mins(5));
     command

@@ -124,6 +124,7 @@ fn write(
                 session: None,
                 success: Some(true),
                 latency_secs: None,
+                amends: false,
             },
         )
         .unwrap()
