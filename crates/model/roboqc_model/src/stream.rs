@@ -331,6 +331,19 @@ pub enum FrameSource {
         /// CRC-32C of each frame's encoded bytes.
         frame_crc32c: Vec<u32>,
     },
+    /// Image messages on one topic of a ROS bag (`sensor_msgs/Image` raw pixels or
+    /// `sensor_msgs/CompressedImage` JPEG/PNG), one message per frame, found again by topic and
+    /// log time (`roboqc_rosbag` reads them back).
+    BagMessages {
+        /// The bag: a rosbag2 folder, a bare `.mcap` file or a ROS 1 `.bag` file.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+        /// The message type as recorded (`sensor_msgs/msg/Image`).
+        msg_type: String,
+        /// Log time of each frame's message, nanoseconds, as the bag stores it.
+        log_times: Vec<i64>,
+    },
     /// The source names a file that is not there.
     Missing {
         /// The expected location.
