@@ -80,6 +80,8 @@ pub struct Spec {
     pub score: ScoreSpec,
     /// `[checks]` and `[checks.<name>]`: selection and thresholds.
     pub checks: ChecksSpec,
+    /// `[rates]`: expected rate per stream (ROS topic), Hz, for `topic_rate`.
+    pub rates: BTreeMap<String, f64>,
 }
 
 /// `[dataset]`.
@@ -164,6 +166,18 @@ pub struct ChecksSpec {
     pub metadata_mismatch: MetadataMismatch,
     /// Thresholds for the action-normality score component.
     pub action_normality: ActionNormality,
+    /// Thresholds per check.
+    pub reward_discount_inconsistent: RewardDiscountInconsistent,
+    /// Thresholds per check.
+    pub content_flag_mismatch: ContentFlagMismatch,
+    /// Thresholds per check.
+    pub topic_rate: TopicRate,
+    /// Thresholds per check.
+    pub frozen_timestamps: FrozenTimestamps,
+    /// Thresholds per check.
+    pub out_of_order_receipt: OutOfOrderReceipt,
+    /// Thresholds per check.
+    pub stamp_latency: StampLatency,
 }
 
 impl Default for ChecksSpec {
@@ -184,6 +198,12 @@ impl Default for ChecksSpec {
             missing_annotation: MissingAnnotation::default(),
             metadata_mismatch: MetadataMismatch::default(),
             action_normality: ActionNormality::default(),
+            reward_discount_inconsistent: RewardDiscountInconsistent::default(),
+            content_flag_mismatch: ContentFlagMismatch::default(),
+            topic_rate: TopicRate::default(),
+            frozen_timestamps: FrozenTimestamps::default(),
+            out_of_order_receipt: OutOfOrderReceipt::default(),
+            stamp_latency: StampLatency::default(),
         }
     }
 }
@@ -236,6 +256,9 @@ thresholds!(
         fail_ms: Option<f64> = None,
         /// Share of frames whose offset has the median's sign for the offset to count as constant.
         constant_sign_share: f64 = 0.9,
+        /// Camera and action stamps this many seconds apart, consistently, are on different
+        /// clocks (reported as such, not judged as desync).
+        clock_offset_secs: f64 = 1.0,
     }
 );
 
@@ -337,6 +360,71 @@ thresholds!(
         range_tolerance: f64 = 1e-3,
         /// Relative tolerance when comparing declared and measured rates.
         fps_tolerance: f64 = 0.02,
+    }
+);
+
+thresholds!(
+    /// `[checks.reward_discount_inconsistent]`.
+    RewardDiscountInconsistent {
+        /// Smallest valid discount.
+        discount_min: f64 = 0.0,
+        /// Largest valid discount.
+        discount_max: f64 = 1.0,
+        /// Severity of a terminal step whose discount is not 0: `info`, `warn`, `fail` or `off`.
+        terminal_discount: String = "warn".to_owned(),
+    }
+);
+
+thresholds!(
+    /// `[checks.content_flag_mismatch]`.
+    ContentFlagMismatch {
+        /// A stream declared absent (`has_image_1 = false`) may hold at most this many distinct
+        /// frames or values (a placeholder).
+        placeholder_max_distinct: usize = 1,
+    }
+);
+
+thresholds!(
+    /// `[checks.topic_rate]`: effective rate per stream vs `[rates]` or its median period.
+    TopicRate {
+        /// Warn when the effective rate deviates by more than this fraction.
+        warn_fraction: f64 = 0.05,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.2,
+        /// A step longer than this many expected periods is a gap.
+        gap_periods: f64 = 1.5,
+        /// Gaps listed with their times in a finding.
+        max_listed_gaps: usize = 5,
+    }
+);
+
+thresholds!(
+    /// `[checks.frozen_timestamps]`.
+    FrozenTimestamps {
+        /// This many consecutive samples with one capture stamp (while receipt advances) fail.
+        fail_run: usize = 3,
+    }
+);
+
+thresholds!(
+    /// `[checks.out_of_order_receipt]`.
+    OutOfOrderReceipt {
+        /// Fail when receipt times go backwards in more than this fraction of the samples.
+        fail_fraction: f64 = 0.01,
+    }
+);
+
+thresholds!(
+    /// `[checks.stamp_latency]`: capture→receipt latency, judged on its p95.
+    StampLatency {
+        /// Warn above this p95, ms.
+        warn_ms: f64 = 50.0,
+        /// Fail above this p95, ms.
+        fail_ms: f64 = 200.0,
+        /// A median latency beyond this many seconds …
+        clock_offset_secs: f64 = 1.0,
+        /// … with a p5–p95 spread within this many ms is a clock offset, not latency.
+        clock_spread_ms: f64 = 50.0,
     }
 );
 
@@ -508,6 +596,24 @@ fn validate(spec: &Spec) -> Result<(), SpecError> {
             "dataset.fps",
             fps.to_string(),
             "must be a positive number",
+        ));
+    }
+    for (stream, hz) in &spec.rates {
+        if !(hz.is_finite() && *hz > 0.0) {
+            return Err(invalid(
+                &format!("rates.{stream}"),
+                hz.to_string(),
+                "must be a positive rate in Hz",
+            ));
+        }
+    }
+    let terminal = &spec.checks.reward_discount_inconsistent.terminal_discount;
+    if !terminal.eq_ignore_ascii_case("off") && crate::finding::Severity::parse(terminal).is_none()
+    {
+        return Err(invalid(
+            "checks.reward_discount_inconsistent.terminal_discount",
+            terminal.clone(),
+            "must be \"info\", \"warn\", \"fail\" or \"off\"",
         ));
     }
     for (name, [low, high]) in &spec.limits {

@@ -59,6 +59,15 @@ pub struct EpisodeBuilder {
     pub declared: Declared,
     /// Column names of state and action (default [`STATE_NAMES`]).
     pub names: Vec<String>,
+    /// Extra one-column streams on the table's timeline (RLDS flags, reward, discount).
+    pub series: Vec<(String, Vec<f64>)>,
+    /// Receipt times (ROS `log_time`) of the table rows, ns, when set.
+    pub table_receipt: Option<Vec<i64>>,
+    /// Receipt times of the camera frames, ns, when set.
+    pub camera_receipt: Option<Vec<i64>>,
+    /// Per-frame digests of the camera's encoded frames: the camera is then referenced as
+    /// [`FrameSource::Record`] (as the RLDS reader does) instead of a video.
+    pub camera_digests: Option<Vec<u32>>,
 }
 
 impl EpisodeBuilder {
@@ -118,6 +127,10 @@ impl EpisodeBuilder {
             },
             declared: Declared::default(),
             names: STATE_NAMES.iter().map(|s| (*s).to_owned()).collect(),
+            series: Vec::new(),
+            table_receipt: None,
+            camera_receipt: None,
+            camera_digests: None,
         }
     }
 
@@ -322,6 +335,80 @@ impl EpisodeBuilder {
         self
     }
 
+    /// Adds the RLDS step streams of a successful demonstration on the table's timeline:
+    /// `is_first` on row 0, `is_last` and `is_terminal` on the final row, `reward` 1 and
+    /// `discount` 0 on the final row (0 and 1 elsewhere).
+    #[must_use]
+    pub fn rlds_steps(self) -> Self {
+        let last = self.rows.saturating_sub(1);
+        let at = |row: usize, on: f64, off: f64| -> Vec<f64> {
+            (0..self.rows).map(|i| if i == row { on } else { off }).collect()
+        };
+        let (first, last_flag, reward, discount) = (
+            at(0, 1.0, 0.0),
+            at(last, 1.0, 0.0),
+            at(last, 1.0, 0.0),
+            at(last, 0.0, 1.0),
+        );
+        self.table_series("is_first", first)
+            .table_series("is_last", last_flag.clone())
+            .table_series("is_terminal", last_flag)
+            .table_series("reward", reward)
+            .table_series("discount", discount)
+    }
+
+    /// Adds, or replaces, the one-column stream `name` on the table's timeline.
+    #[must_use]
+    pub fn table_series(mut self, name: &str, values: Vec<f64>) -> Self {
+        self.series.retain(|(n, _)| n != name);
+        self.series.push((name.to_owned(), values));
+        self
+    }
+
+    /// Gives the table rows and the camera frames receipt times (ROS `log_time`): their current
+    /// capture time plus `latency(i)` ns. Later changes to the capture times leave these alone,
+    /// as a recorder's clock would.
+    #[must_use]
+    pub fn receipt_latency(mut self, latency: impl Fn(usize) -> i64) -> Self {
+        self.table_receipt = Some(
+            self.table_nanos
+                .iter()
+                .enumerate()
+                .map(|(i, t)| t + latency(i))
+                .collect(),
+        );
+        self.camera_receipt = self.cameras.first().map(|(_, nanos, _)| {
+            nanos
+                .iter()
+                .enumerate()
+                .map(|(i, t)| t + latency(i))
+                .collect()
+        });
+        self
+    }
+
+    /// Stamps table rows `rows` with the capture time of the first of them (a frozen clock).
+    #[must_use]
+    pub fn freeze_table_time(mut self, rows: std::ops::Range<usize>) -> Self {
+        if let Some(&frozen) = self.table_nanos.get(rows.start) {
+            for row in rows {
+                if let Some(t) = self.table_nanos.get_mut(row) {
+                    *t = frozen;
+                }
+            }
+        }
+        self
+    }
+
+    /// References the camera's frames as encoded images in a record, with `digest(i)` as the
+    /// CRC-32C of frame `i` (equal digests: repeated, placeholder frames).
+    #[must_use]
+    pub fn camera_frame_digests(mut self, digest: impl Fn(usize) -> u32) -> Self {
+        let count = self.cameras.first().map_or(0, |(_, nanos, _)| nanos.len());
+        self.camera_digests = Some((0..count).map(digest).collect());
+        self
+    }
+
     /// Builds the episode.
     ///
     /// # Panics
@@ -344,6 +431,20 @@ impl EpisodeBuilder {
             table("observation.state", StreamKind::JointPosition, &self.state),
             table("action", StreamKind::Action, &self.action),
         ];
+        for (name, values) in &self.series {
+            let mut stream = table(name, StreamKind::Other, &[]);
+            stream.unit = None;
+            stream.data = StreamData::Numeric(
+                NumericData::new(1, values.clone(), vec![name.clone()])
+                    .unwrap_or_else(|error| panic!("testkit built ragged rows: {error}")),
+            );
+            streams.push(stream);
+        }
+        if let Some(receipt) = &self.table_receipt {
+            for stream in &mut streams {
+                stream.timestamps.receipt = Some(receipt.clone());
+            }
+        }
         let mut roles = StreamRoles {
             action: Some(ChannelRef::whole("action")),
             grippers: vec![ChannelRef::columns("observation.state", vec![6])],
@@ -365,18 +466,31 @@ impl EpisodeBuilder {
             roles.ee_position = Some(ChannelRef::whole("observation.eef_pos"));
         }
         for (name, nanos, provenance) in &self.cameras {
+            let mut timestamps = Timestamps::measured(nanos.clone(), *provenance);
+            timestamps.receipt.clone_from(&self.camera_receipt);
+            let source = match &self.camera_digests {
+                Some(digests) => FrameSource::Record {
+                    path: "data/episodes.tfrecord-00000-of-00001".into(),
+                    offset: 0,
+                    len: 0,
+                    feature: format!("steps/{name}"),
+                    frame_sizes: vec![4096; digests.len()],
+                    frame_crc32c: digests.clone(),
+                },
+                None => FrameSource::Video {
+                    path: "videos/wrist.mp4".into(),
+                    from_secs: 0.0,
+                    to_secs: None,
+                },
+            };
             streams.push(Stream {
                 name: name.clone(),
                 kind: StreamKind::Camera,
-                timestamps: Timestamps::measured(nanos.clone(), *provenance),
+                timestamps,
                 frame_index: None,
                 unit: None,
                 data: StreamData::Frames(FrameData {
-                    source: FrameSource::Video {
-                        path: "videos/wrist.mp4".into(),
-                        from_secs: 0.0,
-                        to_secs: None,
-                    },
+                    source,
                     count: nanos.len(),
                     size: Some((96, 72)),
                     encoding: Some("h264".to_owned()),

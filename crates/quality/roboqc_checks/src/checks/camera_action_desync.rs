@@ -11,7 +11,12 @@ declare_check! {
     /// `constant_sign_share` of frames) and whose spread is small is a constant offset, which is
     /// fixable by shifting timestamps; otherwise it is jitter, which is not. When either stream's
     /// timestamps are nominal (derived from `frame_index / fps`), sync cannot be verified and an
-    /// info finding says so: it is never reported as a pass.
+    /// info finding says so: it is never reported as a pass. When the camera's and the action's
+    /// stamps are `clock_offset_secs` or more apart consistently — judged from their receipt
+    /// times when both keep them (one recorder clock), else from both streams starting and
+    /// ending that far apart — they come from different clocks (sim time vs wall clock, two
+    /// unsynchronised hosts): a warning names the offset and says that sync cannot be judged
+    /// until the clocks are aligned, instead of reporting it as desync.
     ///
     /// **Why it matters.** The evaluation guide ranks desynchronisation as the most damaging
     /// defect: 50 ms of drift costs 10–20% policy success, because the policy learns the wrong
@@ -20,6 +25,7 @@ declare_check! {
     /// **Thresholds.** `[checks.camera_action_desync]` `warn_ms` / `fail_ms`. By default warn
     /// above 10 ms, or 100 ms ÷ control rate when lower (10 ms at 10 Hz, 5 ms at 20 Hz), and fail
     /// above twice that, at most 20 ms (the pipeline guide: 20+ ms is problematic at 30 Hz video).
+    /// `clock_offset_secs` (1 s) is where a consistent offset counts as two clocks.
     ///
     /// **How to fix.** A constant offset below 20 ms: shift the action timestamps by the reported
     /// offset (re-interpolate actions onto frame times). Larger or jittery drift: the sync
@@ -92,6 +98,28 @@ impl Check for CameraActionDesync {
                     .hint("record capture timestamps per frame and per action (e.g. ROS header.stamp) to make sync checkable"),
                 );
                 out.unavailable(Component::Sync, "timestamps are nominal");
+                continue;
+            }
+            if let Some(offset) = crate::checks::stamp_latency::inter_stream_offset(
+                camera,
+                action,
+                thresholds.clock_offset_secs,
+            ) {
+                out.metric(format!("clock_offset_secs.{}", camera.name), offset);
+                out.push(
+                    Finding::new(
+                        &Self::INFO,
+                        Severity::Warn,
+                        format!(
+                            "the clocks of camera {} and {} differ by {offset:+.3} s (near-constant): sync cannot be judged across hosts without clock alignment",
+                            camera.name, action.name
+                        ),
+                    )
+                    .stream(&camera.name)
+                    .measured(offset, Some(thresholds.clock_offset_secs), "s")
+                    .hint("synchronise the recording hosts' clocks (chrony / PTP) or stamp both streams with one clock (use_sim_time everywhere or nowhere), then re-check; if the offset is known, subtract it before training"),
+                );
+                out.unavailable(Component::Sync, "the camera and action clocks differ");
                 continue;
             }
             let offsets = nearest_offsets(&camera.timestamps.nanos, &action_nanos);

@@ -33,3 +33,20 @@ pub use non_monotonic_timestamps::NonMonotonicTimestamps;
 pub use saturated_signal::SaturatedSignal;
 pub use unreadable_episode::UnreadableEpisode;
 pub use value_out_of_range::ValueOutOfRange;
+
+// RLDS step semantics (I) and measured-time checks for ROS-style streams (T).
+mod content_flag_mismatch;
+mod episode_step_flags;
+mod frozen_timestamps;
+mod out_of_order_receipt;
+mod reward_discount_inconsistent;
+mod stamp_latency;
+mod topic_rate;
+
+pub use content_flag_mismatch::ContentFlagMismatch;
+pub use episode_step_flags::EpisodeStepFlags;
+pub use frozen_timestamps::FrozenTimestamps;
+pub use out_of_order_receipt::OutOfOrderReceipt;
+pub use reward_discount_inconsistent::RewardDiscountInconsistent;
+pub use stamp_latency::StampLatency;
+pub use topic_rate::TopicRate;

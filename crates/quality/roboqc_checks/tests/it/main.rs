@@ -18,7 +18,9 @@
 
 mod annotation;
 mod integrity;
+mod measured_time;
 mod motion;
+mod rlds;
 mod score;
 mod spec;
 mod timing;

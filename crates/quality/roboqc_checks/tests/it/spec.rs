@@ -20,16 +20,20 @@ fn enabled(select: &[&str], ignore: &[&str]) -> Vec<&'static str> {
 
 #[test]
 fn selection_by_all_prefix_code_and_name() {
-    assert_eq!(enabled(&[], &[]).len(), 16);
-    assert_eq!(enabled(&["all"], &[]).len(), 16);
+    // Nothing selected and `all` both mean every check.
+    assert_eq!(enabled(&[], &[]).len(), all_checks().len());
+    assert_eq!(enabled(&["all"], &[]).len(), all_checks().len());
     assert_eq!(
         enabled(&["T"], &[]),
-        ["T001", "T002", "T003", "T004", "T005", "T006"]
+        [
+            "T001", "T002", "T003", "T004", "T005", "T006", "T007", "T008", "T009", "T010"
+        ]
     );
     assert_eq!(
         enabled(&["t00"], &["T004", "irregular_timestamps"]),
-        ["T001", "T002", "T003", "T006"]
+        ["T001", "T002", "T003", "T006", "T007", "T008", "T009"]
     );
+    assert_eq!(enabled(&["I00"], &["I001"]), ["I002", "I003", "I004", "I005"]);
     assert_eq!(enabled(&["dropped_frames", "V002"], &[]), ["T001", "V002"]);
     assert_eq!(enabled(&["ALL"], &["T", "V", "I", "M"]), ["A001"]);
     assert_eq!(enabled(&["M004"], &[]), ["M004"]);
