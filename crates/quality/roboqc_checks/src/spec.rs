@@ -88,7 +88,7 @@ pub struct Spec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
 pub struct DatasetSpec {
-    /// `auto`, `lerobot` or `hdf5`.
+    /// `auto`, `lerobot`, `hdf5` or `rlds` (also `tfds`, `tfrecord`).
     pub format: Option<String>,
     /// Sample rate to assume when the dataset does not declare one, Hz.
     pub fps: Option<f64>,
