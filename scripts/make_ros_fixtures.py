@@ -306,6 +306,13 @@ def main():
     (out / "truncated.mcap").write_bytes(data[: int(len(data) * 0.3)])
     write_bare_mcap(out / "bad_crc.mcap", core, m, "none", chunk_size=2048)
     flip_byte_in_second_chunk(out / "bad_crc.mcap")
+    # Two takes 2 s apart in one recording, each announced on /episode_start.
+    take = robot_messages(m, seconds=0.3, drop=(), topics=CORE)
+    later = [(topic, msgtype, log + 2_300_000_000, msg) for topic, msgtype, log, msg in take]
+    marker = m.t["std_msgs/msg/String"]
+    starts = [("/episode_start", "std_msgs/msg/String", T0 - 1_000, marker(data="take 1")),
+              ("/episode_start", "std_msgs/msg/String", T0 + 2_300_000_000 - 1_000, marker(data="take 2"))]
+    write_bare_mcap(out / "two_takes.mcap", sorted(take + later + starts, key=lambda item: item[2]), m, "zstd", chunk_size=2048)
     write_ros1(out / "lz4.bag", "lz4")
     write_ros1(out / "bz2.bag", "bz2")
     write_ros1(out / "plain.bag", "none", chunk_threshold=1024)

@@ -58,6 +58,8 @@ pub struct Integrity {
     pub defects: Vec<Defect>,
     /// Messages delivered.
     pub messages: u64,
+    /// Smallest log time delivered.
+    pub first_log_time: Option<i64>,
     /// Largest log time delivered.
     pub last_log_time: Option<i64>,
     /// The pass stopped before the end of a file (truncated, crashed, corrupt).
@@ -70,6 +72,10 @@ impl Integrity {
     /// Counts one delivered message.
     pub fn delivered(&mut self, log_time: i64) {
         self.messages += 1;
+        self.first_log_time = Some(
+            self.first_log_time
+                .map_or(log_time, |first| first.min(log_time)),
+        );
         self.last_log_time = Some(
             self.last_log_time
                 .map_or(log_time, |last| last.max(log_time)),

@@ -667,6 +667,17 @@ fn topic_streams(name: &str, topic: &Topic, bag: &Path, episode: &mut Episode) -
                 }),
             });
         }
+        Sink::Series(map) if name.ends_with("tf_static") => {
+            // Static transforms are the robot's geometry, not a time series.
+            let pairs: Vec<&str> = map
+                .keys()
+                .filter_map(|suffix| suffix.strip_suffix("/position"))
+                .collect();
+            episode.meta.extra.insert(
+                format!("static_transforms:{name}"),
+                format!("{} transform(s): {}", pairs.len(), pairs.join(", ")),
+            );
+        }
         Sink::Series(map) => {
             for (suffix, series) in map {
                 if series.receipt.is_empty() {

@@ -419,6 +419,9 @@ impl RosbagDataset {
         } else {
             BTreeMap::new()
         };
+        if plan.window.is_none() && !integrity.stopped_early {
+            check_declared_span(bag, &integrity, &mut episode);
+        }
         builder.finish(&mut episode, &self.options, &declared, &integrity);
         Ok(episode)
     }
@@ -449,6 +452,29 @@ fn with_encoding(connection: &Connection, overrides: &BTreeMap<String, String>) 
     }
 }
 
+/// `metadata.yaml`'s `starting_time` and `duration` against the log times the storage holds
+/// (exactly: rosbag2 writes the first log time and the last minus the first).
+fn check_declared_span(bag: &Bag, integrity: &Integrity, episode: &mut Episode) {
+    let (Some(info), Some(first), Some(last)) =
+        (&bag.info, integrity.first_log_time, integrity.last_log_time)
+    else {
+        return;
+    };
+    let start = info.starting_time.nanoseconds_since_epoch;
+    let end = start.saturating_add(info.duration.nanoseconds);
+    if start != first || end != last {
+        episode.read_issues.push(ReadIssue {
+            kind: ReadIssueKind::Corrupt,
+            stream: None,
+            path: Some(bag.root.join("metadata.yaml")),
+            message: format!(
+                "metadata.yaml says the bag spans {start} to {end} ns since the epoch, but its messages span {first} to {last}"
+            ),
+            hint: "metadata.yaml is stale or was edited; `ros2 bag reindex` rewrites it".to_owned(),
+        });
+    }
+}
+
 fn declared_counts(bag: &Bag) -> BTreeMap<String, u64> {
     bag.info
         .iter()
@@ -460,6 +486,10 @@ fn declared_counts(bag: &Bag) -> BTreeMap<String, u64> {
 fn merge(total: &mut Integrity, found: Integrity) {
     total.defects.extend(found.defects);
     total.messages += found.messages;
+    total.first_log_time = match (total.first_log_time, found.first_log_time) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    };
     total.last_log_time = match (total.last_log_time, found.last_log_time) {
         (Some(a), Some(b)) => Some(a.max(b)),
         (a, b) => a.or(b),

@@ -189,6 +189,9 @@ struct Pass<'p, 'v> {
     integrity: Integrity,
     chunks: u32,
     lost_in_bad_chunks: u64,
+    /// Whether chunks outside the window may be skipped undecompressed: only when the summary
+    /// already defines every channel (writers put Channel records inside the first chunk).
+    may_skip_chunks: bool,
 }
 
 impl Pass<'_, '_> {
@@ -227,7 +230,7 @@ impl Pass<'_, '_> {
                     }
                 }
             }
-            Record::Chunk { header, data } => self.chunk(header, &data),
+            Record::Chunk { header, data } => self.chunk(&header, &data),
             Record::Metadata(metadata) => {
                 for (key, value) in metadata.metadata {
                     // rosbag2 repeats its whole metadata.yaml here; the folder's copy is read.
@@ -244,86 +247,197 @@ impl Pass<'_, '_> {
         Ok(())
     }
 
-    fn chunk(&mut self, header: mcap::records::ChunkHeader, data: &[u8]) {
+    fn chunk(&mut self, header: &mcap::records::ChunkHeader, data: &[u8]) {
         self.chunks += 1;
         let (first, last) = (
             header.message_start_time as i64,
             header.message_end_time as i64,
         );
         if let Some(window) = self.window
+            && self.may_skip_chunks
             && !window.overlaps(first, last)
         {
             // Counted for the summary comparison without decompressing: only the index tells
             // how many messages it holds, so the comparison is skipped for windowed passes.
             return;
         }
-        let reader = match mcap::read::ChunkReader::new(header, data) {
-            Ok(reader) => reader,
-            Err(error) => {
+        if let Some(problem) = implausible(header) {
+            self.integrity.stopped_early = true;
+            self.integrity.defect(
+                self.path,
+                format!(
+                    "chunk {} (log time {} to {}) {problem}: the header is corrupt; the chunk was skipped",
+                    self.chunks,
+                    secs(first),
+                    secs(last),
+                ),
+                "the file was corrupted after it was written; re-copy it from the robot if you can",
+            );
+            return;
+        }
+        let records = match decompress(header, data) {
+            Ok(records) => records,
+            Err(message) => {
+                self.integrity.stopped_early = true;
                 self.integrity.defect(
                     self.path,
                     format!(
-                        "chunk {} (log time {} to {}) cannot be read: {error}; its messages were skipped",
+                        "chunk {} (log time {} to {}) cannot be read: {message}; its messages were skipped",
                         self.chunks,
                         secs(first),
                         secs(last)
                     ),
-                    "the chunk's compression is not zstd or lz4, or the file is corrupt",
+                    "the file was corrupted after it was written (disk, copy, transfer); re-copy it from the robot if you can",
                 );
                 return;
             }
         };
-        // A chunk's CRC is only known once it is decompressed, so its records are held until
-        // then: messages of a chunk that fails its CRC are not delivered.
-        let mut records = Vec::new();
-        let mut failure = None;
-        for record in reader {
-            match record {
-                Ok(record) => records.push(record),
-                Err(error) => {
-                    failure = Some(error);
-                    break;
-                }
-            }
-        }
-        let messages = records
-            .iter()
-            .filter(|record| matches!(record, Record::Message { .. }))
-            .count() as u64;
-        if let Some(error) = &failure {
-            let crc = matches!(error, mcap::McapError::BadChunkCrc { .. });
-            self.integrity.defect(
-                self.path,
-                format!(
-                    "chunk {} (log time {} to {}) {}: {error}; {} message(s) in it were {}",
-                    self.chunks,
-                    secs(first),
-                    secs(last),
-                    if crc { "fails its CRC" } else { "is damaged" },
-                    messages,
-                    if crc { "skipped" } else { "read up to the damage" },
-                ),
-                "the file was corrupted after it was written (disk, copy, transfer); re-copy it from the robot if you can",
-            );
-            if crc {
+        if header.uncompressed_crc != 0 {
+            let calculated = crc32fast::hash(&records);
+            if calculated != header.uncompressed_crc {
+                let messages = count_messages(&records);
                 self.lost_in_bad_chunks += messages;
-                // The channels and schemas are still needed by later chunks.
-                records.retain(|record| !matches!(record, Record::Message { .. }));
-            }
-        }
-        for record in records {
-            if let Err(message) = self.record(record) {
                 self.integrity.defect(
                     self.path,
-                    message,
-                    "the file is corrupt; re-record or re-copy it",
+                    format!(
+                        "chunk {} (log time {} to {}) fails its CRC (stored {:08x}, computed {calculated:08x}); {messages} message(s) in it were skipped",
+                        self.chunks,
+                        secs(first),
+                        secs(last),
+                        header.uncompressed_crc
+                    ),
+                    "the file was corrupted after it was written (disk, copy, transfer); re-copy it from the robot if you can",
                 );
+                // Its channels and schemas may still be needed by later chunks: they are
+                // taken when they parse, the messages are not.
+                for_each_record(&records, |opcode, body| {
+                    if opcode != mcap::records::op::MESSAGE
+                        && let Ok(record) = mcap::parse_record(opcode, body)
+                    {
+                        let _ = self.record(record);
+                    }
+                });
+                return;
             }
+        }
+        let mut problems = Vec::new();
+        let complete = for_each_record(&records, |opcode, body| {
+            match mcap::parse_record(opcode, body) {
+                Ok(record) => {
+                    if let Err(message) = self.record(record) {
+                        problems.push(message);
+                    }
+                }
+                Err(error) => problems.push(format!(
+                    "a record with opcode {opcode:#04x} in chunk {} does not parse: {error}",
+                    self.chunks
+                )),
+            }
+        });
+        if !complete {
+            problems.push(format!(
+                "chunk {} ends inside a record; the records before it were read",
+                self.chunks
+            ));
+        }
+        for message in problems {
+            self.integrity.defect(
+                self.path,
+                message,
+                "the file is corrupt; re-record or re-copy it",
+            );
         }
     }
 }
 
+/// A corrupt header could make decompression reserve any size: sizes no writer produces (over
+/// 4 GiB, or a ratio above 1000:1 beyond the first MiB) are refused.
+fn implausible(header: &mcap::records::ChunkHeader) -> Option<String> {
+    let plausible = header.uncompressed_size <= 1 << 32
+        && if header.compression.is_empty() {
+            header.uncompressed_size == header.compressed_size
+        } else {
+            header.uncompressed_size <= header.compressed_size.saturating_mul(1000).max(1 << 20)
+        };
+    (!plausible).then(|| {
+        format!(
+            "declares {} uncompressed bytes for {} compressed ({})",
+            header.uncompressed_size,
+            header.compressed_size,
+            if header.compression.is_empty() {
+                "none"
+            } else {
+                &header.compression
+            },
+        )
+    })
+}
+
+/// The chunk's records, decompressed (bounded by the declared size, checked plausible above).
+fn decompress(header: &mcap::records::ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
+    let size = usize::try_from(header.uncompressed_size).map_err(|_| "too large".to_owned())?;
+    let limit = header.uncompressed_size.saturating_add(1);
+    let mut out = Vec::with_capacity(size.min(data.len().saturating_mul(16)));
+    let result = match header.compression.as_str() {
+        "" => {
+            out.extend_from_slice(data);
+            Ok(out.len())
+        }
+        "zstd" => zstd::stream::read::Decoder::new(data)
+            .and_then(|decoder| decoder.take(limit).read_to_end(&mut out)),
+        "lz4" => {
+            lz4::Decoder::new(data).and_then(|decoder| decoder.take(limit).read_to_end(&mut out))
+        }
+        other => return Err(format!("compression `{other}` is not zstd or lz4")),
+    };
+    result.map_err(|error| format!("{} data does not decompress: {error}", header.compression))?;
+    if out.len() != size {
+        return Err(format!(
+            "it decompresses to {} bytes but declares {size}",
+            out.len()
+        ));
+    }
+    Ok(out)
+}
+
+/// Calls `each(opcode, body)` for the records of a chunk; `false` when the last is cut short.
+fn for_each_record(mut records: &[u8], mut each: impl FnMut(u8, &[u8])) -> bool {
+    while !records.is_empty() {
+        let Some((&opcode, rest)) = records.split_first() else {
+            return false;
+        };
+        let Some(len) = rest
+            .get(..8)
+            .and_then(|bytes| bytes.try_into().ok())
+            .map(u64::from_le_bytes)
+            .and_then(|len| usize::try_from(len).ok())
+        else {
+            return false;
+        };
+        let Some(body) = rest.get(8..8usize.saturating_add(len)) else {
+            return false;
+        };
+        each(opcode, body);
+        records = rest.get(8 + len..).unwrap_or_default();
+    }
+    true
+}
+
+fn count_messages(records: &[u8]) -> u64 {
+    let mut count = 0;
+    for_each_record(records, |opcode, _| {
+        if opcode == mcap::records::op::MESSAGE {
+            count += 1;
+        }
+    });
+    count
+}
+
 /// Reads every message of `path` (inside `window`, if given) into `visit`.
+#[expect(
+    clippy::too_many_lines,
+    reason = "the sans-io event loop and its three outcomes read best in one place"
+)]
 pub fn read(
     path: &Path,
     summary: Option<&McapSummary>,
@@ -340,7 +454,19 @@ pub fn read(
         integrity: Integrity::default(),
         chunks: 0,
         lost_in_bad_chunks: 0,
+        may_skip_chunks: false,
     };
+    if let Some(summary) = summary
+        && summary.missing.is_none()
+        && !summary.channels.is_empty()
+    {
+        pass.channels = summary
+            .channels
+            .iter()
+            .map(|(id, connection)| (*id, connection.clone()))
+            .collect();
+        pass.may_skip_chunks = true;
+    }
     let file = match File::open(path) {
         Ok(file) => file,
         Err(error) => {

@@ -222,7 +222,7 @@ pub fn read_index(path: &Path) -> Result<Ros1Index, String> {
         );
         return Ok(index);
     }
-    if index_pos >= len {
+    if index_pos > len {
         index.missing = Some(format!(
             "the bag header puts the index at byte {index_pos}, past the end of the file ({len} bytes): the file is truncated"
         ));
@@ -336,7 +336,8 @@ impl Pass<'_, '_> {
         let records: &[u8] = match compression.as_str() {
             "none" => data,
             "lz4" | "bz2" => {
-                let mut out = Vec::with_capacity(size);
+                // The declared size is only a hint: a corrupt header must not reserve gigabytes.
+                let mut out = Vec::with_capacity(size.min(data.len().saturating_mul(16)));
                 let limit = size as u64 + 1;
                 let result = if compression == "lz4" {
                     lz4::Decoder::new(data)
