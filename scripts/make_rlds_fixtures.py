@@ -241,8 +241,9 @@ README = """# RLDS / TFDS fixtures
 
 Written by `scripts/make_rlds_fixtures.py` (do not edit by hand; rerun it) with {versions}
 in Python, no TensorFlow: records by the `tfrecord` package's `TFRecordWriter` (tf.train.Example
-from its `example_pb2`, framed with masked CRC-32C), JPEGs by Pillow. `dataset_info.json` and
-`features.json` follow what TFDS writes for RLDS datasets.
+from its `example_pb2`, framed with masked CRC-32C; each Example re-serialized with
+`deterministic=True` so that map keys are sorted and a rerun writes the same bytes), JPEGs by
+Pillow. `dataset_info.json` and `features.json` follow what TFDS writes for RLDS datasets.
 
 Every episode has 6 steps: `observation/state` and `action` (4 floats), `observation/image_0`
 (8x8 JPEGs), `observation/image_1` (a black placeholder JPEG unless said otherwise), the RLDS
