@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
-# Installs the Debian packages roboqc needs to build and test, and (with --python) a small
-# Python venv with the ecosystem writers used to regenerate fixtures and sample data.
+# Installs the Debian packages roboqc needs to build, (with --tests) the PostgreSQL server the
+# store tests run against, and (with --python) a small Python venv with the ecosystem writers
+# used to regenerate fixtures and sample data.
 # Safe to run again: apt and pip are no-ops when everything is present.
 set -euo pipefail
 SUDO=""
 if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
 PACKAGES=(pkg-config libhdf5-dev build-essential libavcodec-dev libavformat-dev libavutil-dev libswscale-dev libclang-dev)
+for arg in "$@"; do
+  if [ "$arg" = "--tests" ]; then PACKAGES+=(postgresql); fi
+done
 missing=()
 for p in "${PACKAGES[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then
@@ -17,7 +21,7 @@ if ! command -v cargo >/dev/null 2>&1; then
   echo "error: cargo not found; install Rust (https://rustup.rs) first" >&2
   exit 2
 fi
-if [ "${1:-}" = "--python" ]; then
+if [[ " $* " == *" --python "* ]]; then
   VENV="${ROBOQC_VENV:-$HOME/.cache/roboqc-venv}"
   [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
   "$VENV/bin/pip" install -q numpy pyarrow h5py pandas

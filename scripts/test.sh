@@ -4,7 +4,15 @@
 # (CI sets it when ../shared/data/real exists); otherwise they print why they skipped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/install-deps.sh
+scripts/install-deps.sh --tests
+# The store tests run against a real PostgreSQL server too: a throwaway cluster on its own port.
+if [ -z "${ROBOQC_TEST_POSTGRES_URL:-}" ]; then
+  ROBOQC_TEST_POSTGRES_URL="$(scripts/start-postgres.sh)"
+  export ROBOQC_TEST_POSTGRES_URL
+  pg_started=1
+  trap 'scripts/start-postgres.sh --stop' EXIT
+fi
+echo "PostgreSQL for the store tests: $ROBOQC_TEST_POSTGRES_URL" >&2
 echo "== cargo fmt --check" >&2
 cargo fmt --all --check
 echo "== layer rules (ARCHITECTURE.md)" >&2
@@ -14,7 +22,7 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== cargo test" >&2
 if [ -n "${ROBOQC_REAL_DATA_DIR:-}" ]; then echo "real-data tests on: $ROBOQC_REAL_DATA_DIR" >&2; else echo "real-data tests skipped: ROBOQC_REAL_DATA_DIR is not set" >&2; fi
 log="$(mktemp)"
-trap 'rm -f "$log"' EXIT
+trap 'rm -f "$log"; [ -n "${pg_started:-}" ] && scripts/start-postgres.sh --stop' EXIT
 cargo test --workspace --locked 2>&1 | tee "$log"
 # One closing line for the whole suite (cargo prints one per test binary, the last often a
 # doc-test run with 0 tests).
