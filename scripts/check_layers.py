@@ -18,7 +18,7 @@ ALLOWED = {  # layer -> layers it may depend on (normal dependencies)
     "app": {"model", "formats", "media", "quality", "store"},
     "support": {"model"},
 }
-SAME_LAYER_OK = {("roboqc_formats", "roboqc_lerobot"), ("roboqc_formats", "roboqc_hdf5"), ("roboqc_formats", "roboqc_rlds"), ("roboqc_report", "roboqc_checks")}
+SAME_LAYER_OK = {("roboqc_formats", "roboqc_lerobot"), ("roboqc_formats", "roboqc_hdf5"), ("roboqc_formats", "roboqc_rlds"), ("roboqc_formats", "roboqc_rosbag"), ("roboqc_report", "roboqc_checks")}
 
 meta = json.loads(subprocess.check_output(["cargo", "metadata", "--format-version", "1", "--no-deps"]))
 layer_of = {}

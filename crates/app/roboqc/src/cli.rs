@@ -128,7 +128,7 @@ pub struct CheckArgs {
     /// Lowest severity that makes the exit code 1 (default: the spec's, which defaults to fail).
     #[arg(long, value_enum)]
     pub fail_on: Option<FailOn>,
-    /// Read the dataset as this format instead of detecting it.
+    /// Read the dataset as this format instead of detecting it (detection also finds RLDS and ROS bags: rosbag2, MCAP, ROS 1 `.bag`; `[dataset] format = "rosbag"` forces those).
     #[arg(long, value_enum, default_value_t = DatasetFormat::Auto)]
     pub dataset_format: DatasetFormat,
     /// The spec options.

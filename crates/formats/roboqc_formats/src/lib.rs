@@ -5,7 +5,8 @@
 //! Detection is cheap and looks only at names: a folder with `meta/info.json` (or the legacy
 //! `meta_data/info.json`) is LeRobot; a folder holding (up to three levels down) TFRecord shards
 //! (`*.tfrecord-NNNNN-of-NNNNN`, with TFDS's `dataset_info.json`) is RLDS; a `.hdf5`/`.h5`
-//! file, or a folder of them, is HDF5. An
+//! file, or a folder of them, is HDF5; an `.mcap`/`.bag`/`.db3` file, a folder with a rosbag2
+//! `metadata.yaml`, or a folder of those is a ROS bag (the magic bytes are checked). An
 //! explicit [`FormatChoice`] skips detection. What this crate does not do: parse anything
 //! itself; each reader owns its format.
 
@@ -14,6 +15,7 @@ use std::path::{Path, PathBuf};
 use roboqc_lerobot::{LeRobotDataset, LeRobotError};
 use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
 use roboqc_rlds::{RldsDataset, RldsError};
+use roboqc_rosbag::{RosbagDataset, RosbagError};
 
 /// Which format to read a path as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -27,6 +29,8 @@ pub enum FormatChoice {
     Hdf5,
     /// RLDS / TFDS (TFRecord shards of `tf.train.Example` episodes).
     Rlds,
+    /// ROS bags: rosbag2 (MCAP or SQLite storage), bare MCAP, ROS 1 `.bag`.
+    Rosbag,
 }
 
 impl FormatChoice {
@@ -37,6 +41,7 @@ impl FormatChoice {
             "lerobot" => Some(Self::LeRobot),
             "hdf5" | "h5" => Some(Self::Hdf5),
             "rlds" | "tfds" | "tfrecord" => Some(Self::Rlds),
+            "rosbag" | "ros2" | "ros1" | "mcap" | "bag" => Some(Self::Rosbag),
             _ => None,
         }
     }
@@ -52,7 +57,7 @@ pub enum OpenError {
         path: PathBuf,
     },
     /// No reader recognises the path.
-    #[error("{} is not a dataset roboqc recognises (no meta/info.json, no .tfrecord shards, no .hdf5/.h5 files)\nhint: roboqc reads LeRobot folders, RLDS/TFDS folders and HDF5 (robomimic, robosuite, ALOHA); pass --dataset-format to force one", path.display())]
+    #[error("{} is not a dataset roboqc recognises (no meta/info.json, no .tfrecord shards, no .hdf5/.h5 files, no ROS bag)\nhint: roboqc reads LeRobot folders, RLDS/TFDS folders, HDF5 (robomimic, robosuite, ALOHA) and ROS bags (rosbag2, MCAP, ROS 1); pass --dataset-format to force one", path.display())]
     Unrecognised {
         /// The path.
         path: PathBuf,
@@ -69,6 +74,9 @@ pub enum OpenError {
     /// The RLDS reader refused it.
     #[error(transparent)]
     Rlds(#[from] RldsError),
+    /// The ROS bag reader refused it.
+    #[error(transparent)]
+    Rosbag(#[from] RosbagError),
     /// The HDF5 reader refused it.
     #[cfg(feature = "hdf5")]
     #[error(transparent)]
@@ -85,6 +93,8 @@ pub enum Dataset {
     Hdf5(roboqc_hdf5::Hdf5Dataset),
     /// An RLDS / TFDS dataset.
     Rlds(RldsDataset),
+    /// A ROS bag or a folder of bags.
+    Rosbag(RosbagDataset),
 }
 
 /// Opens `path` as `choice` (detecting the format for [`FormatChoice::Auto`]).
@@ -101,6 +111,7 @@ pub fn open(
     let choice = match choice {
         FormatChoice::Auto if LeRobotDataset::looks_like(path) => FormatChoice::LeRobot,
         FormatChoice::Auto if RldsDataset::looks_like(path) => FormatChoice::Rlds,
+        FormatChoice::Auto if RosbagDataset::looks_like(path) => FormatChoice::Rosbag,
         FormatChoice::Auto if looks_like_hdf5(path) => FormatChoice::Hdf5,
         FormatChoice::Auto => {
             return Err(OpenError::Unrecognised {
@@ -112,6 +123,7 @@ pub fn open(
     match choice {
         FormatChoice::LeRobot => Ok(Dataset::LeRobot(LeRobotDataset::open(path, options)?)),
         FormatChoice::Rlds => Ok(Dataset::Rlds(RldsDataset::open(path, options)?)),
+        FormatChoice::Rosbag => Ok(Dataset::Rosbag(RosbagDataset::open(path, options)?)),
         #[cfg(feature = "hdf5")]
         FormatChoice::Hdf5 => Ok(Dataset::Hdf5(roboqc_hdf5::Hdf5Dataset::open(
             path, options,
@@ -149,6 +161,7 @@ impl Dataset {
         match self {
             Self::LeRobot(dataset) => dataset.format(),
             Self::Rlds(dataset) => dataset.format(),
+            Self::Rosbag(dataset) => dataset.format(),
             #[cfg(feature = "hdf5")]
             Self::Hdf5(dataset) => dataset.format(),
         }
@@ -159,6 +172,7 @@ impl Dataset {
         match self {
             Self::LeRobot(dataset) => dataset.entries(),
             Self::Rlds(dataset) => dataset.entries(),
+            Self::Rosbag(dataset) => dataset.entries(),
             #[cfg(feature = "hdf5")]
             Self::Hdf5(dataset) => dataset.entries(),
         }
@@ -169,6 +183,7 @@ impl Dataset {
         match self {
             Self::LeRobot(dataset) => dataset.read_episode(entry),
             Self::Rlds(dataset) => dataset.read_episode(entry),
+            Self::Rosbag(dataset) => dataset.read_episode(entry),
             #[cfg(feature = "hdf5")]
             Self::Hdf5(dataset) => dataset.read_episode(entry),
         }
@@ -185,7 +200,27 @@ mod tests {
         assert_eq!(FormatChoice::parse("h5"), Some(FormatChoice::Hdf5));
         assert_eq!(FormatChoice::parse("TFDS"), Some(FormatChoice::Rlds));
         assert_eq!(FormatChoice::parse("tfrecord"), Some(FormatChoice::Rlds));
-        assert_eq!(FormatChoice::parse("rosbag"), None);
+        assert_eq!(FormatChoice::parse("rosbag"), Some(FormatChoice::Rosbag));
+        assert_eq!(FormatChoice::parse("MCAP"), Some(FormatChoice::Rosbag));
+        assert_eq!(FormatChoice::parse("ros1"), Some(FormatChoice::Rosbag));
+        assert_eq!(FormatChoice::parse("bagfile"), None);
+    }
+
+    #[test]
+    fn ros_bags_are_detected() {
+        let fixtures =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../roboqc_rosbag/tests/fixtures");
+        for name in ["lz4.bag", "lz4.mcap", "ros2_db3", "split_mcap"] {
+            let dataset = open(
+                &fixtures.join(name),
+                FormatChoice::Auto,
+                &ReadOptions::default(),
+            )
+            .unwrap();
+            assert!(matches!(dataset, Dataset::Rosbag(_)), "{name}");
+            let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
+            assert!(episode.stream("/joint_states/position").is_some(), "{name}");
+        }
     }
 
     #[test]
