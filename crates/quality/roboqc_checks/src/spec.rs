@@ -423,8 +423,11 @@ thresholds!(
         fail_ms: f64 = 200.0,
         /// A median latency beyond this many seconds …
         clock_offset_secs: f64 = 1.0,
-        /// … with a p5–p95 spread within this many ms is a clock offset, not latency.
+        /// … with a p5–p95 spread within this many ms is a clock offset, not latency …
         clock_spread_ms: f64 = 50.0,
+        /// … and so is one whose spread is within this fraction of the offset (sim time drifting
+        /// against wall time over a recording).
+        clock_spread_fraction: f64 = 0.1,
     }
 );
 

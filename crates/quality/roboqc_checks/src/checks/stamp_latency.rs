@@ -8,7 +8,8 @@ declare_check! {
     /// **What it checks.** For every stream with both a capture stamp (`header.stamp`) and a
     /// receipt time (ROS bag `log_time`) per sample, the latency `receipt − capture`: p50, p95
     /// and max, reported as info and judged on p95. A latency that is large (beyond
-    /// `clock_offset_secs`) and near-constant (p5–p95 spread within `clock_spread_ms`) is not
+    /// `clock_offset_secs`) and near-constant (p5–p95 spread within `clock_spread_ms`, or within
+    /// `clock_spread_fraction` of the offset, as when sim time drifts against wall time) is not
     /// latency but a clock offset — capture stamps in sim time recorded against wall time, or
     /// stamped by a host whose clock is not synchronised with the recorder's — and is reported
     /// as such, with the offset, instead of as a latency failure.
@@ -19,8 +20,8 @@ declare_check! {
     /// aligned, but is not itself lag.
     ///
     /// **Thresholds.** `[checks.stamp_latency]`: p95 above `warn_ms` (50 ms) warns, above
-    /// `fail_ms` (200 ms) fails; `clock_offset_secs` (1 s) and `clock_spread_ms` (50 ms) decide
-    /// what counts as a clock offset (reported at info).
+    /// `fail_ms` (200 ms) fails; `clock_offset_secs` (1 s), `clock_spread_ms` (50 ms) and
+    /// `clock_spread_fraction` (0.1) decide what counts as a clock offset (reported at info).
     ///
     /// **How to fix.** High latency: lighten the driver's pipeline (compression, `QoS` depth,
     /// executor threads) or record on the sensor's host. A clock offset: synchronise the hosts
@@ -33,6 +34,9 @@ declare_check! {
         summary: "capture→receipt latency per stream (p50/p95/max); clock offsets told apart",
     }
 }
+
+/// Offsets beyond this (about three years) mean one clock is Unix time and the other is not.
+const EPOCH_SCALE_SECS: f64 = 1e8;
 
 /// `receipt − capture` per sample in nanoseconds, for a stream that has both.
 pub(crate) fn latencies(stream: &Stream) -> Option<Vec<i64>> {
@@ -56,11 +60,13 @@ pub(crate) fn latencies(stream: &Stream) -> Option<Vec<i64>> {
 }
 
 /// A near-constant offset between two clocks: its median and p5–p95 spread, when the median
-/// exceeds `min_secs` and the spread is within `max_spread_ms`.
+/// exceeds `min_secs` and the spread is within `max_spread_ms` or within `max_spread_fraction`
+/// of the median.
 pub(crate) fn constant_offset(
     offsets_nanos: &[i64],
     min_secs: f64,
     max_spread_ms: f64,
+    max_spread_fraction: f64,
 ) -> Option<(f64, f64)> {
     let secs: Vec<f64> = offsets_nanos
         .iter()
@@ -68,7 +74,9 @@ pub(crate) fn constant_offset(
         .collect();
     let offset = median(&secs)?;
     let spread_ms = (percentile(&secs, 0.95)? - percentile(&secs, 0.05)?) * 1e3;
-    (offset.abs() > min_secs && spread_ms <= max_spread_ms).then_some((offset, spread_ms))
+    let near_constant =
+        spread_ms <= max_spread_ms || spread_ms <= max_spread_fraction * offset.abs() * 1e3;
+    (offset.abs() > min_secs && near_constant).then_some((offset, spread_ms))
 }
 
 /// How far `a`'s capture clock is ahead of `b`'s, in seconds, when the two clearly differ by
@@ -121,6 +129,7 @@ impl Check for StampLatency {
                 &latency,
                 thresholds.clock_offset_secs,
                 thresholds.clock_spread_ms,
+                thresholds.clock_spread_fraction,
             ) {
                 out.metric(format!("clock_offset_secs.{}", stream.name), offset);
                 out.push(
@@ -128,8 +137,13 @@ impl Check for StampLatency {
                         &Self::INFO,
                         Severity::Info,
                         format!(
-                            "{}: receipt times are {offset:+.3} s from the capture stamps, near-constant (p5–p95 spread {spread:.1} ms): the capture and receipt clocks differ (sim time vs wall clock, or an unsynchronised host); latency cannot be judged across clocks without clock alignment",
-                            timeline.label()
+                            "{}: receipt times are {offset:+.3} s from the capture stamps, near-constant (p5–p95 spread {spread:.1} ms): the capture and receipt clocks differ ({}); latency cannot be judged across clocks without clock alignment",
+                            timeline.label(),
+                            if offset.abs() > EPOCH_SCALE_SECS {
+                                "one counts from 1970, the other from boot or simulation start"
+                            } else {
+                                "sim time vs wall clock, or an unsynchronised host"
+                            }
                         ),
                     )
                     .stream(&stream.name)

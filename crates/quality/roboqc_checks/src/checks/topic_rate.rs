@@ -20,6 +20,9 @@ declare_check! {
     /// **Thresholds.** `[checks.topic_rate]`: the effective rate deviating from the expected one
     /// by more than `warn_fraction` (5%) warns, by more than `fail_fraction` (20%) fails; any gap
     /// longer than `gap_periods` (1.5) periods warns; at most `max_listed_gaps` (5) are listed.
+    /// Only a rate configured in `[rates]` can fail: a stream's own median is a guess at its
+    /// nominal rate, wrong for event-driven topics (teleop commands, AMCL poses), so against it
+    /// the check warns at most.
     ///
     /// **How to fix.** Check the driver's configured rate and the recorder's CPU, disk and
     /// network load (`QoS` depth, dropped messages in `ros2 bag record` output); set the
@@ -84,7 +87,10 @@ impl Check for TopicRate {
             if zone.is_none() && gaps.is_empty() {
                 continue;
             }
-            let severity = zone.map_or(Severity::Warn, |(severity, _)| severity);
+            let severity = match (zone, configured) {
+                (Some((severity, _)), Some(_)) => severity,
+                _ => Severity::Warn,
+            };
             let origin = nanos.first().copied().unwrap_or(0);
             let listed: Vec<String> = gaps
                 .iter()
@@ -102,7 +108,7 @@ impl Check for TopicRate {
             let source = if configured.is_some() {
                 "[rates] in roboqc.toml"
             } else {
-                "the stream's median period"
+                "the stream's median period; set [rates] in roboqc.toml to judge it strictly"
             };
             let mut message = vec![format!(
                 "{} runs at {effective_hz:.2} Hz, expected {expected_hz:.2} Hz ({source}; {:+.1}%)",

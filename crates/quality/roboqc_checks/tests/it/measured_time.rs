@@ -70,6 +70,11 @@ fn t007_boundary_against_the_configured_rate() {
         finding.message
     );
     assert_eq!(single(&at(40.0), "T007").severity, Severity::Fail);
+    // Against its own median a stream warns at most, however far off (event-driven topics).
+    let stalled = run("T007", clean().lose_rows(50..200).build());
+    let finding = single(&stalled, "T007");
+    assert_eq!(finding.severity, Severity::Warn);
+    assert!(finding.value.unwrap() < 20.0, "{finding:#?}");
     let error = roboqc_checks::Settings::resolve(
         roboqc_checks::Spec::from_toml("[rates]\naction = 0.0\n", std::path::Path::new("x"))
             .unwrap(),
@@ -219,6 +224,23 @@ fn t010_constant_clock_offset_is_not_latency() {
     // The same size of delay, but varying by ±500 ms: real lag, fails.
     let jittery = latency(|i| 2 * SEC + (noise(i, 3) * 500.0 * MS as f64) as i64);
     assert_eq!(findings(&jittery, "T010")[0].severity, Severity::Fail);
+    // Sim time stamped against wall time: an epoch-sized offset drifting by 1 ms per sample
+    // (300 ms over the episode, beyond clock_spread_ms but a sliver of the offset).
+    let sim = latency(|i| 1_778_233_424 * SEC + i as i64 * MS);
+    let finding = findings(&sim, "T010")[0];
+    assert_eq!(finding.severity, Severity::Info);
+    assert!(
+        finding.message.contains("one counts from 1970"),
+        "{}",
+        finding.message
+    );
+    let tight = settings("[checks.stamp_latency]\nclock_spread_fraction = 0.0\n");
+    let judged = run_with(
+        tight,
+        "T010",
+        clean().receipt_latency(|i| 3 * SEC + i as i64 * MS).build(),
+    );
+    assert_eq!(findings(&judged, "T010")[0].severity, Severity::Fail);
 }
 
 // ---- T006 camera_action_desync: clock offsets --------------------------------------------
