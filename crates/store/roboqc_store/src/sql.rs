@@ -155,29 +155,24 @@ pub(crate) fn sqlite_query(
         .map_err(|e| sql_error(sql, &e))
 }
 
-impl Sql for rusqlite::Connection {
-    fn exec(&mut self, sql: &str, params: &[Value]) -> Result<u64, StoreError> {
-        sqlite_exec(self, sql, params)
-    }
-    fn query(&mut self, sql: &str, params: &[Value]) -> Result<Vec<Row>, StoreError> {
-        sqlite_query(self, sql, params)
-    }
-    fn batch(&mut self, sql: &str) -> Result<(), StoreError> {
-        self.execute_batch(sql).map_err(|e| sql_error(sql, &e))
-    }
+macro_rules! impl_sqlite {
+    ($ty:ty) => {
+        impl Sql for $ty {
+            fn exec(&mut self, sql: &str, params: &[Value]) -> Result<u64, StoreError> {
+                sqlite_exec(self, sql, params)
+            }
+            fn query(&mut self, sql: &str, params: &[Value]) -> Result<Vec<Row>, StoreError> {
+                sqlite_query(self, sql, params)
+            }
+            fn batch(&mut self, sql: &str) -> Result<(), StoreError> {
+                self.execute_batch(sql).map_err(|e| sql_error(sql, &e))
+            }
+        }
+    };
 }
 
-impl Sql for rusqlite::Transaction<'_> {
-    fn exec(&mut self, sql: &str, params: &[Value]) -> Result<u64, StoreError> {
-        sqlite_exec(self, sql, params)
-    }
-    fn query(&mut self, sql: &str, params: &[Value]) -> Result<Vec<Row>, StoreError> {
-        sqlite_query(self, sql, params)
-    }
-    fn batch(&mut self, sql: &str) -> Result<(), StoreError> {
-        self.execute_batch(sql).map_err(|e| sql_error(sql, &e))
-    }
-}
+impl_sqlite!(rusqlite::Connection);
+impl_sqlite!(rusqlite::Transaction<'_>);
 
 fn pg_params(params: &[Value]) -> Vec<&(dyn postgres::types::ToSql + Sync)> {
     params

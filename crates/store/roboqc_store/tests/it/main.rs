@@ -2,7 +2,10 @@
 //! PostgreSQL server when `ROBOQC_TEST_POSTGRES_URL` names one (`.ci/run` starts a throwaway
 //! server and sets it). Each PostgreSQL test gets a database of its own.
 
-#![expect(clippy::unwrap_used, reason = "tests and their helpers panic on purpose")]
+#![expect(
+    clippy::unwrap_used,
+    reason = "tests and their helpers panic on purpose"
+)]
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
