@@ -342,7 +342,9 @@ impl EpisodeBuilder {
     pub fn rlds_steps(self) -> Self {
         let last = self.rows.saturating_sub(1);
         let at = |row: usize, on: f64, off: f64| -> Vec<f64> {
-            (0..self.rows).map(|i| if i == row { on } else { off }).collect()
+            (0..self.rows)
+                .map(|i| if i == row { on } else { off })
+                .collect()
         };
         let (first, last_flag, reward, discount) = (
             at(0, 1.0, 0.0),

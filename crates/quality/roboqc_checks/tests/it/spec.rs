@@ -33,7 +33,10 @@ fn selection_by_all_prefix_code_and_name() {
         enabled(&["t00"], &["T004", "irregular_timestamps"]),
         ["T001", "T002", "T003", "T006", "T007", "T008", "T009"]
     );
-    assert_eq!(enabled(&["I00"], &["I001"]), ["I002", "I003", "I004", "I005"]);
+    assert_eq!(
+        enabled(&["I00"], &["I001"]),
+        ["I002", "I003", "I004", "I005"]
+    );
     assert_eq!(enabled(&["dropped_frames", "V002"], &[]), ["T001", "V002"]);
     assert_eq!(enabled(&["ALL"], &["T", "V", "I", "M"]), ["A001"]);
     assert_eq!(enabled(&["M004"], &[]), ["M004"]);
