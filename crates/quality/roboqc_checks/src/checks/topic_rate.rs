@@ -91,42 +91,18 @@ impl Check for TopicRate {
                 (Some((severity, _)), Some(_)) => severity,
                 _ => Severity::Warn,
             };
-            let origin = nanos.first().copied().unwrap_or(0);
-            let listed: Vec<String> = gaps
-                .iter()
-                .take(thresholds.max_listed_gaps)
-                .map(|(i, step)| {
-                    format!(
-                        "{:.2} s (+{:.0} ms)",
-                        nanos
-                            .get(*i)
-                            .map_or(0.0, |t| (t - origin) as f64 / NANOS_PER_SEC),
-                        *step as f64 / 1e6
-                    )
-                })
-                .collect();
             let source = if configured.is_some() {
                 "[rates] in roboqc.toml"
             } else {
                 "the stream's median period; set [rates] in roboqc.toml to judge it strictly"
             };
             let mut message = vec![format!(
-                "{} runs at {effective_hz:.2} Hz, expected {expected_hz:.2} Hz ({source}; {:+.1}%)",
+                "{} runs at {effective_hz:.2} Hz, expected {expected_hz:.2} Hz ({:+.1}%; expected from {source})",
                 timeline.label(),
                 100.0 * (effective_hz - expected_hz) / expected_hz
             )];
             if !gaps.is_empty() {
-                message.push(format!(
-                    "; {} gaps longer than {:.1} periods, at {}{}",
-                    gaps.len(),
-                    thresholds.gap_periods,
-                    listed.join(", "),
-                    if gaps.len() > listed.len() {
-                        ", …"
-                    } else {
-                        ""
-                    }
-                ));
+                message.push(describe_gaps(nanos, &gaps, thresholds));
             }
             let message = message.concat();
             let (first, last) = match (gaps.first(), gaps.last()) {
@@ -142,4 +118,38 @@ impl Check for TopicRate {
             );
         }
     }
+}
+
+/// `; 2 gaps longer than 1.5 periods, at 3.30 s (+233 ms), 7.10 s (+100 ms)`.
+fn describe_gaps(
+    nanos: &[i64],
+    gaps: &[(usize, i64)],
+    thresholds: &crate::spec::TopicRate,
+) -> String {
+    let origin = nanos.first().copied().unwrap_or(0);
+    let listed: Vec<String> = gaps
+        .iter()
+        .take(thresholds.max_listed_gaps)
+        .map(|(i, step)| {
+            format!(
+                "{:.2} s (+{:.0} ms)",
+                nanos
+                    .get(*i)
+                    .map_or(0.0, |t| (t - origin) as f64 / NANOS_PER_SEC),
+                *step as f64 / 1e6
+            )
+        })
+        .collect();
+    format!(
+        "; {} gap{} longer than {:.1} periods, at {}{}",
+        gaps.len(),
+        if gaps.len() == 1 { "" } else { "s" },
+        thresholds.gap_periods,
+        listed.join(", "),
+        if gaps.len() > listed.len() {
+            ", …"
+        } else {
+            ""
+        }
+    )
 }

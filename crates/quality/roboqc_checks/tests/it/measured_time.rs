@@ -36,7 +36,7 @@ fn t007_gaps_are_listed_with_their_times() {
     assert!(
         finding
             .message
-            .contains("1 gaps longer than 1.5 periods, at 3.30 s (+233 ms)"),
+            .contains("1 gap longer than 1.5 periods, at 3.30 s (+233 ms)"),
         "{}",
         finding.message
     );
