@@ -6,5 +6,6 @@
     reason = "tests state expectations with unwrap, and compare values the fixtures wrote exactly"
 )]
 
+mod checks;
 mod fixtures;
 mod real_data;

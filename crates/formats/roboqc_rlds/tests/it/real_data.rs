@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use roboqc_checks::{Runner, Selection, Settings, Severity};
 use roboqc_model::{FrameSource, ReadOptions, StreamData, StreamKind, TimeProvenance};
 use roboqc_rlds::RldsDataset;
 
@@ -102,4 +103,39 @@ fn octo_bridge_debug_reads_all_50_episodes() {
         is_first.column(0),
         [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     );
+}
+
+#[test]
+fn octo_bridge_debug_findings() {
+    let Some(dir) = real_dir() else {
+        return;
+    };
+    let dataset =
+        RldsDataset::open(&dir.join("octo_bridge_debug"), &ReadOptions::default()).unwrap();
+    let runner = Runner::new(Settings::defaults(), Selection::new(&[], &[]).unwrap());
+    for entry in dataset.entries() {
+        let mut episode = dataset.read_episode(entry).unwrap();
+        let (out, _) = runner.check_episode(&mut episode);
+        let mut serious: Vec<(&str, Option<&str>)> = out
+            .findings
+            .iter()
+            .filter(|f| f.severity >= Severity::Warn)
+            .map(|f| (f.code, f.stream.as_deref()))
+            .collect();
+        serious.sort_unstable();
+        // Verified by hand with the tfrecord package: is_last is 0 on every step of all 50
+        // (the debug episodes are 10-step cuts), and has_image_0..3 are all false although
+        // image_0..2 hold 10 distinct real frames each; image_3 is one black placeholder.
+        assert_eq!(
+            serious,
+            [
+                ("I003", Some("is_last")),
+                ("I005", Some("observation/image_0")),
+                ("I005", Some("observation/image_1")),
+                ("I005", Some("observation/image_2")),
+            ],
+            "{}",
+            entry.id
+        );
+    }
 }
