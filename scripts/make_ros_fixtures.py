@@ -12,7 +12,8 @@ flipped inside a chunk (a bad copy), messages not published (a dropped-message g
 Run with the project venv:
     /root/.cache/roboqc-venv/bin/pip install rosbags mcap mcap-ros2-support
     /root/.cache/roboqc-venv/bin/python scripts/make_ros_fixtures.py [OUT_DIR]
-The bench uses `--bench SIZE_MB OUT.mcap` to write one large bag.
+The bench (`cargo bench -p roboqc_rosbag`) uses `--bench SIZE_MB OUT.mcap [--joints-only]` to
+write one large bag.
 """
 import io
 import shutil
@@ -148,9 +149,13 @@ def robot_messages(m, seconds=0.6, drop=range(15, 20), topics=None):
     return [item for item in out if topics is None or item[0] in topics]
 
 
-def write_rosbag2(path, messages, m, storage, custom=None):
+def write_rosbag2(path, messages, m, storage, custom=None, compress_messages=False):
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode
     shutil.rmtree(path, ignore_errors=True)
-    with Writer2(path, version=9, storage_plugin=storage) as writer:
+    writer = Writer2(path, version=9, storage_plugin=storage)
+    if compress_messages:
+        writer.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
+    with writer:
         for key, value in (custom or {}).items():
             writer.set_custom_data(key, value)
         connections = {}
@@ -299,6 +304,8 @@ def main():
     with sqlite3.connect(out / "ros2_db3" / "ros2_db3.db3") as db:
         db.execute("VACUUM")
     split_rosbag2(out / "split_mcap", m)
+    write_rosbag2(out / "zstd_messages", robot_messages(m, topics=CORE), m, StoragePlugin.SQLITE3,
+                  compress_messages=True)
     core = robot_messages(m, topics=CORE)
     write_bare_mcap(out / "lz4.mcap", core, m, "lz4", chunk_size=2048)
     write_bare_mcap(out / "truncated.mcap", core, m, "zstd", chunk_size=2048)
@@ -334,8 +341,9 @@ def main():
             print(f"{path.relative_to(out)}: {path.stat().st_size} bytes")
 
 
-def bench(size_mb, path):
-    """A large ros2-profile MCAP: 7-joint states at 500 Hz, 640×480 rgb8 images at 30 Hz."""
+def bench(size_mb, path, joints_only=False):
+    """A large ros2-profile MCAP: 7-joint states at 500 Hz and 640×480 rgb8 images at ~30 Hz
+    (or, with `joints_only`, only the joint states: many small messages)."""
     from mcap.writer import CompressionType
     from mcap_ros2.writer import Writer
     m = Ros2Messages()
@@ -354,7 +362,7 @@ def bench(size_mb, path):
             writer.write_message("/joint_states", js, {"header": {"stamp": stamp, "frame_id": "base"},
                                  "name": [f"j{k}" for k in range(7)], "position": [0.001 * i] * 7,
                                  "velocity": [0.1] * 7, "effort": [0.0] * 7}, log_time=log, publish_time=log)
-            if i % 17 == 0:
+            if i % 17 == 0 and not joints_only:
                 writer.write_message("/camera/image_raw", img, {"header": {"stamp": stamp, "frame_id": "cam"},
                                      "height": 480, "width": 640, "encoding": "rgb8", "is_bigendian": 0,
                                      "step": 1920, "data": pixels}, log_time=log, publish_time=log)
@@ -363,7 +371,7 @@ def bench(size_mb, path):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 4 and sys.argv[1] == "--bench":
-        bench(int(sys.argv[2]), sys.argv[3])
+    if len(sys.argv) in (4, 5) and sys.argv[1] == "--bench":
+        bench(int(sys.argv[2]), sys.argv[3], joints_only=sys.argv[4:] == ["--joints-only"])
     else:
         main()

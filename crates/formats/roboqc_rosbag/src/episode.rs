@@ -99,6 +99,8 @@ enum Sink {
 #[derive(Debug)]
 struct Topic {
     msg_type: String,
+    /// `msg_type` normalised (`pkg/Type`).
+    type_name: String,
     encoding: String,
     count: u64,
     first_log: i64,
@@ -121,7 +123,7 @@ pub struct Builder {
 }
 
 /// What to decode a connection with, or why not.
-fn decoder_for(connection: &Connection) -> Result<(Arc<MessageSet>, Wire), String> {
+pub(crate) fn decoder_for(connection: &Connection) -> Result<(Arc<MessageSet>, Wire), String> {
     let wire = match connection.encoding.as_str() {
         "cdr" => Wire::Cdr,
         "ros1" => Wire::Ros1,
@@ -175,6 +177,7 @@ impl Builder {
             );
         let mut topic = Topic {
             msg_type: connection.msg_type.clone(),
+            type_name: normalised.clone(),
             encoding: connection.encoding.clone(),
             count: 0,
             first_log: i64::MAX,
@@ -241,8 +244,8 @@ impl Builder {
                 return;
             }
         };
-        let type_name = normalise_type_name(&topic.msg_type);
-        let Some(typed) = msg::view(&type_name, &decoded) else {
+        let type_name = &topic.type_name;
+        let Some(typed) = msg::view(type_name, &decoded) else {
             topic.decode_errors += 1;
             topic.first_error.get_or_insert_with(|| {
                 format!("the decoded message lacks fields the {type_name} view needs (a non-standard definition)")
@@ -263,73 +266,16 @@ impl Builder {
         let mut streams = Vec::new();
         let mut not_ros = Vec::new();
         for (name, topic) in &self.topics {
-            let rate = if topic.count >= 2 && topic.last_log > topic.first_log {
-                format!(
-                    ", {:.2} Hz",
-                    (topic.count - 1) as f64 * 1e9 / (topic.last_log - topic.first_log) as f64
-                )
-            } else {
-                String::new()
-            };
-            let mut summary = format!("{}, {} msgs{rate}", topic.msg_type, topic.count);
-            if let Some(reason) = &topic.not_decoded {
-                let _ = write!(summary, ", not decoded: {reason}");
-                if topic.encoding == "cdr" || topic.encoding == "ros1" {
-                    if topic.count > 0 {
-                        episode.read_issues.push(issue(
-                            ReadIssueKind::WrongType,
-                            Some(name),
-                            &self.bag,
-                            format!("topic {name} ({}) holds {} message(s) that cannot be decoded: {reason}", topic.msg_type, topic.count),
-                            "record with a rosbag2 version that stores message definitions (Iron or later), or map the topic to a supported type",
-                        ));
-                    }
-                } else {
-                    not_ros.push(format!("{name} ({}, {})", topic.encoding, topic.msg_type));
-                }
-            }
-            if topic.decode_errors > 0 {
-                let _ = write!(summary, ", {} not decodable", topic.decode_errors);
-                episode.read_issues.push(issue(
-                    ReadIssueKind::Corrupt,
-                    Some(name),
-                    &self.bag,
-                    format!(
-                        "{} of {} message(s) on {name} ({}) do not decode: {}",
-                        topic.decode_errors,
-                        topic.count,
-                        topic.msg_type,
-                        topic.first_error.as_deref().unwrap_or("unknown error")
-                    ),
-                    "the messages do not match their definition (corrupt data or a wrong definition)",
-                ));
-            }
-            if topic.other_types > 0 {
-                episode.read_issues.push(issue(
-                    ReadIssueKind::WrongType,
-                    Some(name),
-                    &self.bag,
-                    format!(
-                        "{} message(s) on {name} have another type than {}; they were skipped",
-                        topic.other_types, topic.msg_type
-                    ),
-                    "publish one type per topic",
-                ));
-            }
-            if let Some(declared) = declared_counts.get(name)
-                && *declared != topic.count
-                && !integrity.stopped_early
+            if let Some(entry) =
+                report_topic(name, topic, &self.bag, episode, declared_counts, integrity)
             {
-                episode.read_issues.push(issue(
-                    ReadIssueKind::Corrupt,
-                    Some(name),
-                    &self.bag,
-                    format!("metadata.yaml counts {declared} message(s) on {name} but the storage holds {}", topic.count),
-                    "metadata.yaml is stale or was edited; `ros2 bag reindex` rewrites it",
-                ));
+                not_ros.push(entry);
             }
-            episode.meta.extra.insert(format!("topic:{name}"), summary);
-            streams.extend(topic_streams(name, topic, &self.bag, episode));
+        }
+        let topic_count = self.topics.len();
+        // The collected values move into the streams (no copy of a long bag's series).
+        for (name, topic) in self.topics {
+            streams.extend(topic_streams(&name, topic, &self.bag, episode));
         }
         streams.sort_by(|a, b| a.name.cmp(&b.name));
         episode.streams = streams;
@@ -342,7 +288,7 @@ impl Builder {
                     not_ros.len(),
                     not_ros.join(", ")
                 )
-            } else if self.topics.is_empty() {
+            } else if topic_count == 0 {
                 "; the bag has no topics".to_owned()
             } else {
                 String::new()
@@ -353,13 +299,96 @@ impl Builder {
                 &self.bag,
                 format!(
                     "no topic holds messages roboqc turns into streams ({} topic(s), {} message(s) read){detail}",
-                    self.topics.len(),
+                    topic_count,
                     integrity.messages
                 ),
                 "roboqc maps sensor_msgs (JointState, Image, CompressedImage, Imu), geometry_msgs (Pose/Twist/Wrench[Stamped]), nav_msgs/Odometry, tf2_msgs/TFMessage, trajectory_msgs/JointTrajectory and std_msgs numbers; per-topic counts and rates are in the metadata",
             ));
         }
     }
+}
+
+/// Puts a topic's summary (type, count, rate, what was not decoded) into the metadata and its
+/// problems into the read issues; returns the topic's description when it is not ROS-encoded.
+fn report_topic(
+    name: &str,
+    topic: &Topic,
+    bag: &Path,
+    episode: &mut Episode,
+    declared_counts: &BTreeMap<String, u64>,
+    integrity: &Integrity,
+) -> Option<String> {
+    let mut not_ros = None;
+    let rate = if topic.count >= 2 && topic.last_log > topic.first_log {
+        format!(
+            ", {:.2} Hz",
+            (topic.count - 1) as f64 * 1e9 / (topic.last_log - topic.first_log) as f64
+        )
+    } else {
+        String::new()
+    };
+    let mut summary = format!("{}, {} msgs{rate}", topic.msg_type, topic.count);
+    if let Some(reason) = &topic.not_decoded {
+        let _ = write!(summary, ", not decoded: {reason}");
+        if topic.encoding == "cdr" || topic.encoding == "ros1" {
+            if topic.count > 0 {
+                episode.read_issues.push(issue(
+                        ReadIssueKind::WrongType,
+                        Some(name),
+                        bag,
+                        format!("topic {name} ({}) holds {} message(s) that cannot be decoded: {reason}", topic.msg_type, topic.count),
+                        "record with a rosbag2 version that stores message definitions (Iron or later), or map the topic to a supported type",
+                    ));
+            }
+        } else {
+            not_ros = Some(format!("{name} ({}, {})", topic.encoding, topic.msg_type));
+        }
+    }
+    if topic.decode_errors > 0 {
+        let _ = write!(summary, ", {} not decodable", topic.decode_errors);
+        episode.read_issues.push(issue(
+            ReadIssueKind::Corrupt,
+            Some(name),
+            bag,
+            format!(
+                "{} of {} message(s) on {name} ({}) do not decode: {}",
+                topic.decode_errors,
+                topic.count,
+                topic.msg_type,
+                topic.first_error.as_deref().unwrap_or("unknown error")
+            ),
+            "the messages do not match their definition (corrupt data or a wrong definition)",
+        ));
+    }
+    if topic.other_types > 0 {
+        episode.read_issues.push(issue(
+            ReadIssueKind::WrongType,
+            Some(name),
+            bag,
+            format!(
+                "{} message(s) on {name} have another type than {}; they were skipped",
+                topic.other_types, topic.msg_type
+            ),
+            "publish one type per topic",
+        ));
+    }
+    if let Some(declared) = declared_counts.get(name)
+        && *declared != topic.count
+        && !integrity.stopped_early
+    {
+        episode.read_issues.push(issue(
+            ReadIssueKind::Corrupt,
+            Some(name),
+            bag,
+            format!(
+                "metadata.yaml counts {declared} message(s) on {name} but the storage holds {}",
+                topic.count
+            ),
+            "metadata.yaml is stale or was edited; `ros2 bag reindex` rewrites it",
+        ));
+    }
+    episode.meta.extra.insert(format!("topic:{name}"), summary);
+    not_ros
 }
 
 fn issue(
@@ -610,13 +639,13 @@ fn timestamps(capture: &[Option<i64>], receipt: Vec<i64>) -> Timestamps {
     clippy::too_many_lines,
     reason = "one match over the sinks, each short"
 )]
-fn topic_streams(name: &str, topic: &Topic, bag: &Path, episode: &mut Episode) -> Vec<Stream> {
+fn topic_streams(name: &str, topic: Topic, bag: &Path, episode: &mut Episode) -> Vec<Stream> {
     let type_name = normalise_type_name(&topic.msg_type);
     let mut streams = Vec::new();
-    match &topic.sink {
+    match topic.sink {
         Sink::Count => {}
         Sink::CameraInfo(info) => {
-            if let Some(info) = info {
+            if let Some(info) = &info {
                 episode.meta.extra.insert(
                     format!("camera_info:{name}"),
                     format!(
@@ -716,17 +745,16 @@ fn topic_streams(name: &str, topic: &Topic, bag: &Path, episode: &mut Episode) -
                         ),
                     );
                 }
-                let Ok(data) = NumericData::new(
-                    series.names.len(),
-                    series.values.clone(),
-                    series.names.clone(),
-                ) else {
+                let kind = kind_for(name, &type_name, &suffix);
+                let timestamps = timestamps(&series.capture, series.receipt);
+                let Ok(data) = NumericData::new(series.names.len(), series.values, series.names)
+                else {
                     continue;
                 };
                 streams.push(Stream {
                     name: stream_name,
-                    kind: kind_for(name, &type_name, suffix),
-                    timestamps: timestamps(&series.capture, series.receipt.clone()),
+                    kind,
+                    timestamps,
                     frame_index: None,
                     unit: series.unit.map(str::to_owned),
                     data: StreamData::Numeric(data),

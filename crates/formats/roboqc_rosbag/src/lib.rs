@@ -25,13 +25,15 @@
 //! ([`EpisodeReadError`]) only when nothing of it can be read.
 //!
 //! What it does not do: decode pixels, write bags, read ROS 1 bag format 1.2, or read rosbag2
-//! bags compressed by rosbag2 (`compression_mode` FILE or MESSAGE: they are reported, not read).
+//! files compressed whole (`compression_mode: FILE`: reported, not read; `MESSAGE` with zstd
+//! is read).
 
 mod bag;
 mod container;
 mod episode;
 pub mod msg;
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -357,6 +359,10 @@ impl RosbagDataset {
         let mut builder = episode::Builder::new(&bag.root);
         let mut integrity = Integrity::default();
         let overrides = bag_encodings(bag);
+        let per_message_zstd = bag
+            .info
+            .as_ref()
+            .is_some_and(|info| info.compression_mode.eq_ignore_ascii_case("message"));
         for file in &bag.files {
             match file {
                 Ok(storage) => {
@@ -364,14 +370,29 @@ impl RosbagDataset {
                     for connection in storage.connections() {
                         builder.declare(&with_encoding(&connection, &overrides));
                     }
+                    let mut unreadable = 0_u64;
                     let mut visit = |connection: &Connection, log_time: i64, data: &[u8]| {
-                        if overrides.is_empty() {
-                            builder.message(connection, log_time, data);
+                        let connection = with_encoding(connection, &overrides);
+                        if per_message_zstd {
+                            // rosbag2 `compression_mode: MESSAGE`: each message is a zstd frame.
+                            match zstd::stream::decode_all(data) {
+                                Ok(plain) => builder.message(&connection, log_time, &plain),
+                                Err(_) => unreadable += 1,
+                            }
                         } else {
-                            builder.message(&with_encoding(connection, &overrides), log_time, data);
+                            builder.message(&connection, log_time, data);
                         }
                     };
                     let found = storage.read(plan.window, &mut visit);
+                    if unreadable > 0 {
+                        episode.read_issues.push(ReadIssue {
+                            kind: ReadIssueKind::Corrupt,
+                            stream: None,
+                            path: Some(storage.path().to_path_buf()),
+                            message: format!("{unreadable} message(s) are not valid zstd frames although the bag says every message is zstd-compressed"),
+                            hint: "the bag is damaged".to_owned(),
+                        });
+                    }
                     merge(&mut integrity, found);
                 }
                 Err((path, message)) => {
@@ -411,7 +432,19 @@ impl RosbagDataset {
         if let Some(window) = plan.window {
             episode.meta.extra.insert(
                 "window".to_owned(),
-                format!("log time {} to {}", window.start, window.end),
+                format!(
+                    "log time {} to {} ns",
+                    if window.start == i64::MIN {
+                        "the start".to_owned()
+                    } else {
+                        window.start.to_string()
+                    },
+                    if window.end == i64::MAX {
+                        "the end".to_owned()
+                    } else {
+                        window.end.to_string()
+                    }
+                ),
             );
         }
         let declared = if plan.window.is_none() {
@@ -425,6 +458,110 @@ impl RosbagDataset {
         builder.finish(&mut episode, &self.options, &declared, &integrity);
         Ok(episode)
     }
+}
+
+/// One image message read back from a bag, pixels included (for pixel checks).
+#[derive(Debug, Clone, Copy)]
+pub struct FrameMessage<'a> {
+    /// Log time, ns (as in [`roboqc_model::FrameSource::BagMessages`]).
+    pub log_time: i64,
+    /// `header.stamp`, ns, when non-zero.
+    pub stamp: Option<i64>,
+    /// `sensor_msgs/Image`: the pixel encoding (`rgb8`, `mono16`, …); `CompressedImage`: the
+    /// format (`jpeg`, `png`).
+    pub encoding: &'a str,
+    /// Width and height (raw images; for compressed ones, from the JPEG/PNG header if found).
+    pub size: Option<(u32, u32)>,
+    /// Row length in bytes (raw images), 0 for compressed ones.
+    pub step: u32,
+    /// Whether `data` is JPEG/PNG rather than raw pixels.
+    pub compressed: bool,
+    /// The pixel or encoded bytes.
+    pub data: &'a [u8],
+}
+
+/// Reads the image messages of `topic` in the bag at `path` (a rosbag2 folder, an `.mcap`,
+/// `.db3` or `.bag` file, as in [`roboqc_model::FrameSource::BagMessages`]) and gives each to
+/// `visit`, in storage order. Returns how many were given; messages that do not decode are
+/// skipped.
+pub fn read_frames(
+    path: &Path,
+    topic: &str,
+    visit: &mut dyn FnMut(FrameMessage<'_>),
+) -> Result<u64, RosbagError> {
+    let bag = open_bag(path, String::new());
+    if let Some(reason) = bag.refused {
+        return Err(RosbagError::Open {
+            hint: refusal_hint(&reason),
+            message: reason,
+            path: path.to_path_buf(),
+        });
+    }
+    let mut decoder: Option<(msg::MessageSet, msg::Wire, String)> = None;
+    let mut given = 0_u64;
+    for storage in bag.files.iter().flatten() {
+        let mut each = |connection: &Connection, log_time: i64, data: &[u8]| {
+            if connection.topic != topic {
+                return;
+            }
+            if decoder.is_none() {
+                decoder = episode::decoder_for(connection).ok().map(|(set, wire)| {
+                    (
+                        (*set).clone(),
+                        wire,
+                        msg::normalise_type_name(&connection.msg_type),
+                    )
+                });
+            }
+            let Some((set, wire, type_name)) = &decoder else {
+                return;
+            };
+            let Ok(decoded) = msg::decode(set, *wire, data) else {
+                return;
+            };
+            let stamp = decoded
+                .path("header.stamp")
+                .and_then(msg::Value::stamp_nanos)
+                .filter(|&stamp| stamp != 0);
+            let text = |name: &str| {
+                decoded
+                    .get(name)
+                    .and_then(msg::Value::as_str)
+                    .unwrap_or_default()
+            };
+            let Some(bytes) = decoded.get("data").and_then(msg::Value::as_bytes) else {
+                return;
+            };
+            let frame = match type_name.as_str() {
+                "sensor_msgs/Image" => FrameMessage {
+                    log_time,
+                    stamp,
+                    encoding: text("encoding"),
+                    size: decoded
+                        .f64("width")
+                        .zip(decoded.f64("height"))
+                        .map(|(width, height)| (width as u32, height as u32)),
+                    step: decoded.f64("step").unwrap_or(0.0) as u32,
+                    compressed: false,
+                    data: bytes,
+                },
+                "sensor_msgs/CompressedImage" => FrameMessage {
+                    log_time,
+                    stamp,
+                    encoding: text("format"),
+                    size: msg::views::image_size(bytes),
+                    step: 0,
+                    compressed: true,
+                    data: bytes,
+                },
+                _ => return,
+            };
+            given += 1;
+            visit(frame);
+        };
+        storage.read(None, &mut each);
+    }
+    Ok(given)
 }
 
 /// Per-topic serialisation formats from `metadata.yaml`, which rosbag2 treats as authoritative.
@@ -442,13 +579,16 @@ fn bag_encodings(bag: &Bag) -> BTreeMap<String, String> {
         .collect()
 }
 
-fn with_encoding(connection: &Connection, overrides: &BTreeMap<String, String>) -> Connection {
+fn with_encoding<'c>(
+    connection: &'c Connection,
+    overrides: &BTreeMap<String, String>,
+) -> Cow<'c, Connection> {
     match overrides.get(&connection.topic) {
-        Some(encoding) if *encoding != connection.encoding => Connection {
+        Some(encoding) if *encoding != connection.encoding => Cow::Owned(Connection {
             encoding: encoding.clone(),
             ..connection.clone()
-        },
-        _ => connection.clone(),
+        }),
+        _ => Cow::Borrowed(connection),
     }
 }
 
@@ -678,9 +818,16 @@ fn open_bag(path: &Path, label: String) -> Bag {
                         formats.len()
                     ));
                 }
-                if info.compression_mode.eq_ignore_ascii_case("message") {
+                let mode = info.compression_mode.to_ascii_lowercase();
+                if mode == "message" && !info.compression_format.eq_ignore_ascii_case("zstd") {
                     bag.refused = Some(format!(
-                        "the bag compresses every message with `{}` (compression_mode MESSAGE), which roboqc does not read yet",
+                        "the bag compresses every message with `{}` (compression_mode MESSAGE); roboqc reads zstd only",
+                        info.compression_format
+                    ));
+                }
+                if mode == "file" {
+                    bag.refused = Some(format!(
+                        "the bag's files are compressed whole with `{}` (compression_mode FILE); decompress them first (`ros2 bag decompress`)",
                         info.compression_format
                     ));
                 }

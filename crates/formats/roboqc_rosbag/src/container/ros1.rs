@@ -421,7 +421,11 @@ pub fn read(
         path,
         window,
         visit,
-        connections: BTreeMap::new(),
+        // Connections normally precede their messages inside each chunk; the index section's
+        // copies cover writers that put them elsewhere.
+        connections: index
+            .map(|index| index.connections.clone())
+            .unwrap_or_default(),
         counts: BTreeMap::new(),
         chunks: 0,
         integrity: Integrity::default(),

@@ -424,7 +424,8 @@ fn a_folder_of_bags_is_a_dataset_of_episodes() {
             "split_mcap",
             "truncated.bag",
             "truncated.mcap",
-            "two_takes.mcap"
+            "two_takes.mcap",
+            "zstd_messages"
         ]
     );
     assert_eq!(dataset.format().format, "rosbag");
@@ -434,4 +435,68 @@ fn a_folder_of_bags_is_a_dataset_of_episodes() {
     assert!(RosbagDataset::looks_like(&fixture("ros2_db3")));
     assert!(RosbagDataset::looks_like(&fixture("bz2.bag")));
     assert!(!RosbagDataset::looks_like(&fixture("README.md")));
+}
+
+#[test]
+fn per_message_zstd_reads_like_plain() {
+    let plain = only_episode(&fixture("lz4.mcap"), &ReadOptions::default());
+    let zstd = only_episode(&fixture("zstd_messages"), &ReadOptions::default());
+    assert!(zstd.read_issues.is_empty(), "{}", issues(&zstd));
+    assert_eq!(layout(&zstd), layout(&plain));
+    assert_eq!(
+        numeric(&zstd, "/joint_states/position"),
+        numeric(&plain, "/joint_states/position")
+    );
+}
+
+#[test]
+fn datasets_are_send_and_sync() {
+    fn shared<T: Send + Sync>() {}
+    shared::<RosbagDataset>();
+}
+
+#[test]
+fn frames_read_back_with_their_pixels() {
+    let mut raw = Vec::new();
+    let count =
+        roboqc_rosbag::read_frames(&fixture("ros2_mcap"), "/camera/image_raw", &mut |frame| {
+            raw.push((
+                frame.log_time,
+                frame.encoding.to_owned(),
+                frame.size,
+                frame.step,
+                frame.data.to_vec(),
+            ));
+        })
+        .unwrap();
+    assert_eq!(count, 6);
+    assert_eq!(raw[1].1, "rgb8");
+    assert_eq!((raw[1].2, raw[1].3), (Some((4, 3)), 12));
+    assert_eq!(raw[1].4, vec![5_u8; 36], "image i holds the value i");
+    let episode = only_episode(&fixture("ros2_mcap"), &ReadOptions::default());
+    let FrameSource::BagMessages { log_times, .. } = &frames(&episode, "/camera/image_raw").source
+    else {
+        panic!("not bag messages")
+    };
+    let read: Vec<i64> = raw.iter().map(|frame| frame.0).collect();
+    assert_eq!(&read, log_times);
+
+    let mut png = Vec::new();
+    roboqc_rosbag::read_frames(&fixture("lz4.bag"), "/camera/image_raw", &mut |frame| {
+        png.push(frame.data.len());
+    })
+    .unwrap();
+    assert_eq!(png, [4; 5]);
+    let mut compressed = 0;
+    roboqc_rosbag::read_frames(
+        &fixture("ros2_db3"),
+        "/camera/image_raw/compressed",
+        &mut |frame| {
+            assert!(frame.compressed && frame.data.starts_with(b"\x89PNG"));
+            assert_eq!(frame.size, Some((4, 3)));
+            compressed += 1;
+        },
+    )
+    .unwrap();
+    assert_eq!(compressed, 6);
 }
