@@ -244,7 +244,7 @@ impl RosbagDataset {
                 EpisodeEntry {
                     index: index as u64,
                     id,
-                    task: None,
+                    task: bag.and_then(task_of),
                     declared_length: None,
                     file: bag.map_or_else(|| path.to_path_buf(), |bag| bag.root.clone()),
                 }
@@ -683,6 +683,16 @@ fn describe_bag(bag: &Bag, episode: &mut Episode) {
             }
         }
     }
+}
+
+/// The task `custom_data` names (under any spelling `EpisodeMetadata::apply_key` knows).
+fn task_of(bag: &Bag) -> Option<String> {
+    let custom = bag.info.as_ref()?.custom_data.as_ref()?;
+    let mut meta = EpisodeMetadata::default();
+    for (key, value) in custom {
+        meta.apply_key(key, &value.to_string());
+    }
+    meta.task
 }
 
 fn refusal_hint(reason: &str) -> String {

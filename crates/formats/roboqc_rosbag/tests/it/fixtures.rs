@@ -25,6 +25,10 @@ fn rosbag2_mcap_maps_every_message_type() {
     let dataset = RosbagDataset::open(&fixture("ros2_mcap"), &ReadOptions::default()).unwrap();
     assert_eq!(dataset.format().format, "rosbag2");
     assert_eq!(dataset.format().version, "v9 (mcap)");
+    assert_eq!(
+        dataset.entries()[0].task.as_deref(),
+        Some("pick the red cube")
+    );
     let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
     assert!(episode.read_issues.is_empty(), "{}", issues(&episode));
 
