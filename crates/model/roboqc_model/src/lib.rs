@@ -15,6 +15,7 @@ mod metadata;
 mod pixels;
 mod source;
 mod stream;
+mod urdf;
 
 pub use channel::{ChannelRef, ChannelRefError};
 pub use metadata::{
@@ -28,6 +29,7 @@ pub use stream::{
     FrameData, FrameSource, NumericData, NumericDataError, Stream, StreamData, StreamKind,
     TimeProvenance, Timestamps,
 };
+pub use urdf::parse_joint_limits;
 
 /// Nanoseconds in one second, for the conversions readers do at the boundary.
 pub const NANOS_PER_SEC: f64 = 1e9;

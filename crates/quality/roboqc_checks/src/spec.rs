@@ -568,15 +568,26 @@ impl Settings {
         let reference = format!("{stream}[{dim}]");
         self.limits
             .get(&reference)
-            .or_else(|| self.limits.get(name))
-            .or_else(|| {
-                [".pos", "_pos", ".position", "_position"]
-                    .iter()
-                    .find_map(|suffix| name.strip_suffix(suffix))
-                    .and_then(|base| self.limits.get(base))
-            })
             .copied()
+            .or_else(|| limit_by_joint_name(&self.limits, name))
     }
+}
+
+/// A joint's limits by column name, also without a `.pos`/`_pos`/`.position` suffix (LeRobot
+/// writes `shoulder_pan.pos` for the URDF joint `shoulder_pan`).
+pub fn limit_by_joint_name(
+    limits: &BTreeMap<String, (f64, f64)>,
+    name: &str,
+) -> Option<(f64, f64)> {
+    limits
+        .get(name)
+        .or_else(|| {
+            [".pos", "_pos", ".position", "_position"]
+                .iter()
+                .find_map(|suffix| name.strip_suffix(suffix))
+                .and_then(|base| limits.get(base))
+        })
+        .copied()
 }
 
 fn validate(spec: &Spec) -> Result<(), SpecError> {

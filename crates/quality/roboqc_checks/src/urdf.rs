@@ -40,53 +40,6 @@ pub fn joint_limits(path: &Path) -> Result<BTreeMap<String, (f64, f64)>, UrdfErr
     })
 }
 
-/// As [`joint_limits`], from XML text.
-pub fn parse_joint_limits(text: &str) -> Result<BTreeMap<String, (f64, f64)>, roxmltree::Error> {
-    let document = roxmltree::Document::parse(text)?;
-    let mut limits = BTreeMap::new();
-    for joint in document
-        .descendants()
-        .filter(|node| node.has_tag_name("joint"))
-    {
-        let (Some(name), kind) = (joint.attribute("name"), joint.attribute("type")) else {
-            continue;
-        };
-        if matches!(kind, Some("continuous" | "fixed" | "floating" | "planar")) {
-            continue;
-        }
-        let Some(limit) = joint.children().find(|node| node.has_tag_name("limit")) else {
-            continue;
-        };
-        let bound = |key| {
-            limit
-                .attribute(key)
-                .and_then(|v: &str| v.trim().parse::<f64>().ok())
-        };
-        if let (Some(lower), Some(upper)) = (bound("lower"), bound("upper"))
-            && lower < upper
-        {
-            limits.insert(name.to_owned(), (lower, upper));
-        }
-    }
-    Ok(limits)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn reads_revolute_and_prismatic_limits() {
-        let urdf = r#"<robot name="r">
-          <joint name="j1" type="revolute"><limit lower="-3.0" upper="3.0" effort="1" velocity="1"/></joint>
-          <joint name="wheel" type="continuous"><limit effort="1" velocity="1"/></joint>
-          <joint name="finger" type="prismatic"><limit lower="0" upper="0.04" effort="1" velocity="1"/></joint>
-          <joint name="base" type="fixed"/>
-        </robot>"#;
-        let limits = parse_joint_limits(urdf).unwrap();
-        assert_eq!(limits.len(), 2);
-        assert_eq!(limits["j1"], (-3.0, 3.0));
-        assert_eq!(limits["finger"], (0.0, 0.04));
-        assert!(parse_joint_limits("<robot>").is_err());
-    }
-}
+/// As [`joint_limits`], from XML text (the parser lives in the model, so that readers can
+/// also take limits from a URDF a dataset carries, e.g. a ROS bag's `/robot_description`).
+pub use roboqc_model::parse_joint_limits;

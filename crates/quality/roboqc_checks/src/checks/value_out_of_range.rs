@@ -1,11 +1,14 @@
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
 use crate::series::frame_range;
+use crate::spec::limit_by_joint_name;
 
 declare_check! {
     /// **What it checks.** Every numeric column that has limits (from `[limits]` in roboqc.toml,
     /// by column name or `stream[i]`, or from the URDF given with `--urdf` / `[dataset] urdf`,
-    /// matched by joint name, with LeRobot's `.pos` suffix ignored) against them.
+    /// matched by joint name, with LeRobot's `.pos` suffix ignored, or, when neither names a
+    /// column, from a URDF the dataset carries itself, such as a ROS bag's `/robot_description`)
+    /// against them.
     ///
     /// **Why it matters.** A joint beyond its limit is a calibration error, a unit mix-up
     /// (degrees written as radians) or a wrong joint order; a policy trained on it commands
@@ -33,8 +36,24 @@ impl Check for ValueOutOfRange {
         let margin = cx.settings.spec.checks.value_out_of_range.warn_margin;
         for (stream, data) in cx.episode.numeric_streams() {
             for (dim, name) in data.names().iter().enumerate() {
-                let Some((low, high)) = cx.settings.limit_for(&stream.name, dim, name) else {
-                    continue;
+                // roboqc.toml and --urdf first; else what the dataset declares itself.
+                let declared = &cx.episode.declared;
+                let (low, high, from) = match cx.settings.limit_for(&stream.name, dim, name) {
+                    Some((low, high)) => (low, high, String::new()),
+                    None => match limit_by_joint_name(&declared.joint_limits, name) {
+                        Some((low, high)) => (
+                            low,
+                            high,
+                            format!(
+                                " (limits declared by the dataset: {})",
+                                declared
+                                    .joint_limits_source
+                                    .as_deref()
+                                    .unwrap_or("its metadata")
+                            ),
+                        ),
+                        None => continue,
+                    },
                 };
                 let column = data.column(dim);
                 let outside: Vec<usize> = column
@@ -79,7 +98,7 @@ impl Check for ValueOutOfRange {
                         &Self::INFO,
                         severity,
                         format!(
-                            "{}[{dim}] ({name}) is outside its limits [{low}, {high}] in {} of {} rows (rows {first}–{last}; reaches {worst:.4}, {excess:.4} beyond)",
+                            "{}[{dim}] ({name}) is outside its limits [{low}, {high}]{from} in {} of {} rows (rows {first}–{last}; reaches {worst:.4}, {excess:.4} beyond)",
                             stream.name,
                             outside.len(),
                             column.len()

@@ -315,3 +315,33 @@ fn v003_force_sensor_repeating_its_maximum_is_saturated() {
         finding.message
     );
 }
+
+#[test]
+fn v002_limits_the_dataset_declares_apply_when_the_spec_has_none() {
+    let mut episode = clean().state_values(0, 100..110, 3.5).build();
+    episode.declared.joint_limits = roboqc_model::parse_joint_limits(
+        r#"<robot name="arm"><joint name="joint_1" type="revolute"><limit lower="-3.0" upper="3.0" effort="1" velocity="1"/></joint></robot>"#,
+    )
+    .unwrap();
+    episode.declared.joint_limits_source = Some("/robot_description in the bag".to_owned());
+    let declared = episode.clone();
+    let out = run("V002", episode);
+    let finding = single(&out, "V002");
+    assert_finding(
+        finding,
+        Severity::Fail,
+        Some("observation.state[0]"),
+        0.5,
+        1e-9,
+    );
+    assert!(
+        finding
+            .message
+            .contains("declared by the dataset: /robot_description in the bag"),
+        "{}",
+        finding.message
+    );
+    // roboqc.toml wins over what the dataset declares.
+    let out = run_with(limits("joint_1 = [-4.0, 4.0]"), "V002", declared);
+    assert_clean(&out, "V002");
+}
