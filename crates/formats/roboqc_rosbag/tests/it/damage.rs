@@ -103,3 +103,94 @@ fn files_that_are_not_bags_are_precise_errors() {
         Err(RosbagError::NoBags { .. })
     ));
 }
+
+fn u32_at(bytes: &[u8], at: usize) -> usize {
+    u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize
+}
+
+fn u64_at(bytes: &[u8], at: usize) -> usize {
+    u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize
+}
+
+/// Offset of the value of `name=` in a ROS 1 record header starting at `at`.
+fn ros1_field(bytes: &[u8], at: usize, name: &[u8]) -> Option<usize> {
+    let header_len = u32_at(bytes, at);
+    let mut field = at + 4;
+    while field < at + 4 + header_len {
+        let len = u32_at(bytes, field);
+        let body = &bytes[field + 4..field + 4 + len];
+        if body.starts_with(name) && body.get(name.len()) == Some(&b'=') {
+            return Some(field + 4 + name.len() + 1);
+        }
+        field += 4 + len;
+    }
+    None
+}
+
+#[test]
+fn stale_ros1_index_is_reported() {
+    let mut bytes = std::fs::read(fixture("lz4.bag")).unwrap();
+    let header = 13;
+    let index_pos = u64_at(&bytes, ros1_field(&bytes, header, b"index_pos").unwrap());
+    // Walk the index section to the first chunk info record (op 0x06) and add one message to
+    // its first connection's count.
+    let mut at = index_pos;
+    loop {
+        let op = bytes[ros1_field(&bytes, at, b"op").unwrap()];
+        let header_len = u32_at(&bytes, at);
+        let data = at + 4 + header_len + 4;
+        if op == 0x06 {
+            let count = u32_at(&bytes, data + 4) as u32 + 1;
+            bytes[data + 4..data + 8].copy_from_slice(&count.to_le_bytes());
+            break;
+        }
+        at = data + u32_at(&bytes, at + 4 + header_len);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("stale.bag");
+    std::fs::write(&path, &bytes).unwrap();
+    let episode = crate::only_episode(&path, &ReadOptions::default());
+    let text = crate::issues(&episode);
+    assert!(
+        text.contains("the index counts") && text.contains("but the chunks hold"),
+        "{text}"
+    );
+    assert_eq!(
+        episode.stream("/joint_states/position").unwrap().len(),
+        20,
+        "the data is still read"
+    );
+}
+
+#[test]
+fn stale_mcap_summary_is_reported() {
+    let mut bytes = std::fs::read(fixture("lz4.mcap")).unwrap();
+    let footer = bytes.len() - 8 - 29;
+    let summary_start = u64_at(&bytes, footer + 9);
+    // Find the Statistics record (opcode 0x0b) and add one to its message count.
+    let mut at = summary_start;
+    while bytes[at] != 0x0b {
+        at += 9 + u64_at(&bytes, at + 1);
+    }
+    let count = u64_at(&bytes, at + 9) as u64 + 1;
+    bytes[at + 9..at + 17].copy_from_slice(&count.to_le_bytes());
+    // Keep the summary CRC right, so that only the counts disagree.
+    let crc = crc32fast::hash(&bytes[summary_start..footer + 25]);
+    bytes[footer + 25..footer + 29].copy_from_slice(&crc.to_le_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("stale.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+    let episode = crate::only_episode(&path, &ReadOptions::default());
+    let text = crate::issues(&episode);
+    assert!(
+        text.contains(
+            "the summary's Statistics record counts 47 message(s) but the data section holds 46"
+        ),
+        "{text}"
+    );
+    // A broken summary CRC makes the summary unusable, and says so.
+    bytes[footer + 25] ^= 1;
+    std::fs::write(&path, &bytes).unwrap();
+    let episode = crate::only_episode(&path, &ReadOptions::default());
+    assert!(episode.meta.extra["mcap.summary:stale.mcap"].contains("fails its CRC"));
+}
