@@ -17,6 +17,7 @@
 //! [`roboqc_model::FrameFailure`].
 
 mod camera;
+mod episode;
 #[cfg(feature = "hdf5")]
 mod hdf5_frames;
 mod plan;
@@ -27,6 +28,7 @@ mod video;
 mod working;
 
 pub use camera::{DecodeRequest, Decoded, decode_camera, is_depth_stream};
+pub use episode::{EpisodeDecoded, EpisodeRequest, decode_episode, motion_energy_camera};
 pub use plan::FramePlan;
 pub use still::{decode_compressed, decode_raw};
 pub use thumbnail::{RgbImage, ThumbnailError, tile_thumbnails, write_png};

@@ -24,6 +24,8 @@ pub enum Category {
     Motion,
     /// `A`: labels and instructions.
     Annotation,
+    /// `P`: decoded pixels (blur, exposure, frozen or moving cameras, depth holes).
+    Pixels,
 }
 
 impl Category {
@@ -35,6 +37,7 @@ impl Category {
             Self::Values => "values",
             Self::Motion => "motion",
             Self::Annotation => "annotation",
+            Self::Pixels => "pixels",
         }
     }
 }
@@ -62,6 +65,9 @@ pub struct EpisodeContext<'a> {
     pub episode: &'a Episode,
     /// The resolved settings (thresholds, limits, roles).
     pub settings: &'a Settings,
+    /// The decoded sampled frames of its cameras, when the caller decoded them (the pixel
+    /// checks report nothing without them, and the image score component is left out).
+    pub pixels: Option<&'a roboqc_model::EpisodePixels>,
 }
 
 /// What running the checks on one episode produced.

@@ -15,8 +15,10 @@
 
 mod check;
 pub mod checks;
+pub mod content_sync;
 mod dataset;
 mod finding;
+pub mod pixel_stats;
 mod registry;
 pub mod score;
 mod series;

@@ -1,6 +1,6 @@
 //! The list of checks, `--select` / `--ignore`, and the runner that applies them.
 
-use roboqc_model::{Episode, EpisodeReadError};
+use roboqc_model::{Episode, EpisodePixels, EpisodeReadError};
 use serde::Serialize;
 
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext};
@@ -40,6 +40,13 @@ fn episode_checks() -> Vec<Box<dyn Check>> {
         Box::new(GripperNeverActuated),
         Box::new(IdleSegments),
         Box::new(MissingAnnotation),
+        Box::new(crate::checks::UndecodableFrames),
+        Box::new(crate::checks::BlackFrames),
+        Box::new(crate::checks::FrozenCamera),
+        Box::new(crate::checks::BlurryFrames),
+        Box::new(crate::checks::BadExposure),
+        Box::new(crate::checks::CameraMotion),
+        Box::new(crate::checks::DepthHoles),
     ]
 }
 
@@ -183,13 +190,32 @@ impl Runner {
         &self.settings
     }
 
+    /// Whether a selected per-episode check has a code starting with `prefix` (`P` for the
+    /// pixel checks, `T006`), so that callers decode pixels only when something will use them.
+    pub fn selects(&self, prefix: &str) -> bool {
+        self.checks
+            .iter()
+            .any(|check| check.info().code.starts_with(prefix))
+    }
+
     /// Applies the spec's overrides (roles, metadata keys), runs every selected per-episode
     /// check, and summarises the episode for the dataset-level checks.
     pub fn check_episode(&self, episode: &mut Episode) -> (CheckOutput, EpisodeSummary) {
+        self.check_episode_with_pixels(episode, None)
+    }
+
+    /// [`Runner::check_episode`] with the decoded sampled frames of the episode's cameras, for
+    /// the pixel checks (`P`) and the image score component.
+    pub fn check_episode_with_pixels(
+        &self,
+        episode: &mut Episode,
+        pixels: Option<&EpisodePixels>,
+    ) -> (CheckOutput, EpisodeSummary) {
         self.apply_overrides(episode);
         let cx = EpisodeContext {
             episode,
             settings: &self.settings,
+            pixels,
         };
         let mut out = CheckOutput::default();
         for check in &self.checks {
@@ -197,7 +223,11 @@ impl Runner {
         }
         out.unavailable(
             Component::Image,
-            "image quality needs decoded pixels, which this version does not check",
+            if pixels.is_none() {
+                "image quality needs decoded pixels, which were not decoded for this run"
+            } else {
+                "no camera frame of this episode could be judged"
+            },
         );
         (out, EpisodeSummary::of(episode))
     }

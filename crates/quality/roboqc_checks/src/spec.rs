@@ -82,6 +82,32 @@ pub struct Spec {
     pub checks: ChecksSpec,
     /// `[rates]`: expected rate per stream (ROS topic), Hz, for `topic_rate`.
     pub rates: BTreeMap<String, f64>,
+    /// `[pixels]`: how many frames the pixel checks decode.
+    pub pixels: PixelsSpec,
+}
+
+/// `[pixels]`: frame sampling for the pixel checks (`P`) and content-based sync.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PixelsSpec {
+    /// Frames decoded per camera and episode, as bursts of 4 consecutive frames spread over the
+    /// episode (`roboqc check --all-frames` decodes every frame). 0 turns pixel decoding off.
+    pub frames_per_camera: usize,
+    /// Estimate the camera-to-action lag from the pixels (decodes every frame of one camera)
+    /// when the timestamps cannot show it (nominal, as in LeRobot).
+    pub content_sync: bool,
+    /// Lowest confidence (0–1) at which `camera_action_desync` reports the content-based lag.
+    pub content_sync_min_confidence: f64,
+}
+
+impl Default for PixelsSpec {
+    fn default() -> Self {
+        Self {
+            frames_per_camera: 32,
+            content_sync: true,
+            content_sync_min_confidence: 0.5,
+        }
+    }
 }
 
 /// `[dataset]`.
@@ -178,6 +204,20 @@ pub struct ChecksSpec {
     pub out_of_order_receipt: OutOfOrderReceipt,
     /// Thresholds per check.
     pub stamp_latency: StampLatency,
+    /// Thresholds per check.
+    pub undecodable_frames: UndecodableFrames,
+    /// Thresholds per check.
+    pub black_frames: BlackFrames,
+    /// Thresholds per check.
+    pub frozen_camera: FrozenCamera,
+    /// Thresholds per check.
+    pub blurry_frames: BlurryFrames,
+    /// Thresholds per check.
+    pub bad_exposure: BadExposure,
+    /// Thresholds per check.
+    pub camera_motion: CameraMotion,
+    /// Thresholds per check.
+    pub depth_holes: DepthHoles,
 }
 
 impl Default for ChecksSpec {
@@ -204,6 +244,13 @@ impl Default for ChecksSpec {
             frozen_timestamps: FrozenTimestamps::default(),
             out_of_order_receipt: OutOfOrderReceipt::default(),
             stamp_latency: StampLatency::default(),
+            undecodable_frames: UndecodableFrames::default(),
+            black_frames: BlackFrames::default(),
+            frozen_camera: FrozenCamera::default(),
+            blurry_frames: BlurryFrames::default(),
+            bad_exposure: BadExposure::default(),
+            camera_motion: CameraMotion::default(),
+            depth_holes: DepthHoles::default(),
         }
     }
 }
@@ -436,6 +483,99 @@ thresholds!(
     ActionNormality {
         /// Values beyond this many dataset standard deviations from the dataset mean are outliers.
         sigma: f64 = 3.0,
+    }
+);
+
+thresholds!(
+    /// `[checks.undecodable_frames]`: requested camera frames that do not decode.
+    UndecodableFrames {
+        /// Warn above this fraction of the requested frames (0: any).
+        warn_fraction: f64 = 0.0,
+        /// Fail above this fraction (the pipeline guide: > 2% missing frames fails).
+        fail_fraction: f64 = 0.02,
+    }
+);
+
+thresholds!(
+    /// `[checks.black_frames]`: dark and featureless frames.
+    BlackFrames {
+        /// A frame is black at or below this mean luma (0–255)...
+        max_mean: f64 = 10.0,
+        /// ... and at or below this spread (99th − 1st percentile of luma).
+        max_spread: f64 = 12.0,
+        /// Warn above this fraction of judged frames (0: any).
+        warn_fraction: f64 = 0.0,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.1,
+    }
+);
+
+thresholds!(
+    /// `[checks.frozen_camera]`: identical consecutive frames.
+    FrozenCamera {
+        /// Neighbouring frames are identical when at most this fraction of their pixels differs
+        /// by more than 2 grey levels.
+        max_changed_fraction: f64 = 0.001,
+        /// Warn for a run spanning at least this many frames.
+        warn_frames: usize = 4,
+        /// Fail for a run of at least this many seconds.
+        fail_secs: f64 = 1.0,
+    }
+);
+
+thresholds!(
+    /// `[checks.blurry_frames]`: variance of the Laplacian.
+    BlurryFrames {
+        /// A frame is blurry below this Laplacian variance (8-bit luma, at most 640 px wide).
+        min_laplacian_variance: f64 = 25.0,
+        /// Warn above this fraction of judged frames.
+        warn_fraction: f64 = 0.2,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.5,
+    }
+);
+
+thresholds!(
+    /// `[checks.bad_exposure]`: luma histogram.
+    BadExposure {
+        /// Too dark below this mean luma.
+        min_mean: f64 = 40.0,
+        /// Too bright above this mean luma.
+        max_mean: f64 = 215.0,
+        /// Flat below this spread (99th − 1st percentile).
+        min_spread: f64 = 40.0,
+        /// Clipped when more than this fraction of pixels sits at 0–2 or at 253–255.
+        max_clipped_fraction: f64 = 0.25,
+        /// Warn above this fraction of judged frames.
+        warn_fraction: f64 = 0.2,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.5,
+    }
+);
+
+thresholds!(
+    /// `[checks.camera_motion]`: global motion of fixed cameras.
+    CameraMotion {
+        /// A pair of frames moves when its global shift is at least this many working pixels...
+        min_shift_px: f64 = 2.0,
+        /// ... and at least this share of textured blocks agrees on it.
+        min_agreement: f64 = 0.6,
+        /// Warn above this fraction of measured pairs.
+        warn_fraction: f64 = 0.3,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.6,
+        /// Cameras whose name contains one of these ride on the robot: measured, not judged.
+        moving_mounts: Vec<String> = ["wrist", "hand", "gripper", "eef", "eye_in_hand", "arm"].iter().map(|s| (*s).to_owned()).collect(),
+    }
+);
+
+thresholds!(
+    /// `[checks.depth_holes]`: invalid depth pixels.
+    DepthHoles {
+        /// Warn above this mean fraction of invalid pixels.
+        warn_fraction: f64 = 0.1,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.3,
     }
 );
 

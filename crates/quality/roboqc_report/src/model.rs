@@ -74,6 +74,10 @@ pub struct EpisodeReport {
     pub metrics: BTreeMap<String, f64>,
     /// Findings, in check order.
     pub findings: Vec<Finding>,
+    /// The episode's thumbnail PNG (first, middle and last frame of every camera), when one
+    /// was written (`roboqc check --thumbnails DIR`, or beside the report given with `-o`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub thumbnail: Option<PathBuf>,
 }
 
 impl EpisodeReport {
@@ -108,6 +112,7 @@ impl EpisodeReport {
             components_left_out: output.unavailable,
             metrics: output.metrics,
             findings: output.findings,
+            thumbnail: None,
         }
     }
 

@@ -7,6 +7,7 @@
 //! holds, and a file that ends early (a crashed recorder): everything before the break is
 //! delivered, and the break is reported with how much was recovered and until when.
 
+use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufReader, Read, Seek, SeekFrom};
@@ -374,15 +375,22 @@ fn implausible(header: &mcap::records::ChunkHeader) -> Option<String> {
 }
 
 /// The chunk's records, decompressed (bounded by the declared size, checked plausible above).
-fn decompress(header: &mcap::records::ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
+fn decompress<'d>(
+    header: &mcap::records::ChunkHeader,
+    data: &'d [u8],
+) -> Result<Cow<'d, [u8]>, String> {
     let size = usize::try_from(header.uncompressed_size).map_err(|_| "too large".to_owned())?;
+    if header.compression.is_empty() {
+        // Uncompressed chunks are parsed where they lie.
+        return if data.len() == size {
+            Ok(Cow::Borrowed(data))
+        } else {
+            Err(format!("it holds {} bytes but declares {size}", data.len()))
+        };
+    }
     let limit = header.uncompressed_size.saturating_add(1);
     let mut out = Vec::with_capacity(size.min(data.len().saturating_mul(16)));
     let result = match header.compression.as_str() {
-        "" => {
-            out.extend_from_slice(data);
-            Ok(out.len())
-        }
         "zstd" => zstd::stream::read::Decoder::new(data)
             .and_then(|decoder| decoder.take(limit).read_to_end(&mut out)),
         "lz4" => {
@@ -397,7 +405,7 @@ fn decompress(header: &mcap::records::ChunkHeader, data: &[u8]) -> Result<Vec<u8
             out.len()
         ));
     }
-    Ok(out)
+    Ok(Cow::Owned(out))
 }
 
 /// Calls `each(opcode, body)` for the records of a chunk; `false` when the last is cut short.

@@ -38,6 +38,65 @@ declare_check! {
     }
 }
 
+impl CameraActionDesync {
+    /// Reports a confident content-based lag for a camera whose timestamps are nominal: the
+    /// estimate against the thresholds, and at least an info finding, never a silent pass.
+    fn report_content_lag(
+        camera: &roboqc_model::Stream,
+        action: &roboqc_model::Stream,
+        lag: &crate::content_sync::ContentLag,
+        (warn_ms, fail_ms): (f64, f64),
+        out: &mut CheckOutput,
+    ) {
+        let magnitude = lag.lag_ms.abs();
+        out.component(Component::Sync, zone_score(magnitude, warn_ms, fail_ms));
+        let direction = if lag.lag_ms >= 0.0 { "late" } else { "early" };
+        let basis = format!(
+            "estimated from the pixels: motion in camera {} aligned with the speed of {} (correlation {:.2}, confidence {:.2}); the timestamps are nominal, so this estimate is all there is (accuracy ±{} ms on generated episodes, docs/pixels.md)",
+            camera.name,
+            lag.motion_stream,
+            lag.correlation,
+            lag.confidence,
+            crate::content_sync::VALIDATED_ACCURACY_MS
+        );
+        let (severity, crossed, hint) = match Severity::zone(magnitude, warn_ms, fail_ms) {
+            Some((severity, crossed)) => (
+                severity,
+                Some(crossed),
+                format!(
+                    "the frames are {magnitude:.0} ms {direction} relative to the rows of {}: shift the video timestamps by {:+.0} ms (or the actions by {:+.0} ms) when re-exporting, and record capture timestamps to measure it",
+                    action.name,
+                    -lag.lag_ms,
+                    lag.lag_ms
+                ),
+            ),
+            None => (
+                Severity::Info,
+                None,
+                "record capture timestamps per frame and per action (e.g. ROS header.stamp) to measure sync instead of estimating it".to_owned(),
+            ),
+        };
+        let verdict = match crossed {
+            Some(limit) => format!("limit {}: {limit:.1} ms", severity.as_str()),
+            None => format!("within the {warn_ms:.1} ms warn limit"),
+        };
+        let mut finding = Finding::new(
+            &Self::INFO,
+            severity,
+            format!(
+                "camera {} lags {} by {:+.1} ms ({verdict}), {basis}",
+                camera.name, action.name, lag.lag_ms
+            ),
+        )
+        .stream(&camera.name)
+        .hint(hint);
+        if let Some(limit) = crossed {
+            finding = finding.measured(magnitude, Some(limit), "ms");
+        }
+        out.push(finding);
+    }
+}
+
 impl Check for CameraActionDesync {
     fn info(&self) -> &'static CheckInfo {
         &Self::INFO
@@ -83,6 +142,25 @@ impl Check for CameraActionDesync {
             .map(|(s, _)| s.name.as_str())
             .collect();
             if !nominal.is_empty() {
+                let content = cx
+                    .pixels
+                    .and_then(|pixels| pixels.camera(&camera.name))
+                    .and_then(|pixels| crate::content_sync::estimate(episode, pixels));
+                let min_confidence = cx.settings.spec.pixels.content_sync_min_confidence;
+                if let Some(lag) = &content {
+                    out.metric(format!("content_lag_ms.{}", camera.name), lag.lag_ms);
+                    out.metric(
+                        format!("content_lag_confidence.{}", camera.name),
+                        lag.confidence,
+                    );
+                }
+                if let Some(lag) = content
+                    .as_ref()
+                    .filter(|lag| lag.confidence >= min_confidence)
+                {
+                    Self::report_content_lag(camera, action, lag, (warn_ms, fail_ms), out);
+                    continue;
+                }
                 out.push(
                     Finding::new(
                         &Self::INFO,
@@ -97,6 +175,16 @@ impl Check for CameraActionDesync {
                     .stream(&camera.name)
                     .hint("record capture timestamps per frame and per action (e.g. ROS header.stamp) to make sync checkable"),
                 );
+                if let Some(lag) = &content
+                    && let Some(finding) = out.findings.last_mut()
+                {
+                    use std::fmt::Write as _;
+                    let _ = write!(
+                        finding.message,
+                        "; the content-based estimate ({:+.1} ms against {}) has confidence {:.2}, below the {min_confidence} needed to report it",
+                        lag.lag_ms, lag.motion_stream, lag.confidence
+                    );
+                }
                 out.unavailable(Component::Sync, "timestamps are nominal");
                 continue;
             }

@@ -50,3 +50,20 @@ pub use out_of_order_receipt::OutOfOrderReceipt;
 pub use reward_discount_inconsistent::RewardDiscountInconsistent;
 pub use stamp_latency::StampLatency;
 pub use topic_rate::TopicRate;
+
+// Pixel checks (P): they judge the decoded sampled frames passed in `EpisodeContext::pixels`.
+mod bad_exposure;
+mod black_frames;
+mod blurry_frames;
+mod camera_motion;
+mod depth_holes;
+mod frozen_camera;
+mod undecodable_frames;
+
+pub use bad_exposure::BadExposure;
+pub use black_frames::BlackFrames;
+pub use blurry_frames::BlurryFrames;
+pub use camera_motion::CameraMotion;
+pub use depth_holes::DepthHoles;
+pub use frozen_camera::FrozenCamera;
+pub use undecodable_frames::UndecodableFrames;

@@ -38,7 +38,11 @@ fn selection_by_all_prefix_code_and_name() {
         ["I002", "I003", "I004", "I005"]
     );
     assert_eq!(enabled(&["dropped_frames", "V002"], &[]), ["T001", "V002"]);
-    assert_eq!(enabled(&["ALL"], &["T", "V", "I", "M"]), ["A001"]);
+    assert_eq!(enabled(&["ALL"], &["T", "V", "I", "M", "P"]), ["A001"]);
+    assert_eq!(
+        enabled(&["P"], &[]),
+        ["P001", "P002", "P003", "P004", "P005", "P006", "P007"]
+    );
     assert_eq!(enabled(&["M004"], &[]), ["M004"]);
 }
 

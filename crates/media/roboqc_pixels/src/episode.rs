@@ -1,0 +1,84 @@
+//! Every camera of an episode, decoded in parallel, and its thumbnail.
+
+use std::path::Path;
+
+use image::RgbImage;
+use rayon::prelude::*;
+use roboqc_model::{Episode, EpisodePixels, StreamData};
+
+use crate::camera::{DecodeRequest, decode_camera, is_depth_stream};
+use crate::thumbnail::{ThumbnailError, tile_thumbnails, write_png};
+
+/// How to decode one episode's cameras.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct EpisodeRequest {
+    /// Per camera: budget, `--all-frames`, decoder threads.
+    pub frames: DecodeRequest,
+    /// The camera to decode every frame of and measure motion energy on (content-based sync).
+    pub motion_energy_camera: Option<String>,
+}
+
+/// An episode's decoded cameras.
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeDecoded {
+    /// The working-format frames, for the checks.
+    pub pixels: EpisodePixels,
+    /// Per camera (in stream order): its name and its first, middle and last frame in colour.
+    pub thumbnails: Vec<(String, Vec<Option<RgbImage>>)>,
+    /// Cameras not decoded at all, with the reason.
+    pub skipped: Vec<(String, String)>,
+    /// Frames that went through a decoder, pre-roll included.
+    pub decoded_frames: usize,
+}
+
+impl EpisodeDecoded {
+    /// Tiles the thumbnail rows and writes them as one PNG.
+    pub fn write_thumbnail(&self, path: &Path) -> Result<(), ThumbnailError> {
+        let rows: Vec<Vec<Option<RgbImage>>> =
+            self.thumbnails.iter().map(|(_, row)| row.clone()).collect();
+        write_png(&tile_thumbnails(&rows)?, path)
+    }
+}
+
+/// The camera content-based sync should measure: the first colour camera with frames.
+pub fn motion_energy_camera(episode: &Episode) -> Option<String> {
+    episode
+        .cameras()
+        .find(|stream| {
+            !is_depth_stream(stream)
+                && matches!(&stream.data, StreamData::Frames(frames) if frames.count > 1)
+        })
+        .map(|stream| stream.name.clone())
+}
+
+/// Decodes every camera of `episode` (cameras in parallel on the current rayon pool).
+pub fn decode_episode(episode: &Episode, request: &EpisodeRequest) -> EpisodeDecoded {
+    let cameras: Vec<_> = episode.cameras().collect();
+    // Cameras decode in parallel; a lone camera gets the decoder's own threads instead.
+    let threads = if cameras.len() > 1 {
+        1
+    } else {
+        request.frames.threads.max(1)
+    };
+    let results: Vec<_> = cameras
+        .par_iter()
+        .filter_map(|stream| {
+            let mut camera_request = request.frames;
+            camera_request.threads = threads;
+            camera_request.motion_energy =
+                request.motion_energy_camera.as_deref() == Some(stream.name.as_str());
+            decode_camera(stream, &camera_request).map(|decoded| (stream.name.clone(), decoded))
+        })
+        .collect();
+    let mut out = EpisodeDecoded::default();
+    for (name, decoded) in results {
+        out.decoded_frames += decoded.decoded_frames;
+        if let Some(reason) = decoded.skipped {
+            out.skipped.push((name, reason));
+            continue;
+        }
+        out.thumbnails.push((name, decoded.thumbnails));
+        out.pixels.cameras.push(decoded.pixels);
+    }
+    out
+}

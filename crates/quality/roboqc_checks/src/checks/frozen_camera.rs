@@ -1,0 +1,128 @@
+use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
+use crate::finding::{Finding, Severity};
+use crate::pixel_stats::{
+    camera_range, camera_span_secs, changed_fraction, exposure, luma_frames, sample_note,
+};
+use crate::score::{Component, zone_score};
+
+declare_check! {
+    /// **What it checks.** Per colour camera, runs of decoded frames that are identical or
+    /// nearly so: at most `max_changed_fraction` of the pixels differ by more than 2 grey
+    /// levels between neighbouring decoded frames (a small object moving in front of a still,
+    /// compressed background still changes hundreds of pixels). Frames are compared in index order; two sampled bursts whose edges
+    /// are identical join one run, so a camera frozen for seconds shows even when only bursts of
+    /// frames are decoded. Real sensors never produce bit-identical frames: noise alone differs
+    /// by more than one grey level per pixel on average.
+    ///
+    /// **Why it matters.** A frozen camera (a driver that repeats the last frame, a stalled USB
+    /// stream) pairs one stale image with many different actions, which teaches the policy that
+    /// the scene does not respond to what the robot does.
+    ///
+    /// **Thresholds.** `[checks.frozen_camera]`: identical when at most `max_changed_fraction`
+    /// (0.1%) of the pixels change by more than 2 grey levels. Warn for a run spanning at least `warn_frames` frames (4:
+    /// three repeated frames in a row), fail for a run of `fail_secs` (1 s) or more.
+    ///
+    /// **How to fix.** Check the camera driver's logs for stalls and the USB bandwidth (one
+    /// camera per controller); restart the camera node. Re-record the episode.
+    pub struct FrozenCamera {
+        code: "P003",
+        name: "frozen_camera",
+        category: Pixels,
+        summary: "runs of identical consecutive frames (stalled camera stream)",
+    }
+}
+
+impl Check for FrozenCamera {
+    fn info(&self) -> &'static CheckInfo {
+        &Self::INFO
+    }
+
+    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
+        let Some(pixels) = cx.pixels else {
+            return;
+        };
+        let thresholds = &cx.settings.spec.checks.frozen_camera;
+        for camera in pixels.cameras.iter().filter(|c| !c.depth) {
+            let black = &cx.settings.spec.checks.black_frames;
+            // Black frames (a lens cap) are black_frames' finding, not a frozen stream.
+            let frames: Vec<_> = luma_frames(camera)
+                .filter(|(_, image)| {
+                    let stats = exposure(image);
+                    !(stats.mean <= black.max_mean && stats.spread <= black.max_spread)
+                })
+                .collect();
+            if frames.len() < 2 {
+                continue;
+            }
+            // Runs of identical neighbours, as (first index, last index).
+            let mut runs: Vec<(usize, usize)> = Vec::new();
+            let mut open: Option<(usize, usize)> = None;
+            for pair in frames.windows(2) {
+                let [(i, a), (j, b)] = pair else { continue };
+                let same =
+                    changed_fraction(a, b).is_some_and(|f| f <= thresholds.max_changed_fraction);
+                match (&mut open, same) {
+                    (Some(run), true) => run.1 = *j,
+                    (None, true) => open = Some((*i, *j)),
+                    (Some(run), false) => {
+                        runs.push(*run);
+                        open = None;
+                    }
+                    (None, false) => {}
+                }
+            }
+            runs.extend(open);
+            let longest = runs
+                .iter()
+                .map(|&(a, b)| (a, b, camera_span_secs(cx, &camera.stream, a, b)))
+                .max_by(|x, y| x.2.total_cmp(&y.2));
+            let frozen_frames: usize = runs.iter().map(|(a, b)| b - a + 1).sum();
+            let Some((first, last, secs)) = longest else {
+                out.metric(format!("frozen_secs_max.{}", camera.stream), 0.0);
+                out.component(Component::Image, 1.0);
+                continue;
+            };
+            out.metric(format!("frozen_secs_max.{}", camera.stream), secs);
+            let spanned = last - first + 1;
+            let severity = if secs >= thresholds.fail_secs {
+                Some(Severity::Fail)
+            } else if spanned >= thresholds.warn_frames {
+                Some(Severity::Warn)
+            } else {
+                None
+            };
+            out.component(
+                Component::Image,
+                match severity {
+                    Some(Severity::Fail) => {
+                        zone_score(secs, thresholds.fail_secs / 2.0, thresholds.fail_secs)
+                    }
+                    Some(_) => 0.75,
+                    None => 1.0,
+                },
+            );
+            let Some(severity) = severity else {
+                continue;
+            };
+            let whole = runs.len() == 1
+                && first == frames.first().map_or(0, |f| f.0)
+                && last == frames.last().map_or(0, |f| f.0);
+            out.push(
+                Finding::new(
+                    &Self::INFO,
+                    severity,
+                    format!(
+                        "camera {} shows the same image for {secs:.2} s (frames {first}–{last}{}); {frozen_frames} of {} are repeats",
+                        camera.stream,
+                        if whole { ", the whole episode" } else { "" },
+                        sample_note(camera),
+                    ),
+                )
+                .stream(&camera.stream)
+                .measured(secs, Some(thresholds.fail_secs), "s")
+                .range(camera_range(cx, &camera.stream, first, last))
+                .hint("check the camera driver for stalls and the USB bandwidth (one camera per controller), restart the camera node, and re-record"),
+            );
+        }
+    }
+}

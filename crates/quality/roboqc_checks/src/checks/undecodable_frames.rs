@@ -1,0 +1,123 @@
+use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
+use crate::finding::{Finding, Severity};
+use crate::pixel_stats::camera_range;
+use crate::score::{Component, zone_score};
+
+declare_check! {
+    /// **What it checks.** Per camera, whether the frames roboqc asked for could be decoded: a
+    /// video that cannot be opened or has no video track, packets the decoder rejects, frames
+    /// that never come out of the decoder (truncated or corrupt stream), JPEG/PNG rows that do
+    /// not decode, raw arrays of the wrong size.
+    ///
+    /// **Why it matters.** A frame that does not decode is a hole in the observation stream:
+    /// training loaders either crash on it or silently repeat a neighbour, and a video that does
+    /// not open makes the whole episode useless for visual policies.
+    ///
+    /// **Thresholds.** `[checks.undecodable_frames]`: fail when the camera cannot be decoded at
+    /// all; otherwise warn above `warn_fraction` (0: any frame) of the requested frames, fail
+    /// above `fail_fraction` (2%, the pipeline guide's frame-completeness limit).
+    ///
+    /// **How to fix.** Check the file with `ffprobe -v error FILE` and
+    /// `ffmpeg -v error -i FILE -f null -`; download or copy it again (an interrupted transfer
+    /// truncates videos), or re-encode it from the source frames.
+    pub struct UndecodableFrames {
+        code: "P001",
+        name: "undecodable_frames",
+        category: Pixels,
+        summary: "camera frames (or whole videos) that cannot be decoded",
+    }
+}
+
+impl Check for UndecodableFrames {
+    fn info(&self) -> &'static CheckInfo {
+        &Self::INFO
+    }
+
+    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
+        let Some(pixels) = cx.pixels else {
+            return;
+        };
+        let thresholds = &cx.settings.spec.checks.undecodable_frames;
+        for camera in &pixels.cameras {
+            if let Some(whole) = camera.failures.iter().find(|f| f.index.is_none())
+                && camera.frames.is_empty()
+            {
+                out.component(Component::Image, 0.0);
+                let mut finding = Finding::new(
+                    &Self::INFO,
+                    Severity::Fail,
+                    format!(
+                        "camera {} cannot be decoded: {}",
+                        camera.stream, whole.message
+                    ),
+                )
+                .stream(&camera.stream)
+                .measured(1.0, Some(thresholds.fail_fraction), "ratio")
+                .hint(HINT);
+                if let Some(path) = &whole.path {
+                    use std::fmt::Write as _;
+                    let _ = write!(finding.message, " ({})", path.display());
+                }
+                out.push(finding);
+                continue;
+            }
+            let failed: Vec<usize> = camera.failures.iter().filter_map(|f| f.index).collect();
+            let requested = camera.requested.len().max(1);
+            let fraction = failed.len() as f64 / requested as f64;
+            out.metric(format!("undecodable_fraction.{}", camera.stream), fraction);
+            out.component(
+                Component::Image,
+                zone_score(fraction, thresholds.warn_fraction, thresholds.fail_fraction),
+            );
+            let other = camera.failures.iter().find(|f| f.index.is_none());
+            let Some((severity, crossed)) =
+                Severity::zone(fraction, thresholds.warn_fraction, thresholds.fail_fraction)
+            else {
+                if let Some(other) = other {
+                    out.push(
+                        Finding::new(
+                            &Self::INFO,
+                            Severity::Warn,
+                            format!(
+                                "camera {}: the decoder reported damage although every requested frame decoded: {}",
+                                camera.stream, other.message
+                            ),
+                        )
+                        .stream(&camera.stream)
+                        .hint(HINT),
+                    );
+                }
+                continue;
+            };
+            let first = failed.iter().min().copied().unwrap_or(0);
+            let last = failed.iter().max().copied().unwrap_or(first);
+            let example = camera
+                .failures
+                .iter()
+                .find(|f| f.index.is_some())
+                .map(|f| f.message.clone())
+                .unwrap_or_default();
+            out.push(
+                Finding::new(
+                    &Self::INFO,
+                    severity,
+                    format!(
+                        "camera {}: {} of {} requested frames cannot be decoded ({:.1}%, limit {}: {:.1}%), frames {first}–{last}; first: {example}",
+                        camera.stream,
+                        failed.len(),
+                        camera.requested.len(),
+                        100.0 * fraction,
+                        severity.as_str(),
+                        100.0 * crossed
+                    ),
+                )
+                .stream(&camera.stream)
+                .measured(fraction, Some(crossed), "ratio")
+                .range(camera_range(cx, &camera.stream, first, last))
+                .hint(HINT),
+            );
+        }
+    }
+}
+
+const HINT: &str = "check the file with `ffmpeg -v error -i FILE -f null -`; copy or download it again (interrupted transfers truncate videos), or re-encode it from the source frames";
