@@ -16,7 +16,9 @@
 //! referenced, never decoded here), poses, twists, wrenches, IMU, odometry, TF, trajectories.
 //! One bag is one episode unless `ReadOptions.streams` holds `rosbag.split_topic` (a marker
 //! topic: each message starts an episode) or `rosbag.split_gap_secs` (a silence that long
-//! between two messages ends an episode).
+//! between two messages ends an episode). In `roboqc.toml` these go under `[dataset.layout]`:
+//! `"rosbag.split_gap_secs" = "5"`; the other `layout` keys rename streams
+//! (`action = "/arm/command"` makes that topic's stream the `action`).
 //!
 //! Structural integrity is checked on the way, after `mcap doctor`: chunk and section CRCs,
 //! summary and index counts against the content, `metadata.yaml` counts against the storage,
