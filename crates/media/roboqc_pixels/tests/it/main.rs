@@ -1,6 +1,11 @@
-//! Integration tests of roboqc_pixels: fixtures encoded by ffmpeg and written by Pillow
+//! Integration tests of `roboqc_pixels`: fixtures encoded by ffmpeg and written by Pillow
 //! (`scripts/make_pixel_fixtures.py`), the pixel checks on what they decode, content-based sync
 //! on generated episodes with known offsets, and opt-in real data (`ROBOQC_REAL_DATA_DIR`).
+
+#![expect(
+    clippy::unwrap_used,
+    reason = "tests state expectations with unwrap, also in helpers outside #[test] functions"
+)]
 
 mod checks;
 mod decode;
@@ -14,7 +19,7 @@ use roboqc_model::{
     StreamKind, StreamRoles, Timestamps,
 };
 
-pub fn fixture(name: &str) -> PathBuf {
+pub(crate) fn fixture(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures")
         .join(name)
@@ -22,7 +27,7 @@ pub fn fixture(name: &str) -> PathBuf {
 
 /// A camera stream of `count` frames at 30 fps (nominal timestamps, as LeRobot has) reading
 /// `path`.
-pub fn camera(name: &str, path: PathBuf, count: usize) -> Stream {
+pub(crate) fn camera(name: &str, path: PathBuf, count: usize) -> Stream {
     Stream {
         name: name.to_owned(),
         kind: StreamKind::Camera,
@@ -44,7 +49,7 @@ pub fn camera(name: &str, path: PathBuf, count: usize) -> Stream {
 
 /// An episode with the given cameras and, when given, a joint-position table at 30 fps that is
 /// also the action.
-pub fn episode(cameras: Vec<Stream>, joints: Option<Vec<Vec<f64>>>) -> Episode {
+pub(crate) fn episode(cameras: Vec<Stream>, joints: Option<Vec<Vec<f64>>>) -> Episode {
     let mut streams = cameras;
     let mut roles = StreamRoles::default();
     if let Some(rows) = joints {
