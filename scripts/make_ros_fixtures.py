@@ -289,6 +289,21 @@ def flip_byte_in_second_chunk(path):
     raise SystemExit("no second chunk")
 
 
+URDF = """<robot name="fixture_arm">
+  <joint name="%s" type="revolute"><limit lower="-1.0" upper="1.0" effort="10" velocity="2"/></joint>
+  <joint name="%s" type="revolute"><limit lower="-2.0" upper="2.0" effort="10" velocity="2"/></joint>
+</robot>"""
+
+
+def write_urdf_bag(out, m):
+    """A bare MCAP whose latched /robot_description URDF limits the first joint to ±1 rad, which
+    the joint states exceed (they reach 2.9 rad): limits the dataset declares itself."""
+    text = m.t["std_msgs/msg/String"](data=URDF % (JOINTS[0], JOINTS[1]))
+    messages = [("/robot_description", "std_msgs/msg/String", T0 - 1_000, text)]
+    messages += robot_messages(m, topics=CORE)
+    write_bare_mcap(out / "urdf.mcap", messages, m, "zstd", chunk_size=2048)
+
+
 def main():
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parent.parent / "crates/formats/roboqc_rosbag/tests/fixtures"
     out.mkdir(parents=True, exist_ok=True)
@@ -320,6 +335,7 @@ def main():
     starts = [("/episode_start", "std_msgs/msg/String", T0 - 1_000, marker(data="take 1")),
               ("/episode_start", "std_msgs/msg/String", T0 + 2_300_000_000 - 1_000, marker(data="take 2"))]
     write_bare_mcap(out / "two_takes.mcap", sorted(take + later + starts, key=lambda item: item[2]), m, "zstd", chunk_size=2048)
+    write_urdf_bag(out, m)
     write_ros1(out / "lz4.bag", "lz4")
     write_ros1(out / "bz2.bag", "bz2")
     write_ros1(out / "plain.bag", "none", chunk_threshold=1024)

@@ -140,6 +140,14 @@ pub struct CheckArgs {
     /// Never draw the progress bar.
     #[arg(long)]
     pub no_progress: bool,
+    /// Decode and judge every camera frame (default: `[pixels] frames_per_camera` sampled frames
+    /// per camera, in bursts of 4 spread over the episode).
+    #[arg(long)]
+    pub all_frames: bool,
+    /// Write one thumbnail PNG per episode (first, middle and last frame of every camera) into
+    /// this folder (default with `-o`: a `thumbnails` folder beside the report).
+    #[arg(long, value_name = "DIR")]
+    pub thumbnails: Option<PathBuf>,
     /// The quality database the results are stored in.
     #[command(flatten)]
     pub db: DbArgs,

@@ -94,6 +94,11 @@ enum Sink {
     Camera(Camera),
     /// Camera calibration, reported in the metadata.
     CameraInfo(Option<msg::views::CameraInfo>),
+    /// The robot's URDF (`/robot_description`, latched): its joint limits become the limits
+    /// the dataset declares for `value_out_of_range`.
+    RobotDescription(Option<String>),
+    /// Text on any other topic: counted only.
+    Text,
 }
 
 #[derive(Debug)]
@@ -209,6 +214,10 @@ impl Builder {
                         Sink::Camera(Camera::default())
                     }
                     "sensor_msgs/CameraInfo" => Sink::CameraInfo(None),
+                    "std_msgs/String" if connection.topic.ends_with("robot_description") => {
+                        Sink::RobotDescription(None)
+                    }
+                    "std_msgs/String" => Sink::Text,
                     _ => Sink::Series(BTreeMap::new()),
                 };
             }
@@ -414,6 +423,30 @@ fn xyz(prefix: &str) -> Vec<String> {
         .collect()
 }
 
+/// The joint limits of the URDF on `topic`, as the limits the dataset declares.
+fn declare_limits(topic: &str, urdf: Option<&str>, bag: &Path, episode: &mut Episode) {
+    let Some(urdf) = urdf else { return };
+    match roboqc_model::parse_joint_limits(urdf) {
+        Ok(limits) if !limits.is_empty() => {
+            episode.declared.joint_limits = limits;
+            episode.declared.joint_limits_source = Some(format!("the URDF on {topic} in the bag"));
+        }
+        Ok(_) => {
+            episode.meta.extra.insert(
+                format!("robot_description:{topic}"),
+                "a URDF with no joint position limits".to_owned(),
+            );
+        }
+        Err(error) => episode.read_issues.push(issue(
+            ReadIssueKind::WrongType,
+            Some(topic),
+            bag,
+            format!("{topic} is not a valid URDF, so its joint limits are not used: {error}"),
+            "publish the robot's URDF on /robot_description, or give the limits with --urdf or [limits] in roboqc.toml",
+        )),
+    }
+}
+
 fn quaternion_names() -> Vec<String> {
     ["qx", "qy", "qz", "qw"]
         .iter()
@@ -427,7 +460,14 @@ fn series<'s>(map: &'s mut BTreeMap<String, Series>, suffix: &str) -> &'s mut Se
 
 fn record(sink: &mut Sink, typed: Typed, log_time: i64) {
     match sink {
-        Sink::Count => {}
+        Sink::Count | Sink::Text => {}
+        Sink::RobotDescription(first) => {
+            if first.is_none()
+                && let Typed::Text(urdf) = typed
+            {
+                *first = Some(urdf);
+            }
+        }
         Sink::CameraInfo(first) => {
             if first.is_none()
                 && let Typed::CameraInfo(info) = typed
@@ -544,7 +584,7 @@ fn record_series(map: &mut BTreeMap<String, Series>, typed: Typed, log: i64) {
             series(map, "").push(&array.labels, &array.data, None, log);
         }
         Typed::Scalar(value) => series(map, "").push(&[], &[value], None, log),
-        Typed::Image(_) | Typed::CompressedImage(_) | Typed::CameraInfo(_) => {}
+        Typed::Image(_) | Typed::CompressedImage(_) | Typed::CameraInfo(_) | Typed::Text(_) => {}
     }
 }
 
@@ -643,7 +683,8 @@ fn topic_streams(name: &str, topic: Topic, bag: &Path, episode: &mut Episode) ->
     let type_name = normalise_type_name(&topic.msg_type);
     let mut streams = Vec::new();
     match topic.sink {
-        Sink::Count => {}
+        Sink::Count | Sink::Text => {}
+        Sink::RobotDescription(urdf) => declare_limits(name, urdf.as_deref(), bag, episode),
         Sink::CameraInfo(info) => {
             if let Some(info) = &info {
                 episode.meta.extra.insert(

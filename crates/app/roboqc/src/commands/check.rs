@@ -134,6 +134,7 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
         },
     )?;
     let entries = select_entries(dataset.entries(), args.episodes.as_deref())?;
+    super::pixels::configure(args)?;
     let recorder = if args.no_db {
         None
     } else {
@@ -182,7 +183,9 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
         .zip(outputs)
         .zip(&facts)
         .map(|((entry, output), facts)| {
-            EpisodeReport::new(entry, facts.task.clone(), output, &weights)
+            let mut report = EpisodeReport::new(entry, facts.task.clone(), output, &weights);
+            report.thumbnail = super::pixels::thumbnail_of(entry);
+            report
         })
         .collect();
     if let Some(recorder) = recorder {
@@ -272,7 +275,7 @@ pub(crate) fn check_one(dataset: &Dataset, runner: &Runner, entry: &EpisodeEntry
     };
     let attempt = catch_unwind(AssertUnwindSafe(|| match dataset.read_episode(entry) {
         Ok(mut episode) => {
-            let (output, summary) = runner.check_episode(&mut episode);
+            let (output, summary) = super::pixels::check_episode(runner, &mut episode, entry);
             let meta = &episode.meta;
             let mut files = meta.source_files.clone();
             if files.is_empty() {

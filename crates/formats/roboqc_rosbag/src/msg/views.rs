@@ -228,6 +228,8 @@ pub enum Typed {
     MultiArray(MultiArray),
     /// `std_msgs/{Float64,Float32,Int*,UInt*,Bool}`: one number.
     Scalar(f64),
+    /// `std_msgs/String` (e.g. a URDF on `/robot_description`).
+    Text(String),
 }
 
 /// Which typed view, if any, a normalised type name (`pkg/Type`) has.
@@ -250,6 +252,7 @@ enum Kind {
     JointTrajectory,
     MultiArray,
     Scalar,
+    Text,
 }
 
 fn kind_of(type_name: &str) -> Option<Kind> {
@@ -271,6 +274,7 @@ fn kind_of(type_name: &str) -> Option<Kind> {
         "std_msgs/Float64" | "std_msgs/Float32" | "std_msgs/Int8" | "std_msgs/Int16"
         | "std_msgs/Int32" | "std_msgs/Int64" | "std_msgs/UInt8" | "std_msgs/UInt16"
         | "std_msgs/UInt32" | "std_msgs/UInt64" | "std_msgs/Bool" => Kind::Scalar,
+        "std_msgs/String" => Kind::Text,
         _ => return None,
     })
 }
@@ -283,6 +287,7 @@ fn kind_of(type_name: &str) -> Option<Kind> {
 /// field the view needs is missing (a definition that differs from the standard one).
 pub fn view(type_name: &str, message: &Struct<'_>) -> Option<Typed> {
     Some(match kind_of(type_name)? {
+        Kind::Text => Typed::Text(message.get("data")?.as_str()?.to_owned()),
         Kind::JointState => Typed::JointState(JointState {
             header: Header::of(message).unwrap_or_default(),
             name: message.get("name")?.strings(),

@@ -429,6 +429,7 @@ fn a_folder_of_bags_is_a_dataset_of_episodes() {
             "truncated.bag",
             "truncated.mcap",
             "two_takes.mcap",
+            "urdf.mcap",
             "zstd_messages"
         ]
     );
@@ -503,4 +504,26 @@ fn frames_read_back_with_their_pixels() {
     )
     .unwrap();
     assert_eq!(compressed, 6);
+}
+
+#[test]
+fn the_urdf_on_robot_description_declares_the_joint_limits() {
+    let episode = only_episode(&fixture("urdf.mcap"), &ReadOptions::default());
+    assert_eq!(
+        episode.declared.joint_limits.get("shoulder"),
+        Some(&(-1.0, 1.0))
+    );
+    assert_eq!(
+        episode.declared.joint_limits.get("elbow"),
+        Some(&(-2.0, 2.0))
+    );
+    assert_eq!(
+        episode.declared.joint_limits_source.as_deref(),
+        Some("the URDF on /robot_description in the bag")
+    );
+    // The URDF is metadata, not a stream.
+    assert!(episode.stream("/robot_description").is_none());
+    // A bag without one declares nothing.
+    let plain = only_episode(&fixture("lz4.mcap"), &ReadOptions::default());
+    assert!(plain.declared.joint_limits.is_empty());
 }

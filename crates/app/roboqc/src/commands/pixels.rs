@@ -1,0 +1,129 @@
+//! Pixels for `roboqc check`: decodes what the selected checks need (sampled frames for the
+//! pixel checks, every frame of one camera for content-based sync), writes the episode
+//! thumbnails, and hands the decoded frames to the checks.
+//!
+//! The options are set once per process by `check` ([`configure`]); every other caller of the
+//! shared episode path (`watch`) gets the spec's sampling without thumbnails.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use anyhow::{Context, Result};
+use roboqc_checks::{CheckOutput, EpisodeSummary, Runner, Settings};
+use roboqc_model::{Episode, EpisodeEntry, TimeProvenance};
+use roboqc_pixels::{DecodeRequest, EpisodeRequest};
+
+use crate::cli::CheckArgs;
+
+/// How camera frames are decoded in this process.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub(crate) struct PixelRun {
+    /// `--all-frames`.
+    pub all_frames: bool,
+    /// `--thumbnails DIR` (or the `thumbnails` folder beside the `-o` report).
+    pub thumbnails: Option<PathBuf>,
+}
+
+static PIXEL_RUN: OnceLock<PixelRun> = OnceLock::new();
+
+/// Sets this process's pixel options from `roboqc check`'s arguments and creates the thumbnail
+/// folder.
+pub(crate) fn configure(args: &CheckArgs) -> Result<()> {
+    let thumbnails = args.thumbnails.clone().or_else(|| {
+        args.output.as_ref().map(|report| match report.parent() {
+            Some(dir) if !dir.as_os_str().is_empty() => dir.join("thumbnails"),
+            _ => PathBuf::from("thumbnails"),
+        })
+    });
+    if let Some(dir) = &thumbnails {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the thumbnail folder {}", dir.display()))?;
+    }
+    // `check` runs once per process; a second call keeps the first options.
+    let _ = PIXEL_RUN.set(PixelRun {
+        all_frames: args.all_frames,
+        thumbnails,
+    });
+    Ok(())
+}
+
+fn pixel_run() -> &'static PixelRun {
+    static DEFAULT: PixelRun = PixelRun {
+        all_frames: false,
+        thumbnails: None,
+    };
+    PIXEL_RUN.get().unwrap_or(&DEFAULT)
+}
+
+/// Where an episode's thumbnail goes.
+fn thumbnail_path(dir: &Path, entry: &EpisodeEntry) -> PathBuf {
+    let name: String = entry
+        .id
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    dir.join(format!("{name}.png"))
+}
+
+/// The thumbnail written for an episode in this run, if one was.
+pub(crate) fn thumbnail_of(entry: &EpisodeEntry) -> Option<PathBuf> {
+    let path = thumbnail_path(pixel_run().thumbnails.as_deref()?, entry);
+    path.is_file().then_some(path)
+}
+
+/// What decoding needs, from the spec and the selection.
+fn wants(settings: &Settings, runner: &Runner, episode: &Episode) -> (bool, bool) {
+    let pixels = &settings.spec.pixels;
+    let pixel_checks =
+        runner.selects("P") && (pixels.frames_per_camera > 0 || pixel_run().all_frames);
+    let nominal = episode
+        .streams
+        .iter()
+        .any(|stream| stream.timestamps.provenance == TimeProvenance::Nominal);
+    let content_sync = pixels.content_sync && runner.selects("T006") && nominal;
+    (pixel_checks, content_sync)
+}
+
+/// Decodes what the selected checks need, writes the thumbnail, and checks the episode.
+pub(crate) fn check_episode(
+    runner: &Runner,
+    episode: &mut Episode,
+    entry: &EpisodeEntry,
+) -> (CheckOutput, EpisodeSummary) {
+    let run = pixel_run();
+    let settings = runner.settings();
+    let (pixel_checks, content_sync) = wants(settings, runner, episode);
+    if episode.cameras().next().is_none()
+        || (!pixel_checks && !content_sync && run.thumbnails.is_none())
+    {
+        return runner.check_episode(episode);
+    }
+    let request = EpisodeRequest {
+        frames: DecodeRequest {
+            budget: if pixel_checks {
+                settings.spec.pixels.frames_per_camera
+            } else {
+                0
+            },
+            all_frames: run.all_frames && pixel_checks,
+            ..DecodeRequest::default()
+        },
+        motion_energy_camera: content_sync
+            .then(|| roboqc_pixels::motion_energy_camera(episode))
+            .flatten(),
+    };
+    let decoded = roboqc_pixels::decode_episode(episode, &request);
+    if let Some(dir) = &run.thumbnails {
+        let path = thumbnail_path(dir, entry);
+        if let Err(error) = decoded.write_thumbnail(&path) {
+            eprintln!("warning: episode {}: {error}", entry.id);
+        }
+    }
+    runner.check_episode_with_pixels(episode, Some(&decoded.pixels))
+}
