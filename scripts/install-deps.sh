@@ -24,7 +24,8 @@ fi
 if [[ " $* " == *" --python "* ]]; then
   VENV="${ROBOQC_VENV:-$HOME/.cache/roboqc-venv}"
   [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
-  "$VENV/bin/pip" install -q numpy pyarrow h5py pandas
+  # The ecosystem writers the fixture generators use (scripts/make_*.py).
+  "$VENV/bin/pip" install -q numpy pyarrow h5py pandas rosbags mcap mcap-ros2-support tfrecord protobuf pillow
   command -v ffmpeg >/dev/null 2>&1 || { $SUDO apt-get update -qq; DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends ffmpeg >/dev/null; }
   echo "python venv ready: $VENV" >&2
 fi

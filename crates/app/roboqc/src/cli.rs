@@ -11,11 +11,15 @@ const ABOUT: &str = "Data quality checks for robot-learning datasets.";
 const LONG_ABOUT: &str = "\
 Data quality checks for robot-learning datasets.
 
-roboqc reads LeRobot (v2.0, v2.1, v3.0: parquet + mp4) and HDF5 datasets (robomimic, raw
-robosuite demos, ALOHA/ACT, or any layout described in roboqc.toml) and runs per-episode checks:
-frame completeness, frame indices, timestamps, camera/action sync, NaN/Inf, joint limits,
-saturation, jerk, gripper actuation, idle time, duration, annotations and metadata. Each episode
+roboqc reads LeRobot (v2.0, v2.1, v3.0: parquet + mp4), HDF5 (robomimic, raw robosuite demos,
+ALOHA/ACT, or any layout described in roboqc.toml), ROS bags (rosbag2 with MCAP or SQLite
+storage, bare MCAP, ROS 1 .bag) and RLDS/TFDS (TFRecord shards), and runs per-episode checks:
+frame completeness, frame indices, timestamps, topic rates and latency, camera/action sync,
+NaN/Inf, joint limits, saturation, jerk, gripper actuation, idle time, duration, annotations,
+metadata, and on decoded camera frames blur, exposure, black or frozen cameras. Each episode
 gets PASS / WARN / FAIL, a composite score in [0, 1], and findings that say what to do.
+Results are stored in a quality database (SQLite by default, or PostgreSQL) for `roboqc
+history` and `roboqc show`; `roboqc watch` checks episodes as a recorder writes them.
 
 Thresholds live in a quality spec (roboqc.toml) you version with the dataset: `roboqc spec init`
 prints every key with its default.
@@ -29,7 +33,10 @@ Examples:
   roboqc check ds --episodes 3,7-9 --select T --ignore T004 --fail-on warn
   roboqc spec init > roboqc.toml                  every threshold and weight, commented
   roboqc checks                                   every check: code, name, category, one line
-  roboqc explain T001                             one check's full documentation";
+  roboqc explain T001                             one check's full documentation
+  roboqc watch recordings/                        check each new episode as it lands
+  roboqc history --by operator                    pass rates from the quality database
+  roboqc show episode_000003                      every finding of one episode";
 
 /// `roboqc`.
 #[derive(Debug, Parser)]
@@ -57,6 +64,9 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = ListFormat::Table)]
         format: ListFormat,
     },
+    /// Watch a recording folder: check each new episode as soon as it is complete, print PASS /
+    /// WARN / FAIL with the reasons, store the result.
+    Watch(WatchArgs),
     /// Recent runs and pass rates over time, per operator, task, session or dataset, from the
     /// quality database.
     History(HistoryArgs),
@@ -105,20 +115,9 @@ pub struct SpecArgs {
     pub urdf: Option<PathBuf>,
 }
 
-/// `roboqc check`.
-#[derive(Debug, Args)]
-pub struct CheckArgs {
-    /// The dataset: a LeRobot root folder (holding meta/), an HDF5 file, or a folder of HDF5 files.
-    pub path: PathBuf,
-    /// Output format on stdout.
-    #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
-    pub format: OutputFormat,
-    /// Write the report to this file instead of stdout.
-    #[arg(long, short, value_name = "FILE")]
-    pub output: Option<PathBuf>,
-    /// Only these episodes, by index: `3,7-9`.
-    #[arg(long, value_name = "LIST")]
-    pub episodes: Option<String>,
+/// Which checks run and how the dataset is read: shared by `check` and `watch`.
+#[derive(Debug, Args, Clone)]
+pub struct SelectionArgs {
     /// Run only these checks: codes, prefixes or names, comma-separated (`T`, `T001`, `dropped_frames`).
     #[arg(long, value_delimiter = ',', value_name = "CHECKS")]
     pub select: Vec<String>,
@@ -134,6 +133,26 @@ pub struct CheckArgs {
     /// The spec options.
     #[command(flatten)]
     pub spec: SpecArgs,
+}
+
+/// `roboqc check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// The dataset: a LeRobot root folder (holding meta/), an HDF5 file or a folder of them, a
+    /// rosbag2 folder, an .mcap or .bag file (or a folder of recordings), or an RLDS folder.
+    pub path: PathBuf,
+    /// Output format on stdout.
+    #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
+    pub format: OutputFormat,
+    /// Write the report to this file instead of stdout.
+    #[arg(long, short, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Only these episodes, by index: `3,7-9`.
+    #[arg(long, value_name = "LIST")]
+    pub episodes: Option<String>,
+    /// Which checks run, how the dataset is read.
+    #[command(flatten)]
+    pub selection: SelectionArgs,
     /// Worker threads (default: one per core).
     #[arg(long, short)]
     pub jobs: Option<usize>,
@@ -152,6 +171,53 @@ pub struct CheckArgs {
     #[command(flatten)]
     pub db: DbArgs,
     /// Do not store the results in the quality database.
+    #[arg(long, conflicts_with = "db")]
+    pub no_db: bool,
+}
+
+/// `roboqc watch`.
+#[derive(Debug, Args)]
+pub struct WatchArgs {
+    /// The recording folder: a LeRobot dataset root, a folder of HDF5 files, a folder of
+    /// rosbag2 recordings. It may not exist yet.
+    pub dir: PathBuf,
+    /// An episode's files must be unchanged this long before it is checked.
+    #[arg(long, default_value_t = 0.3, value_name = "SECS")]
+    pub settle_secs: f64,
+    /// How long an episode waits for a file it refers to but that is not there yet (videos
+    /// encoded after the parquet, a bag's metadata.yaml) before it is checked anyway.
+    #[arg(long, default_value_t = 30.0, value_name = "SECS")]
+    pub grace_secs: f64,
+    /// Rescan the folder at least this often, events or not.
+    #[arg(long, default_value_t = 2.0, value_name = "SECS")]
+    pub rescan_secs: f64,
+    /// Check what is there and complete, then exit (no watching). The exit code is as for
+    /// `check`.
+    #[arg(long)]
+    pub once: bool,
+    /// Run this shell command after each failing episode (`$ROBOQC_VERDICT`, `$ROBOQC_EPISODE`,
+    /// `$ROBOQC_REASON`, `$ROBOQC_SCORE`, `$ROBOQC_SOURCE`, `$ROBOQC_TASK` are set).
+    #[arg(long, value_name = "CMD")]
+    pub on_fail: Option<String>,
+    /// Run this shell command after each episode with warnings.
+    #[arg(long, value_name = "CMD")]
+    pub on_warn: Option<String>,
+    /// Run this shell command after each passing episode.
+    #[arg(long, value_name = "CMD")]
+    pub on_pass: Option<String>,
+    /// Do not ring the terminal bell on a failing episode.
+    #[arg(long)]
+    pub no_bell: bool,
+    /// How many reasons to print under each verdict.
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub reasons: usize,
+    /// Which checks run, how the folder is read (`--fail-on` sets the exit code of `--once`).
+    #[command(flatten)]
+    pub selection: SelectionArgs,
+    /// The quality database.
+    #[command(flatten)]
+    pub db: DbArgs,
+    /// Do not store the results.
     #[arg(long, conflicts_with = "db")]
     pub no_db: bool,
 }
@@ -259,4 +325,8 @@ pub enum DatasetFormat {
     Lerobot,
     /// HDF5.
     Hdf5,
+    /// RLDS / TFDS (TFRecord shards).
+    Rlds,
+    /// ROS bags: rosbag2 (MCAP or SQLite), bare MCAP, ROS 1 .bag.
+    Rosbag,
 }

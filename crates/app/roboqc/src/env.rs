@@ -11,6 +11,13 @@ pub const ROBOQC_DB: &str = "ROBOQC_DB";
     reason = "listed so every variable roboqc honours is in one place; the test suites read it"
 )]
 pub const ROBOQC_REAL_DATA_DIR: &str = "ROBOQC_REAL_DATA_DIR";
+/// Admin URL of a PostgreSQL server for the store tests (`scripts/test.sh` starts one and sets
+/// it); without it they test SQLite only and say so. Only tests read it.
+#[expect(
+    dead_code,
+    reason = "listed so every variable roboqc honours is in one place; the test suites read it"
+)]
+pub const ROBOQC_TEST_POSTGRES_URL: &str = "ROBOQC_TEST_POSTGRES_URL";
 /// Set to anything to turn colour off (<https://no-color.org>); honoured through `console`.
 #[expect(
     dead_code,

@@ -28,6 +28,7 @@ fn main() -> ExitCode {
         }) => commands::info::config_show(spec, dataset.as_ref(), *format, &mut stdout)
             .map(|()| false),
         Command::Checks { format } => commands::info::checks(*format, &mut stdout).map(|()| false),
+        Command::Watch(args) => commands::watch::run(args),
         Command::History(args) => commands::history::history(args, &mut stdout).map(|()| false),
         Command::Show(args) => commands::history::show(args, &mut stdout).map(|()| false),
         Command::Explain { check } => commands::info::explain(check, &mut stdout).map(|()| false),

@@ -50,6 +50,26 @@ impl DbArgs {
         ))
     }
 
+    /// Opens (creating) the database for writing. `Ok(None)` when there is none to write: the
+    /// default one could not be opened, which is said on stderr (an explicit `--db` that
+    /// cannot be opened is an error).
+    pub fn open_for_writing(&self) -> Result<Option<Store>> {
+        let Some((location, explicit)) = self.location() else {
+            eprintln!(
+                "note: results are not stored: HOME is not set (pass --db PATH or set ROBOQC_DB)"
+            );
+            return Ok(None);
+        };
+        match Store::open(&location) {
+            Ok(store) => Ok(Some(store)),
+            Err(error) if !explicit => {
+                eprintln!("warning: results are not stored: {error}");
+                Ok(None)
+            }
+            Err(error) => Err(error.into()),
+        }
+    }
+
     /// Opens the database for reading (`history`, `show`): it must exist.
     pub fn open_existing(&self) -> Result<Store> {
         let (location, _) = self.location().context(
@@ -95,6 +115,25 @@ pub struct RunIdentity {
     pub checks: String,
 }
 
+impl RunIdentity {
+    /// The identity of one episode's result in this run.
+    pub fn result_identity(
+        &self,
+        hasher: &ContentHasher,
+        episode_id: &str,
+        files: &[PathBuf],
+    ) -> ResultIdentity {
+        ResultIdentity {
+            dataset_path: self.dataset_path.clone(),
+            episode_id: episode_id.to_owned(),
+            content_hash: hasher.hash_files(files),
+            spec_hash: self.spec_hash.clone(),
+            checks: self.checks.clone(),
+            roboqc_version: env!("CARGO_PKG_VERSION").to_owned(),
+        }
+    }
+}
+
 struct Message {
     identity: ResultIdentity,
     report: EpisodeReport,
@@ -131,20 +170,10 @@ impl Recorder {
     /// Opens the database and records the start of a run. `Ok(None)` when there is no database
     /// to write (the default one could not be opened: said on stderr; the run goes on).
     pub fn start(db: &DbArgs, command: &str, run: RunIdentity) -> Result<Option<Self>> {
-        let Some((location, explicit)) = db.location() else {
-            eprintln!(
-                "note: results are not stored: HOME is not set (pass --db PATH or set ROBOQC_DB)"
-            );
+        let Some(mut store) = db.open_for_writing()? else {
             return Ok(None);
         };
-        let mut store = match Store::open(&location) {
-            Ok(store) => store,
-            Err(error) if !explicit => {
-                eprintln!("warning: results are not stored: {error}");
-                return Ok(None);
-            }
-            Err(error) => return Err(error.into()),
-        };
+        let location = store.location().clone();
         let run_id = store.begin_run(&NewRun {
             command: command.to_owned(),
             roboqc_version: env!("CARGO_PKG_VERSION").to_owned(),
@@ -173,14 +202,7 @@ impl Recorder {
 
     /// The identity `report` will be stored under.
     pub fn identity(&self, episode_id: &str, files: &[PathBuf]) -> ResultIdentity {
-        ResultIdentity {
-            dataset_path: self.run.dataset_path.clone(),
-            episode_id: episode_id.to_owned(),
-            content_hash: self.hasher.hash_files(files),
-            spec_hash: self.run.spec_hash.clone(),
-            checks: self.run.checks.clone(),
-            roboqc_version: env!("CARGO_PKG_VERSION").to_owned(),
-        }
+        self.run.result_identity(&self.hasher, episode_id, files)
     }
 
     /// Queues one episode's result (called from worker threads).

@@ -17,13 +17,13 @@ use roboqc_checks::{
     CheckOutput, EpisodeSummary, Runner, Selection, Settings, Severity, all_checks,
 };
 use roboqc_formats::{Dataset, FormatChoice};
-use roboqc_model::{EpisodeEntry, EpisodeReadError, ReadOptions};
+use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, ReadOptions};
 use roboqc_report::{
     DatasetInfo, EpisodeReport, Report, SCHEMA_VERSION, Summary, render_markdown, render_terminal,
 };
 use roboqc_store::RunStatus;
 
-use crate::cli::{CheckArgs, DatasetFormat, FailOn, OutputFormat, SpecArgs};
+use crate::cli::{CheckArgs, DatasetFormat, FailOn, OutputFormat, SelectionArgs};
 use crate::commands::info::terminal_width;
 use crate::recording::{EpisodeFacts, Recorder, RunIdentity, dataset_key};
 use crate::settings;
@@ -43,34 +43,37 @@ pub(crate) struct Plan {
     pub identity: RunIdentity,
 }
 
-/// The options that decide which checks run, and how the dataset is read.
-pub(crate) struct PlanOptions<'a> {
-    /// `--select`.
-    pub select: &'a [String],
-    /// `--ignore`.
-    pub ignore: &'a [String],
-    /// `--fail-on`.
-    pub fail_on: Option<FailOn>,
-    /// `--dataset-format`.
-    pub dataset_format: DatasetFormat,
-    /// `--spec`, `--urdf`.
-    pub spec: &'a SpecArgs,
+/// The checks configured for a dataset path, before the dataset is opened (`watch` opens it
+/// again on every scan).
+pub(crate) struct Prepared {
+    /// The checks.
+    pub runner: Runner,
+    /// Score weights.
+    pub weights: Weights,
+    /// Lowest severity that makes the exit code 1.
+    pub fail_on: Severity,
+    /// Which reader.
+    pub choice: FormatChoice,
+    /// Reader options from the spec.
+    pub read: ReadOptions,
+    /// The enabled check codes, comma-separated.
+    pub checks: String,
 }
 
-/// Resolves the spec, the check selection and the format, and opens the dataset.
-pub(crate) fn plan(path: &Path, options: &PlanOptions<'_>) -> Result<Plan> {
-    let settings = settings::load(options.spec, Some(path))?;
+/// Resolves the spec, the check selection and the format choice.
+pub(crate) fn prepare(path: &Path, options: &SelectionArgs) -> Result<Prepared> {
+    let settings = settings::load(&options.spec, Some(path))?;
     let spec = &settings.spec;
     let select = if options.select.is_empty() {
         spec.checks.select.clone()
     } else {
-        options.select.to_vec()
+        options.select.clone()
     };
     let ignore: Vec<String> = spec
         .checks
         .ignore
         .iter()
-        .chain(options.ignore)
+        .chain(&options.ignore)
         .cloned()
         .collect();
     let selection = Selection::new(&select, &ignore)?;
@@ -83,33 +86,57 @@ pub(crate) fn plan(path: &Path, options: &PlanOptions<'_>) -> Result<Plan> {
     let choice = match options.dataset_format {
         DatasetFormat::Lerobot => FormatChoice::LeRobot,
         DatasetFormat::Hdf5 => FormatChoice::Hdf5,
+        DatasetFormat::Rlds => FormatChoice::Rlds,
+        DatasetFormat::Rosbag => FormatChoice::Rosbag,
         DatasetFormat::Auto => match &spec.dataset.format {
             Some(text) => FormatChoice::parse(text).with_context(|| {
-                format!("[dataset] format = {text:?} is not one of auto, lerobot, hdf5")
+                format!(
+                    "[dataset] format = {text:?} is not one of auto, lerobot, hdf5, rlds, rosbag"
+                )
             })?,
             None => FormatChoice::Auto,
         },
     };
     let read = read_options(&settings);
-    let dataset = roboqc_formats::open(path, choice, &read)?;
     let checks: Vec<&str> = all_checks()
         .into_iter()
         .filter(|info| selection.enabled(info))
         .map(|info| info.code)
         .collect();
-    let format = dataset.format();
-    let identity = RunIdentity {
-        dataset_path: dataset_key(path),
-        dataset_format: format!("{} {}", format.format, format.version),
-        spec_hash: settings.hash.clone(),
-        checks: checks.join(","),
-    };
     let weights = settings.spec.score.weights.clone();
-    Ok(Plan {
-        dataset,
+    Ok(Prepared {
         runner: Runner::new(settings, selection),
         weights,
         fail_on,
+        choice,
+        read,
+        checks: checks.join(","),
+    })
+}
+
+impl Prepared {
+    /// The identity shared by every result of a run over `dataset` at `path`.
+    pub(crate) fn run_identity(&self, path: &Path, dataset: &Dataset) -> RunIdentity {
+        let format = dataset.format();
+        RunIdentity {
+            dataset_path: dataset_key(path),
+            dataset_format: format!("{} {}", format.format, format.version),
+            spec_hash: self.runner.settings().hash.clone(),
+            checks: self.checks.clone(),
+        }
+    }
+}
+
+/// Resolves the spec, the check selection and the format, and opens the dataset.
+pub(crate) fn plan(path: &Path, options: &SelectionArgs) -> Result<Plan> {
+    let prepared = prepare(path, options)?;
+    let dataset = roboqc_formats::open(path, prepared.choice, &prepared.read)?;
+    let identity = prepared.run_identity(path, &dataset);
+    Ok(Plan {
+        dataset,
+        runner: prepared.runner,
+        weights: prepared.weights,
+        fail_on: prepared.fail_on,
         identity,
     })
 }
@@ -123,16 +150,7 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
         weights,
         fail_on,
         identity,
-    } = plan(
-        &args.path,
-        &PlanOptions {
-            select: &args.select,
-            ignore: &args.ignore,
-            fail_on: args.fail_on,
-            dataset_format: args.dataset_format,
-            spec: &args.spec,
-        },
-    )?;
+    } = plan(&args.path, &args.selection)?;
     let entries = select_entries(dataset.entries(), args.episodes.as_deref())?;
     super::pixels::configure(args)?;
     let recorder = if args.no_db {
@@ -268,12 +286,39 @@ pub(crate) struct Checked {
 /// Reads and checks one episode. A panic anywhere below (a bug in a reader or a check) becomes
 /// an unreadable-episode finding that says so, and the run goes on.
 pub(crate) fn check_one(dataset: &Dataset, runner: &Runner, entry: &EpisodeEntry) -> Checked {
+    let read = catch_unwind(AssertUnwindSafe(|| dataset.read_episode(entry)))
+        .unwrap_or_else(|panic| Err(panicked(entry, &*panic)));
+    check_read(runner, entry, read)
+}
+
+/// The unreadable-episode error that stands for a panic in roboqc's own code.
+fn panicked(entry: &EpisodeEntry, panic: &(dyn std::any::Any + Send)) -> EpisodeReadError {
+    let message = panic
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| panic.downcast_ref::<&str>().copied())
+        .unwrap_or("unknown panic");
+    EpisodeReadError {
+        path: entry.file.clone(),
+        stream: None,
+        message: format!("this is a bug in roboqc: it panicked on this episode ({message})"),
+        hint: "please report it with this episode attached; the other episodes were checked"
+            .to_owned(),
+    }
+}
+
+/// Checks an episode already read (or the error reading it gave).
+pub(crate) fn check_read(
+    runner: &Runner,
+    entry: &EpisodeEntry,
+    read: Result<Episode, EpisodeReadError>,
+) -> Checked {
     let fallback_facts = || EpisodeFacts {
         task: entry.task.clone(),
         files: vec![entry.file.clone()],
         ..EpisodeFacts::default()
     };
-    let attempt = catch_unwind(AssertUnwindSafe(|| match dataset.read_episode(entry) {
+    let attempt = catch_unwind(AssertUnwindSafe(|| match read {
         Ok(mut episode) => {
             let (output, summary) = super::pixels::check_episode(runner, &mut episode, entry);
             let meta = &episode.meta;
@@ -299,24 +344,10 @@ pub(crate) fn check_one(dataset: &Dataset, runner: &Runner, entry: &EpisodeEntry
             facts: fallback_facts(),
         },
     }));
-    attempt.unwrap_or_else(|panic| {
-        let message = panic
-            .downcast_ref::<String>()
-            .map(String::as_str)
-            .or_else(|| panic.downcast_ref::<&str>().copied())
-            .unwrap_or("unknown panic");
-        let error = EpisodeReadError {
-            path: entry.file.clone(),
-            stream: None,
-            message: format!("this is a bug in roboqc: it panicked on this episode ({message})"),
-            hint: "please report it with this episode attached; the other episodes were checked"
-                .to_owned(),
-        };
-        Checked {
-            output: runner.unreadable(&error),
-            summary: None,
-            facts: fallback_facts(),
-        }
+    attempt.unwrap_or_else(|panic| Checked {
+        output: runner.unreadable(&panicked(entry, &*panic)),
+        summary: None,
+        facts: fallback_facts(),
     })
 }
 

@@ -5,7 +5,7 @@ use std::path::Path;
 use serde_json::Value;
 
 use crate::{
-    check_json, episode, episode_indices, findings_at, flagged_checks, hdf5_fixture,
+    check_json, copy_dir, episode, episode_indices, findings_at, flagged_checks, hdf5_fixture,
     lerobot_fixture, sample,
 };
 
@@ -475,18 +475,4 @@ fn lerobot_v21_fixture_facts() {
         .collect();
     assert_eq!(missing.len(), 1, "{:#}", episode(&report, 1)["findings"]);
     assert!(flagged_checks(episode(&report, 2)).contains(&"metadata_mismatch"));
-}
-
-/// Copies a folder tree (the datasets are small).
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for entry in std::fs::read_dir(from).unwrap() {
-        let entry = entry.unwrap();
-        let target = to.join(entry.file_name());
-        if entry.file_type().unwrap().is_dir() {
-            copy_dir(&entry.path(), &target);
-        } else {
-            std::fs::copy(entry.path(), &target).unwrap();
-        }
-    }
 }

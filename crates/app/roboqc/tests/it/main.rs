@@ -10,10 +10,12 @@
 )]
 
 mod check_options;
+mod database;
 mod describe;
 mod exit_codes;
 mod json_report;
 mod real_data;
+mod watch;
 
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
@@ -91,6 +93,20 @@ impl Run {
                 self.stdout, self.stderr
             )
         })
+    }
+}
+
+/// Copies a folder tree (the datasets are small).
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).unwrap();
+        }
     }
 }
 
