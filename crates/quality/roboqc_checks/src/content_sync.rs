@@ -32,9 +32,9 @@ pub struct ContentLag {
     pub confidence: f64,
 }
 
-/// The robot's speed per row of the stream that best shows motion (end effector, else joint
+/// The robot's speed per row (at the midpoint times of consecutive rows) of the stream that best shows motion (end effector, else joint
 /// positions, else the action), each column scaled by its own spread so that no unit dominates.
-fn robot_speed(episode: &Episode) -> Option<(String, Vec<f64>, Vec<f64>)> {
+pub(crate) fn robot_speed(episode: &Episode) -> Option<(String, Vec<f64>, Vec<f64>)> {
     let roles = &episode.roles;
     let channel = roles
         .ee_position

@@ -517,9 +517,12 @@ thresholds!(
         /// by more than 2 grey levels.
         max_changed_fraction: f64 = 0.001,
         /// Warn for a run spanning at least this many frames.
-        warn_frames: usize = 4,
+        warn_frames: usize = 8,
         /// Fail for a run of at least this many seconds.
         fail_secs: f64 = 1.0,
+        /// A still image counts only while the robot moves: its speed above this share of its
+        /// 95th-percentile speed for at least half of the run (a still scene looks still).
+        moving_speed_fraction: f64 = 0.2,
     }
 );
 
@@ -528,6 +531,8 @@ thresholds!(
     BlurryFrames {
         /// A frame is blurry below this Laplacian variance (8-bit luma, at most 640 px wide).
         min_laplacian_variance: f64 = 25.0,
+        /// Frames narrower than this (working pixels) are not judged.
+        min_width_px: u32 = 128,
         /// Warn above this fraction of judged frames.
         warn_fraction: f64 = 0.2,
         /// Fail above this fraction.

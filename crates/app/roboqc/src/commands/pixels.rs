@@ -29,11 +29,17 @@ static PIXEL_RUN: OnceLock<PixelRun> = OnceLock::new();
 /// Sets this process's pixel options from `roboqc check`'s arguments and creates the thumbnail
 /// folder.
 pub(crate) fn configure(args: &CheckArgs) -> Result<()> {
+    // By default beside the report, when its folder exists (a report that cannot be written
+    // is reported as such, not hidden by creating its folder here).
     let thumbnails = args.thumbnails.clone().or_else(|| {
-        args.output.as_ref().map(|report| match report.parent() {
-            Some(dir) if !dir.as_os_str().is_empty() => dir.join("thumbnails"),
-            _ => PathBuf::from("thumbnails"),
-        })
+        args.output
+            .as_ref()
+            .and_then(|report| match report.parent() {
+                Some(dir) if dir.as_os_str().is_empty() => Some(PathBuf::from("thumbnails")),
+                Some(dir) if dir.is_dir() => Some(dir.join("thumbnails")),
+                Some(_) => None,
+                None => Some(PathBuf::from("thumbnails")),
+            })
     });
     if let Some(dir) = &thumbnails {
         std::fs::create_dir_all(dir)

@@ -7,9 +7,10 @@ use serde_json::Value;
 
 use crate::{check_json, lerobot_fixture, roboqc, sample};
 
-const ALL_CODES: [&str; 16] = [
-    "A001", "I001", "I002", "M001", "M002", "M003", "M004", "T001", "T002", "T003", "T004", "T005",
-    "T006", "V001", "V002", "V003",
+const ALL_CODES: [&str; 30] = [
+    "A001", "I001", "I002", "I003", "I004", "I005", "M001", "M002", "M003", "M004", "P001", "P002",
+    "P003", "P004", "P005", "P006", "P007", "T001", "T002", "T003", "T004", "T005", "T006", "T007",
+    "T008", "T009", "T010", "V001", "V002", "V003",
 ];
 
 #[test]
@@ -165,7 +166,7 @@ fn checks_json() {
     assert_eq!(t001["category"], "timing");
     let names: std::collections::BTreeSet<&str> =
         list.iter().map(|c| c["name"].as_str().unwrap()).collect();
-    assert_eq!(names.len(), 16, "names are unique");
+    assert_eq!(names.len(), ALL_CODES.len(), "names are unique");
 }
 
 #[test]

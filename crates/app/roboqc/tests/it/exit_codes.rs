@@ -61,11 +61,12 @@ fn fail_on_warn_turns_a_warn_only_run_into_1() {
     check_json(&sample(), &["--episodes", "5,6", "--fail-on", "warn"], 1);
     check_json(&sample(), &["--episodes", "5,6", "--fail-on", "fail"], 0);
 
-    // An HDF5 file whose only finding above info is a missing task.
+    // An HDF5 file whose only finding above info is a missing task (its h5py images are
+    // constant, which the pixel checks rightly flag: they are left out here).
     let aloha = hdf5_fixture("aloha_raw.hdf5");
-    let report = check_json(&aloha, &[], 0);
+    let report = check_json(&aloha, &["--ignore", "P"], 0);
     assert_eq!(report["summary"]["warn"], 1, "{:#}", report["summary"]);
-    check_json(&aloha, &["--fail-on", "warn"], 1);
+    check_json(&aloha, &["--ignore", "P", "--fail-on", "warn"], 1);
 }
 
 #[test]

@@ -445,7 +445,8 @@ fn lerobot_broken_fixture_reports_unreadable_episodes_not_an_error() {
 
 #[test]
 fn hdf5_folder_with_a_truncated_file_checks_the_others() {
-    let report = check_json(&hdf5_fixture(""), &[], 1);
+    // The h5py fixtures store all-zero images, which black_frames (P002) rightly fails.
+    let report = check_json(&hdf5_fixture(""), &["--ignore", "black_frames"], 1);
     assert_eq!(report["dataset"]["format"], "hdf5");
     let episodes = report["episodes"].as_array().unwrap();
     let truncated: Vec<_> = episodes

@@ -7,7 +7,9 @@ use crate::series::median;
 declare_check! {
     /// **What it checks.** Per colour camera, the sharpness of each decoded frame as the
     /// variance of its Laplacian (the evaluation guide's blur score), measured on 8-bit luma at
-    /// most 640 px wide. A frame is blurry below `min_laplacian_variance`. Only well-exposed
+    /// most 640 px wide. A frame is blurry below `min_laplacian_variance`. Frames narrower than
+    /// `min_width_px` are not judged: on thumbnail-sized images (robomimic's 84×84, a 96×72
+    /// render) a low variance says more about how little the frame holds than about focus. Only well-exposed
     /// frames are judged (`bad_exposure`'s limits): a dark or flat frame has a low variance
     /// whatever the focus.
     ///
@@ -18,7 +20,7 @@ declare_check! {
     /// **Thresholds.** `[checks.blurry_frames]`: blurry below `min_laplacian_variance` (the
     /// guides give no number; 25 separates a defocused 640×480 frame from a sharp but compressed
     /// one: sharp LeRobot AV1 frames measure 60–400, a Gaussian blur of σ = 3 brings them under
-    /// 10). Warn above `warn_fraction` (20%) blurry frames, fail above `fail_fraction` (50%).
+    /// 10), on frames at least `min_width_px` (128) wide. Warn above `warn_fraction` (20%) blurry frames, fail above `fail_fraction` (50%).
     ///
     /// **How to fix.** Clean the lens, refocus (or lock autofocus), raise the shutter speed or
     /// the light when the blur comes with motion, and tighten a vibrating mount; re-record.
@@ -45,23 +47,29 @@ impl Check for BlurryFrames {
             // Sharpness is judged on well-exposed frames only: a dark or flat frame has a low
             // Laplacian variance whatever the focus, and is bad_exposure's (or black_frames')
             // finding.
-            let scores: Vec<(usize, f64)> = luma_frames(camera)
+            let scores: Vec<(usize, f64, bool)> = luma_frames(camera)
                 .filter(|(_, image)| {
                     let stats = exposure(image);
                     stats.mean >= exposure_limits.min_mean
                         && stats.mean <= exposure_limits.max_mean
                         && stats.spread >= exposure_limits.min_spread
                 })
-                .map(|(index, image)| (index, laplacian_variance(image)))
+                .map(|(index, image)| {
+                    // On thumbnail-sized frames the Laplacian's statistics say more about how
+                    // little the frame holds than about focus.
+                    let judged = image.width >= thresholds.min_width_px;
+                    (index, laplacian_variance(image), judged)
+                })
                 .collect();
+            let scores: Vec<(usize, f64, bool)> = scores.into_iter().filter(|s| s.2).collect();
             if scores.is_empty() {
                 continue;
             }
-            let values: Vec<f64> = scores.iter().map(|(_, v)| *v).collect();
+            let values: Vec<f64> = scores.iter().map(|(_, v, _)| *v).collect();
             let blurry: Vec<usize> = scores
                 .iter()
-                .filter(|(_, v)| *v < thresholds.min_laplacian_variance)
-                .map(|(i, _)| *i)
+                .filter(|(_, v, judged)| *v < thresholds.min_laplacian_variance && *judged)
+                .map(|(i, _, _)| *i)
                 .collect();
             let fraction = blurry.len() as f64 / scores.len() as f64;
             let median_var = median(&values).unwrap_or(0.0);

@@ -18,9 +18,13 @@ declare_check! {
     /// stream) pairs one stale image with many different actions, which teaches the policy that
     /// the scene does not respond to what the robot does.
     ///
+    /// A run counts only while the robot moves (its speed above `moving_speed_fraction` of its
+    /// 95th percentile for at least half the run): with the robot still, a fixed camera is
+    /// expected to show a still scene, and compressed or rendered video then repeats frames.
+    ///
     /// **Thresholds.** `[checks.frozen_camera]`: identical when at most `max_changed_fraction`
-    /// (0.1%) of the pixels change by more than 2 grey levels. Warn for a run spanning at least `warn_frames` frames (4:
-    /// three repeated frames in a row), fail for a run of `fail_secs` (1 s) or more.
+    /// (0.1%) of the pixels change by more than 2 grey levels. Warn for a run spanning at least `warn_frames` frames (8,
+    /// 0.27 s at 30 fps: longer than one sampled burst, so sampled runs must join bursts), fail for a run of `fail_secs` (1 s) or more.
     ///
     /// **How to fix.** Check the camera driver's logs for stalls and the USB bandwidth (one
     /// camera per controller); restart the camera node. Re-record the episode.
@@ -37,6 +41,10 @@ impl Check for FrozenCamera {
         &Self::INFO
     }
 
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one pass per camera: runs, the robot-motion gate, severity, finding"
+    )]
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
         let Some(pixels) = cx.pixels else {
             return;
@@ -72,6 +80,37 @@ impl Check for FrozenCamera {
                 }
             }
             runs.extend(open);
+            // A still image matters while the robot moves; with the robot still, a fixed
+            // camera is expected to show a still scene.
+            let speed = crate::content_sync::robot_speed(cx.episode);
+            let nanos = cx
+                .episode
+                .stream(&camera.stream)
+                .map(|s| s.timestamps.nanos.clone())
+                .unwrap_or_default();
+            if let Some((_, times, speeds)) = &speed {
+                let p95 = crate::series::percentile(speeds, 0.95).unwrap_or(0.0);
+                let moving = |a: usize, b: usize| {
+                    let (Some(&from), Some(&to)) = (nanos.get(a), nanos.get(b)) else {
+                        return true;
+                    };
+                    let (from, to) = (from as f64 / 1e9, to as f64 / 1e9);
+                    let inside: Vec<f64> = times
+                        .iter()
+                        .zip(speeds)
+                        .filter(|(t, _)| **t >= from && **t <= to)
+                        .map(|(_, s)| *s)
+                        .collect();
+                    inside.is_empty()
+                        || inside
+                            .iter()
+                            .filter(|s| **s > thresholds.moving_speed_fraction * p95)
+                            .count()
+                            * 2
+                            >= inside.len()
+                };
+                runs.retain(|&(a, b)| p95 > 0.0 && moving(a, b));
+            }
             let longest = runs
                 .iter()
                 .map(|&(a, b)| (a, b, camera_span_secs(cx, &camera.stream, a, b)))
