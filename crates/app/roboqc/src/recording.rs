@@ -142,6 +142,26 @@ struct Message {
     amends: bool,
 }
 
+/// The files whose contents identify an episode's result: the ones it was read from, less the
+/// dataset-wide metadata (LeRobot's `meta/` folder), which grows with every recorded episode and
+/// would otherwise make every earlier episode "changed" — and so checked again — each time.
+pub fn episode_files(source_files: &[PathBuf], entry_file: &Path) -> Vec<PathBuf> {
+    let files: Vec<PathBuf> = source_files
+        .iter()
+        .filter(|file| {
+            file.parent()
+                .and_then(Path::file_name)
+                .is_none_or(|dir| dir != "meta")
+        })
+        .cloned()
+        .collect();
+    if files.is_empty() {
+        vec![entry_file.to_owned()]
+    } else {
+        files
+    }
+}
+
 /// The absolute form of a dataset path, as stored (so `./ds` and `/work/ds` are one dataset).
 pub fn dataset_key(path: &Path) -> String {
     std::fs::canonicalize(path)

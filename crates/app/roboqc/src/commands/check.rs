@@ -25,7 +25,7 @@ use roboqc_store::RunStatus;
 
 use crate::cli::{CheckArgs, DatasetFormat, FailOn, OutputFormat, SelectionArgs};
 use crate::commands::info::terminal_width;
-use crate::recording::{EpisodeFacts, Recorder, RunIdentity, dataset_key};
+use crate::recording::{EpisodeFacts, Recorder, RunIdentity, dataset_key, episode_files};
 use crate::settings;
 
 /// What every command that checks episodes needs: the settings, the opened dataset, the
@@ -322,10 +322,7 @@ pub(crate) fn check_read(
         Ok(mut episode) => {
             let (output, summary) = super::pixels::check_episode(runner, &mut episode, entry);
             let meta = &episode.meta;
-            let mut files = meta.source_files.clone();
-            if files.is_empty() {
-                files.push(entry.file.clone());
-            }
+            let files = episode_files(&meta.source_files, &entry.file);
             Checked {
                 output,
                 summary: Some(summary),

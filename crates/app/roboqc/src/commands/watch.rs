@@ -36,7 +36,7 @@ use roboqc_store::{ContentHasher, EpisodeRecord, NewRun, RunStatus, Store};
 use crate::cli::WatchArgs;
 use crate::commands::check::{Prepared, check_read, prepare};
 use crate::commands::info::terminal_width;
-use crate::recording::{EpisodeFacts, RunIdentity};
+use crate::recording::{EpisodeFacts, RunIdentity, episode_files};
 
 /// Why an episode is not checked yet.
 #[derive(Debug, Clone, PartialEq)]
@@ -257,10 +257,8 @@ impl Watch<'_> {
         }
         let read = dataset.read_episode(entry);
         let files = match &read {
-            Ok(episode) if !episode.meta.source_files.is_empty() => {
-                episode.meta.source_files.clone()
-            }
-            _ => vec![entry.file.clone()],
+            Ok(episode) => episode_files(&episode.meta.source_files, &entry.file),
+            Err(_) => vec![entry.file.clone()],
         };
         let waiting = pending_reason(entry, read.as_ref().ok(), &files, settle);
         if let Some(reason) = &waiting {

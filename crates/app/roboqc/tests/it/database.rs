@@ -186,6 +186,7 @@ fn results_in(db: &Path) -> usize {
 
 #[test]
 fn kill_9_mid_run_then_rerun_holds_exactly_what_a_clean_run_holds() {
+    let _one_at_a_time = crate::exclusive();
     let dir = tempfile::tempdir().unwrap();
     let dataset = dir.path().join("many");
     let count = 250;

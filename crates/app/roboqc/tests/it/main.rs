@@ -96,6 +96,14 @@ impl Run {
     }
 }
 
+/// Held by the tests that time the watcher or kill a run midway, so that they do not compete
+/// with each other for the two cores (the watcher's latency budget is asserted).
+fn exclusive() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// Copies a folder tree (the datasets are small).
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();

@@ -89,15 +89,16 @@ fn spawn_watch(dir: &Path, db: &Path, extra: &[&str], log: &Path) -> Child {
         .unwrap()
 }
 
-/// `(episode_id, times_checked, latency_secs)` of every result, by episode.
+/// Per episode: `(episode_id, how many times it was checked, latency_secs)`, counting every
+/// result the episode has (a re-check with other file contents would be a second result).
 fn results(db: &Path) -> Vec<(String, i64, Option<f64>)> {
     let Ok(connection) = rusqlite::Connection::open(db) else {
         return Vec::new();
     };
     let Ok(mut statement) = connection.prepare(
-        "SELECT r.episode_id, r.times_checked, MAX(rr.latency_secs) FROM results r
+        "SELECT r.episode_id, SUM(r.times_checked), MAX(rr.latency_secs) FROM results r
          JOIN run_results rr ON rr.result_id = r.result_id
-         GROUP BY r.episode_id, r.times_checked ORDER BY r.episode_id",
+         GROUP BY r.episode_id ORDER BY r.episode_id",
     ) else {
         return Vec::new();
     };
@@ -139,6 +140,7 @@ fn interrupt(child: &mut Child) -> std::process::ExitStatus {
 
 #[test]
 fn each_recorded_episode_is_checked_once_within_the_budget_and_a_restart_checks_nothing_again() {
+    let _one_at_a_time = crate::exclusive();
     let dir = tempfile::tempdir().unwrap();
     let root: PathBuf = dir.path().join("recording");
     let db = dir.path().join("watch.db");
@@ -233,6 +235,7 @@ fn each_recorded_episode_is_checked_once_within_the_budget_and_a_restart_checks_
 
 #[test]
 fn the_folder_may_vanish_and_come_back() {
+    let _one_at_a_time = crate::exclusive();
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path().join("recording");
     let db = dir.path().join("watch.db");
@@ -256,6 +259,7 @@ fn the_folder_may_vanish_and_come_back() {
 
 #[test]
 fn a_burst_of_episodes_landing_at_once_is_each_checked_once() {
+    let _one_at_a_time = crate::exclusive();
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path().join("recording");
     let db = dir.path().join("watch.db");
