@@ -1,0 +1,102 @@
+//! Benchmark of the pixel path (`bench/pixels.sh` runs it): for one video, decode every frame
+//! (frames/s), then the pixel checks of an episode with `cameras` copies of that video as its
+//! cameras, sampled as `roboqc check` does (wall-clock for the whole episode).
+//!
+//! `cargo run --release -p roboqc_pixels --example pixel_bench -- VIDEO [CAMERAS]`
+
+use std::time::Instant;
+
+use roboqc_checks::{Runner, Selection, Settings};
+use roboqc_model::{Episode, FrameData, FrameSource, Stream, StreamData, StreamKind, Timestamps};
+use roboqc_pixels::{DecodeRequest, EpisodeRequest, decode_camera, decode_episode, probe_video};
+
+fn camera(name: String, path: &str, count: usize, fps: f64) -> Stream {
+    Stream {
+        name,
+        kind: StreamKind::Camera,
+        timestamps: Timestamps::nominal(count, fps),
+        frame_index: None,
+        unit: None,
+        data: StreamData::Frames(FrameData {
+            source: FrameSource::Video {
+                path: path.into(),
+                from_secs: 0.0,
+                to_secs: None,
+            },
+            count,
+            size: None,
+            encoding: None,
+        }),
+    }
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let Some(path) = args.next() else {
+        eprintln!("usage: pixel_bench VIDEO [CAMERAS]");
+        std::process::exit(2);
+    };
+    let cameras: usize = args.next().and_then(|c| c.parse().ok()).unwrap_or(3);
+    let probe = match probe_video(path.as_ref()) {
+        Ok(probe) => probe,
+        Err(error) => {
+            eprintln!("{path}: {error}");
+            std::process::exit(2);
+        }
+    };
+    let count = probe.frames as usize;
+    let one = camera("cam".into(), &path, count, probe.fps);
+    for threads in [1, 2] {
+        let started = Instant::now();
+        let all = decode_camera(
+            &one,
+            &DecodeRequest {
+                all_frames: true,
+                threads,
+                ..DecodeRequest::default()
+            },
+        );
+        let secs = started.elapsed().as_secs_f64();
+        let decoded = all.map_or(0, |d| d.pixels.frames.len());
+        println!(
+            "{}: {}x{} {} frames, decode every frame to luma, {threads} thread(s): {secs:.3} s, {:.0} frames/s",
+            probe.codec,
+            probe.width,
+            probe.height,
+            decoded,
+            decoded as f64 / secs
+        );
+    }
+    let episode = Episode {
+        streams: (0..cameras)
+            .map(|i| {
+                camera(
+                    format!("observation.images.cam{i}"),
+                    &path,
+                    count,
+                    probe.fps,
+                )
+            })
+            .collect(),
+        ..Episode::default()
+    };
+    let runner = Runner::new(
+        Settings::defaults(),
+        Selection::new(&["P".to_owned()], &[]).unwrap_or_else(|e| panic!("{e}")),
+    );
+    let started = Instant::now();
+    let decoded = decode_episode(&episode, &EpisodeRequest::default());
+    let decode_secs = started.elapsed().as_secs_f64();
+    let mut checked = episode.clone();
+    let (output, _) = runner.check_episode_with_pixels(&mut checked, Some(&decoded.pixels));
+    let total = started.elapsed().as_secs_f64();
+    let frames: usize = decoded.pixels.cameras.iter().map(|c| c.frames.len()).sum();
+    println!(
+        "{}: pixel checks of a {:.0} s episode with {cameras} cameras ({frames} sampled frames, {} through the decoder): {total:.3} s ({decode_secs:.3} s decoding, {:.3} s checking, {} findings)",
+        probe.codec,
+        count as f64 / probe.fps,
+        decoded.decoded_frames,
+        total - decode_secs,
+        output.findings.len()
+    );
+}
