@@ -20,6 +20,7 @@ mod annotation;
 mod integrity;
 mod measured_time;
 mod motion;
+mod pixels;
 mod rlds;
 mod score;
 mod spec;
