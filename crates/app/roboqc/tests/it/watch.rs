@@ -189,7 +189,7 @@ fn each_recorded_episode_is_checked_once_within_the_budget_and_a_restart_checks_
     assert_eq!(seen.len(), 3);
     assert_eq!(all.len(), 4);
     // One banner per episode, each with its verdict; the corrupt one fails and says why.
-    assert_eq!(out.matches("episode_0000").count() >= 4, true, "{out}");
+    assert!(out.matches("episode_0000").count() >= 4, "{out}");
     let corrupt = out
         .lines()
         .skip_while(|l| !l.contains(name))
