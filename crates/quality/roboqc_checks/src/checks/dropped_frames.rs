@@ -1,4 +1,4 @@
-use roboqc_model::{FrameSource, StreamData};
+use roboqc_model::{FrameSource, Stream, StreamData, TimeProvenance};
 
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
@@ -32,10 +32,24 @@ impl Check for DroppedFrames {
 
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
         let thresholds = &cx.settings.spec.checks.dropped_frames;
-        let Some(duration) = cx.table_duration_secs() else {
+        let Some(table_duration) = cx.table_duration_secs() else {
             return;
         };
         for camera in cx.episode.cameras() {
+            // A camera with measured stamps (a ROS topic) shows its own drops as gaps in its own
+            // span; a camera that starts late or stops early is not dropping frames, and is
+            // reported as such (info) instead.
+            let measured = matches!(
+                camera.timestamps.provenance,
+                TimeProvenance::Capture | TimeProvenance::Receipt
+            );
+            let duration = match camera.timestamps.span_secs() {
+                Some(span) if measured => {
+                    report_coverage(camera, span, table_duration, out);
+                    span
+                }
+                _ => table_duration,
+            };
             let StreamData::Frames(frames) = &camera.data else {
                 continue;
             };
@@ -88,4 +102,25 @@ impl Check for DroppedFrames {
             );
         }
     }
+}
+
+/// Info when a measured camera covers less than 90% of the episode's table span.
+fn report_coverage(camera: &Stream, span: f64, table_duration: f64, out: &mut CheckOutput) {
+    if table_duration <= 0.0 || span >= 0.9 * table_duration {
+        return;
+    }
+    out.push(
+        Finding::new(
+            &DroppedFrames::INFO,
+            Severity::Info,
+            format!(
+                "camera {} covers {span:.2} s of the episode's {table_duration:.2} s ({:.0}%): it started late or stopped early",
+                camera.name,
+                span / table_duration * 100.0
+            ),
+        )
+        .stream(&camera.name)
+        .measured(span / table_duration, Some(0.9), "ratio")
+        .hint("start the camera driver before recording begins (and stop it after), or trim the episode to the span every stream covers"),
+    );
 }

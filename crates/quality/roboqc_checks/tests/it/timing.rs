@@ -448,3 +448,26 @@ fn t006_warn_boundary_just_below_and_above_passes_then_warns() {
     let above = desync(10.0, |_| 10 * MS + 1);
     assert_eq!(single(&above, "T006").severity, Severity::Warn);
 }
+
+#[test]
+fn t001_a_measured_camera_that_starts_late_is_not_dropping_frames() {
+    // The camera's first 30% of frames never arrived (its driver started late); the rest are
+    // all there. Judged over its own span it drops nothing, and the late start is info.
+    let late = clean().camera_keep(|i| i >= 90).build();
+    let out = run("T001", late);
+    let all = findings(&out, "T001");
+    assert_eq!(all.len(), 1, "{all:#?}");
+    assert_eq!(all[0].severity, Severity::Info);
+    assert!(
+        all[0].message.contains("started late"),
+        "{}",
+        all[0].message
+    );
+    // With nominal timestamps the same camera is missing 30% of the episode's frames.
+    let nominal = clean()
+        .camera_keep(|i| i >= 90)
+        .nominal_timestamps()
+        .build();
+    let out = run("T001", nominal);
+    assert_eq!(single(&out, "T001").severity, Severity::Fail);
+}
