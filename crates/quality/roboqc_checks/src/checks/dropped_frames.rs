@@ -70,9 +70,10 @@ impl Check for DroppedFrames {
                         &Self::INFO,
                         Severity::Info,
                         format!(
-                            "camera {} has {present} frames, {} more than the episode's {duration:.2} s at {fps} fps implies ({expected})",
+                            "camera {} has {present} frames, {} more than the episode's {duration:.2} s at {} fps implies ({expected})",
                             camera.name,
-                            present - expected
+                            present - expected,
+                            rate_text(fps)
                         ),
                     )
                     .stream(&camera.name)
@@ -91,9 +92,10 @@ impl Check for DroppedFrames {
                     &Self::INFO,
                     severity,
                     format!(
-                        "camera {} dropped {:.1}% of frames ({missing} of {expected}; {present} present over {duration:.2} s at {fps} fps)",
+                        "camera {} dropped {:.1}% of frames ({missing} of {expected}; {present} present over {duration:.2} s at {} fps)",
                         camera.name,
-                        fraction * 100.0
+                        fraction * 100.0,
+                        rate_text(fps)
                     ),
                 )
                 .stream(&camera.name)
@@ -123,4 +125,10 @@ fn report_coverage(camera: &Stream, span: f64, table_duration: f64, out: &mut Ch
         .measured(span / table_duration, Some(0.9), "ratio")
         .hint("start the camera driver before recording begins (and stop it after), or trim the episode to the span every stream covers"),
     );
+}
+
+/// A rate for a message: `30` for a declared 30 fps, `29.97` for a measured one.
+fn rate_text(hz: f64) -> String {
+    let text = format!("{hz:.2}");
+    text.trim_end_matches('0').trim_end_matches('.').to_owned()
 }

@@ -104,7 +104,7 @@ impl Check for IrregularTimestamps {
                         &Self::INFO,
                         severity,
                         format!(
-                            "{label} timestamps jitter up to {:.1} ms ({:.0}% of the {:.1} ms period at {rate} Hz; p95 {:.1} ms), worst at row {worst}",
+                            "{label} timestamps jitter up to {:.1} ms ({:.0}% of the {:.1} ms period at {rate:.2} Hz; p95 {:.1} ms), worst at row {worst}",
                             max_jitter / 1e6,
                             max_fraction * 100.0,
                             period / 1e6,
