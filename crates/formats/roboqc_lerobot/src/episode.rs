@@ -548,6 +548,7 @@ fn declared(dataset: &LeRobotDataset, record: &EpisodeRecord) -> Declared {
         if let Some(fps) = feature.video.fps {
             declared.video_fps.insert(feature.name.clone(), fps);
         }
+        // The features `Info::ranged_features` names: meta::read_v2 keeps only theirs.
         if feature.class() == FeatureClass::Numeric
             && let Some((min, max)) = record.ranges.get(&feature.name)
         {

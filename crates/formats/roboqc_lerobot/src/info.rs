@@ -94,6 +94,18 @@ impl Feature {
     }
 }
 
+impl Info {
+    /// The features whose declared per-episode min/max are compared with the data: the numeric
+    /// ones that are not bookkeeping.
+    pub fn ranged_features(&self) -> Vec<&str> {
+        self.features
+            .iter()
+            .filter(|f| !f.is_bookkeeping() && f.class() == FeatureClass::Numeric)
+            .map(|f| f.name.as_str())
+            .collect()
+    }
+}
+
 /// Why `info.json` could not be used.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) enum InfoProblem {

@@ -63,8 +63,9 @@ pub(crate) fn is_bookkeeping_key(key: &str) -> bool {
 pub(crate) type MetaProblem = (PathBuf, String);
 
 /// Reads `meta/episodes.jsonl`, `meta/tasks.jsonl` and, when present,
-/// `meta/episodes_stats.jsonl` (v2.1; v2.0 has only dataset-wide `stats.json`).
-pub(crate) fn read_v2(root: &Path) -> Result<Vec<EpisodeRecord>, MetaProblem> {
+/// `meta/episodes_stats.jsonl` (v2.1; v2.0 has only dataset-wide `stats.json`), keeping the
+/// ranges of the `wanted` features only.
+pub(crate) fn read_v2(root: &Path, wanted: &[&str]) -> Result<Vec<EpisodeRecord>, MetaProblem> {
     let episodes_path = root.join("meta/episodes.jsonl");
     let tasks = read_v2_tasks(root);
     let mut records = Vec::new();
@@ -106,29 +107,7 @@ pub(crate) fn read_v2(root: &Path) -> Result<Vec<EpisodeRecord>, MetaProblem> {
     if stats_path.is_file() {
         // Stats are declarations to compare with, not needed to read: a broken stats file
         // leaves the ranges empty instead of failing the dataset.
-        let stats = read_jsonl(&stats_path).unwrap_or_default();
-        let mut by_episode: BTreeMap<u64, Ranges> = BTreeMap::new();
-        for row in stats {
-            let (Some(index), Some(Value::Object(features))) = (
-                row.get("episode_index").and_then(Value::as_u64),
-                row.get("stats"),
-            ) else {
-                continue;
-            };
-            let ranges = features
-                .iter()
-                .filter_map(|(feature, stat)| {
-                    Some((
-                        feature.clone(),
-                        (
-                            flat_numbers(stat.get("min")?)?,
-                            flat_numbers(stat.get("max")?)?,
-                        ),
-                    ))
-                })
-                .collect();
-            by_episode.insert(index, ranges);
-        }
+        let mut by_episode = read_v2_stats(&stats_path, wanted).unwrap_or_default();
         for record in &mut records {
             if let Some(ranges) = by_episode.remove(&record.index) {
                 record.ranges = ranges;
@@ -317,19 +296,26 @@ fn read_jsonl(path: &Path) -> Result<Vec<Value>, MetaProblem> {
         .collect()
 }
 
+/// `meta/episodes_stats.jsonl`: episode → ranges of the `wanted` features (a later line for the
+/// same episode replaces an earlier one). `None` when the file cannot be read or a line is not
+/// JSON.
+fn read_v2_stats(path: &Path, wanted: &[&str]) -> Option<BTreeMap<u64, Ranges>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut by_episode = BTreeMap::new();
+    for line in text.lines().filter(|line| !line.trim().is_empty()) {
+        let line = crate::stats::parse_line(line, wanted).ok()?;
+        if let (Some(index), Some(ranges)) = (line.index, line.ranges) {
+            by_episode.insert(index, ranges);
+        }
+    }
+    Some(by_episode)
+}
+
 fn scalar_text(value: &Value) -> Option<String> {
     match value {
         Value::String(text) => Some(text.clone()),
         Value::Bool(flag) => Some(flag.to_string()),
         Value::Number(number) => Some(number.to_string()),
-        _ => None,
-    }
-}
-
-fn flat_numbers(value: &Value) -> Option<Vec<f64>> {
-    match value {
-        Value::Array(items) => items.iter().map(Value::as_f64).collect(),
-        Value::Number(number) => number.as_f64().map(|n| vec![n]),
         _ => None,
     }
 }
@@ -353,14 +339,5 @@ mod tests {
         }
         assert!(!is_bookkeeping_key("operator"));
         assert!(!is_bookkeeping_key("success"));
-    }
-
-    #[test]
-    fn stats_must_be_flat_numbers() {
-        assert_eq!(
-            flat_numbers(&serde_json::json!([1, 2.5])),
-            Some(vec![1.0, 2.5])
-        );
-        assert_eq!(flat_numbers(&serde_json::json!([[[1]]])), None);
     }
 }

@@ -1,6 +1,7 @@
 //! Reading LeRobot parquet tables into `f64` columns, and Arrow cells into text.
 
 use std::fs::File;
+use std::io::Read as _;
 use std::path::Path;
 
 use arrow_array::cast::AsArray;
@@ -10,8 +11,11 @@ use arrow_array::types::{
 };
 use arrow_array::{Array, RecordBatch};
 use arrow_schema::DataType;
+use bytes::{Buf as _, Bytes};
 use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::errors::ParquetError;
+use parquet::file::reader::{ChunkReader, Length};
 use parquet::file::statistics::Statistics;
 
 /// A column read as `[rows, dims]` row-major `f64`.
@@ -63,13 +67,69 @@ pub(crate) struct Selection {
 /// writes episodes in order, so the min/max per row group prune well. Inside the remaining row
 /// groups rows are filtered after decoding, which costs at most one row group per file side.
 /// Columns not requested (PNG image columns above all) are not decoded either.
+///
+/// A whole-episode file (v2) of up to [`IN_MEMORY_MAX_BYTES`] is read with one `read` call and
+/// decoded from memory: reading it through `File` costs a `dup`, a seek, a read and a `close`
+/// per column chunk, which for LeRobot's small per-episode files took longer than the decoding.
 pub(crate) fn read_table(
     path: &Path,
     requests: &[Request<'_>],
     selection: Option<Selection>,
 ) -> Result<Table, String> {
-    let file = File::open(path).map_err(|error| format!("cannot open: {error}"))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
+    let mut file = File::open(path).map_err(|error| format!("cannot open: {error}"))?;
+    let small = selection.is_none()
+        && file
+            .metadata()
+            .is_ok_and(|metadata| metadata.len() <= IN_MEMORY_MAX_BYTES);
+    if small {
+        let mut bytes = Vec::new();
+        file.read_to_end(&mut bytes)
+            .map_err(|error| format!("not a readable parquet file: {error}"))?;
+        read_table_from(InMemory(Bytes::from(bytes)), requests, selection)
+    } else {
+        read_table_from(file, requests, selection)
+    }
+}
+
+/// Files up to this size are read into memory whole (a v2 episode without images is ~30 kB).
+const IN_MEMORY_MAX_BYTES: u64 = 16 << 20;
+
+/// A file's bytes, read as [`File`] reads them: same lengths, same end-of-file errors.
+struct InMemory(Bytes);
+
+impl Length for InMemory {
+    fn len(&self) -> u64 {
+        self.0.len() as u64
+    }
+}
+
+impl ChunkReader for InMemory {
+    type T = bytes::buf::Reader<Bytes>;
+
+    fn get_read(&self, start: u64) -> parquet::errors::Result<Self::T> {
+        // Like a seek past the end: reads then return nothing.
+        let start = usize::try_from(start).map_or(self.0.len(), |s| s.min(self.0.len()));
+        Ok(self.0.slice(start..).reader())
+    }
+
+    fn get_bytes(&self, start: u64, length: usize) -> parquet::errors::Result<Bytes> {
+        let start = usize::try_from(start).map_or(self.0.len(), |s| s.min(self.0.len()));
+        let read = (self.0.len() - start).min(length);
+        if read != length {
+            return Err(ParquetError::EOF(format!(
+                "Expected to read {length} bytes, read only {read}"
+            )));
+        }
+        Ok(self.0.slice(start..start + length))
+    }
+}
+
+fn read_table_from<R: ChunkReader + 'static>(
+    reader: R,
+    requests: &[Request<'_>],
+    selection: Option<Selection>,
+) -> Result<Table, String> {
+    let builder = ParquetRecordBatchReaderBuilder::try_new(reader)
         .map_err(|error| format!("not a readable parquet file: {error}"))?;
     let schema = builder.schema().clone();
     let present: Vec<String> = schema.fields().iter().map(|f| f.name().clone()).collect();
