@@ -13,7 +13,8 @@ if [ -z "$bin" ]; then
   exit 1
 fi
 as_postgres() {
-  if [ "$(id -u)" = 0 ]; then su postgres -s /bin/sh -c "$*"; else sh -c "$*"; fi
+  # From /: the postgres user may not be allowed into the caller's working directory.
+  if [ "$(id -u)" = 0 ]; then (cd / && su postgres -s /bin/sh -c "$*"); else sh -c "$*"; fi
 }
 if [ "${1:-}" = "--stop" ]; then
   [ -d "$root/data" ] && as_postgres "$bin/pg_ctl -D $root/data -m fast -w stop" >&2 || true

@@ -2,6 +2,7 @@
 //! identity, reruns updating them, a killed run losing nothing and a rerun converging on what a
 //! clean run writes.
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
@@ -165,8 +166,8 @@ fn many_episodes(root: &Path, count: usize) {
     for i in 0..count {
         episode["episode_index"] = i.into();
         stats["episode_index"] = i.into();
-        episodes += &format!("{episode}\n");
-        all_stats += &format!("{stats}\n");
+        writeln!(episodes, "{episode}").unwrap();
+        writeln!(all_stats, "{stats}").unwrap();
         std::fs::hard_link(
             source.join("data/chunk-000/episode_000011.parquet"),
             root.join(format!("data/chunk-000/episode_{i:06}.parquet")),
@@ -180,8 +181,7 @@ fn many_episodes(root: &Path, count: usize) {
 fn results_in(db: &Path) -> usize {
     Store::open(&Location::Sqlite(db.to_owned()))
         .and_then(|mut store| store.content_digest())
-        .map(|lines| lines.iter().filter(|l| l.starts_with("result ")).count())
-        .unwrap_or(0)
+        .map_or(0, |lines| lines.iter().filter(|l| l.starts_with("result ")).count())
 }
 
 #[test]
@@ -211,7 +211,7 @@ fn kill_9_mid_run_then_rerun_holds_exactly_what_a_clean_run_holds() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(120);
+    let deadline = Instant::now() + Duration::from_mins(2);
     while results_in(&killed_db) < 20 {
         assert!(Instant::now() < deadline, "the run wrote nothing in 120 s");
         assert!(
