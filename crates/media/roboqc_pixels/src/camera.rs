@@ -152,10 +152,15 @@ fn decode_video(
         frame_times_secs: &times,
         frames: &plan.frames,
         thumbnails: &plan.thumbnails,
+        budget: request.budget,
+        frame_count: decoded.pixels.frame_count,
+        every_frame: plan.every_frame,
         motion_energy: request.motion_energy,
         threads: request.threads,
     };
     let out = crate::video::decode(&video_request);
+    let plan = out.replanned.as_ref().unwrap_or(plan);
+    decoded.pixels.requested.clone_from(&plan.frames);
     decoded.pixels.frames = out.frames;
     decoded.pixels.failures = out.failures;
     decoded.pixels.motion_energy = out.motion_energy;

@@ -8,7 +8,8 @@
 //!
 //! Only the frames a [`FramePlan`] asks for are decoded: bursts of consecutive frames spread over
 //! the episode (so that frozen and moving cameras show), seeking between bursts when the video's
-//! keyframes make that cheaper than decoding straight through. Colour frames become 8-bit
+//! keyframes make that cheaper than decoding straight through, and moving the bursts onto
+//! keyframes when the GOP is long (so that decoding costs about the budget whatever the GOP). Colour frames become 8-bit
 //! full-range luma at most [`WORKING_MAX_WIDTH`] pixels wide; depth frames become metres.
 //!
 //! What it does not do: judge the pixels (that is `roboqc_checks`, on the decoded frames) or

@@ -1,11 +1,14 @@
 //! MP4 (any codec the system `FFmpeg` decodes: AV1 through libdav1d, H.264, HEVC, MPEG-4 Part 2)
 //! through `ffmpeg-next`.
 //!
-//! Only the frames asked for are decoded. Between two runs of wanted frames the decoder either
-//! goes straight on or seeks: it seeks when the gap is longer than the longest pre-roll (frames
-//! decoded between the keyframe a seek lands on and the frame wanted) seen so far in this file.
-//! With LeRobot's AV1 (a keyframe every 2 frames) that means a seek per burst; with a 250-frame
-//! H.264 GOP it soon means one pass straight through, which is then the cheaper way.
+//! Only the frames asked for are decoded. When sampling, the packet index is read first (demux
+//! only, no decoding): the keyframes of the episode's span, as frame indices. When the planned
+//! bursts would cost more than [`MAX_DECODE_FACTOR`] times their frame count to decode (long
+//! GOPs: each burst far from the keyframe before it), the bursts are moved to start on keyframes
+//! ([`FramePlan::keyframe_aligned`]), so that decoding costs the budget whatever the GOP length.
+//! Between two runs of wanted frames the decoder seeks when a keyframe lies between where it is
+//! and the next run's first frame, else it goes straight on. Without an index (every frame
+//! decoded) it seeks when the gap is longer than the longest pre-roll seen so far.
 
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -18,7 +21,7 @@ use ffmpeg_next as ffmpeg;
 use image::RgbImage;
 use roboqc_model::{DecodedFrame, FrameFailure, FrameImage, LumaImage};
 
-use crate::plan::runs;
+use crate::plan::{FramePlan, MAX_DECODE_FACTOR, runs};
 use crate::working::{grid_difference, motion_grid, to_working};
 
 /// What to decode from one video.
@@ -37,6 +40,11 @@ pub(crate) struct VideoRequest<'a> {
     pub frames: &'a [usize],
     /// Frames to also render in colour.
     pub thumbnails: &'a [usize],
+    /// The frame budget the plan was made with and the frames in the episode (for re-planning
+    /// on keyframes), and whether the plan is every frame (then no re-planning).
+    pub budget: usize,
+    pub frame_count: usize,
+    pub every_frame: bool,
     /// Decode every frame and measure motion energy (content-based sync).
     pub motion_energy: bool,
     /// Decoder threads.
@@ -50,8 +58,13 @@ pub(crate) struct VideoOutput {
     pub thumbnails: Vec<(usize, RgbImage)>,
     pub failures: Vec<FrameFailure>,
     pub motion_energy: Option<Vec<f32>>,
-    /// Frames that went through the decoder (wanted or pre-roll), for the benchmark.
+    /// Frames that went through the decoder (wanted or pre-roll): bounded by about the budget
+    /// when sampling a long-GOP video.
     pub decoded: usize,
+    /// The plan actually decoded, when the request's was moved to keyframes.
+    pub replanned: Option<FramePlan>,
+    /// Keyframes found in the episode's span (0 when the index was not read).
+    pub keyframes: usize,
 }
 
 /// What the container says about a video, without decoding.
@@ -133,10 +146,18 @@ pub(crate) fn decode(request: &VideoRequest<'_>) -> VideoOutput {
             ),
         });
     }
+    out.keyframes = session.keyframes.len();
+    if session.replanned {
+        out.replanned = Some(FramePlan {
+            frames: session.frames.clone(),
+            thumbnails: session.thumbnails.iter().copied().collect(),
+            every_frame: false,
+        });
+    }
     let decoded: BTreeSet<usize> = out.frames.iter().map(|f| f.index).collect();
     let whole_source_failed = out.failures.iter().any(|f| f.index.is_none()) && decoded.is_empty();
     if !whole_source_failed {
-        for &index in request.frames {
+        for &index in &session.frames {
             if !decoded.contains(&index) {
                 out.failures.push(FrameFailure {
                     index: Some(index),
@@ -158,6 +179,11 @@ enum Place {
 
 struct Session<'a> {
     request: &'a VideoRequest<'a>,
+    /// The frames to decode into the working format (the request's, or keyframe-aligned).
+    frames: Vec<usize>,
+    replanned: bool,
+    /// The episode's keyframes, as frame indices (empty when the index was not read).
+    keyframes: Vec<usize>,
     wanted: BTreeSet<usize>,
     thumbnails: BTreeSet<usize>,
     runs: Vec<(usize, usize)>,
@@ -191,6 +217,9 @@ impl<'a> Session<'a> {
             .unwrap_or(1.0 / 30.0);
         Self {
             request,
+            frames: request.frames.to_vec(),
+            replanned: false,
+            keyframes: Vec::new(),
             wanted,
             thumbnails: request.thumbnails.iter().copied().collect(),
             runs: runs(&sorted),
@@ -199,6 +228,69 @@ impl<'a> Session<'a> {
             packet_error: None,
             grey_scaler: None,
         }
+    }
+
+    /// Reads the packet index of the episode's span (demux only) and, when the planned bursts
+    /// would be expensive to decode from those keyframes, moves them onto keyframes.
+    fn plan_on_keyframes(
+        &mut self,
+        input: &mut ffmpeg::format::context::Input,
+        stream_index: usize,
+        place: impl Fn(i64) -> Place,
+    ) -> Result<(), String> {
+        let request = self.request;
+        if request.from_secs > 0.5 {
+            let micros = (request.from_secs * 1e6) as i64;
+            input
+                .seek(micros, ..micros + 1)
+                .map_err(|error| format!("cannot seek to the episode's start: {error}"))?;
+        }
+        let mut keys: Vec<usize> = Vec::new();
+        let mut packet = ffmpeg::Packet::empty();
+        loop {
+            match packet.read(input) {
+                Ok(()) => {}
+                Err(ffmpeg::Error::InvalidData) => continue,
+                // The end of the file, or where it cannot be read further (the decoding pass
+                // reports that).
+                Err(_) => break,
+            }
+            if packet.stream() != stream_index {
+                continue;
+            }
+            if let Some(dts) = packet.dts()
+                && matches!(place(dts), Place::After)
+            {
+                break;
+            }
+            if packet.is_key()
+                && let Some(pts) = packet.pts()
+                && let Place::At(index) = place(pts)
+            {
+                keys.push(index);
+            }
+        }
+        keys.sort_unstable();
+        keys.dedup();
+        let planned = FramePlan {
+            frames: self.frames.clone(),
+            thumbnails: self.thumbnails.iter().copied().collect(),
+            every_frame: false,
+        };
+        if planned.decode_cost(&keys) > MAX_DECODE_FACTOR * planned.frames.len().max(1)
+            && let Some(aligned) =
+                FramePlan::keyframe_aligned(request.frame_count, request.budget, &keys)
+        {
+            self.wanted = aligned.frames.iter().copied().collect();
+            self.wanted.extend(&aligned.thumbnails);
+            self.thumbnails = aligned.thumbnails.iter().copied().collect();
+            let sorted: Vec<usize> = self.wanted.iter().copied().collect();
+            self.runs = runs(&sorted);
+            self.frames = aligned.frames;
+            self.replanned = true;
+        }
+        self.keyframes = keys;
+        Ok(())
     }
 
     #[expect(
@@ -271,12 +363,23 @@ impl<'a> Session<'a> {
             request.from_secs + times.get(index).copied().unwrap_or(index as f64 / fps)
         };
 
+        let scanned = !(request.every_frame || request.motion_energy);
+        if scanned {
+            self.plan_on_keyframes(&mut input, stream_index, |ts| place(seconds(ts)))?;
+        }
+        let keyframes = std::mem::take(&mut self.keyframes);
+        let keyframe_before = |index: usize| {
+            keyframes
+                .get(keyframes.partition_point(|&k| k <= index).wrapping_sub(1))
+                .copied()
+        };
+
         let mut run = 0_usize;
         let mut preroll_max = 0_usize;
         let mut last_index: Option<usize> = None;
         let mut since_seek: Option<usize> = None; // frames decoded since the last seek, before the run start
         let mut seek_to: Option<usize> = match self.runs.first() {
-            Some(&(start, _)) if time_of(start) > 0.5 => Some(start),
+            Some(&(start, _)) if scanned || time_of(start) > 0.5 => Some(start),
             _ => None,
         };
         let mut previous_grid: Option<(usize, Vec<u8>)> = None;
@@ -290,7 +393,8 @@ impl<'a> Session<'a> {
         let mut at_eof = false;
         'decode: while run < self.runs.len() {
             if let Some(target) = seek_to.take() {
-                let micros = ((time_of(target) - 0.001) * 1e6) as i64;
+                // The last keyframe at or before the frame (which may be the frame itself).
+                let micros = ((time_of(target) + tolerance_secs) * 1e6) as i64;
                 input
                     .seek(micros.max(0), ..micros.max(0) + 1)
                     .map_err(|error| format!("cannot seek to frame {target}: {error}"))?;
@@ -365,7 +469,7 @@ impl<'a> Session<'a> {
                             }
                             previous_grid = Some((index, grid));
                         }
-                        if request.frames.binary_search(&index).is_ok() {
+                        if self.frames.binary_search(&index).is_ok() {
                             out.frames.push(DecodedFrame {
                                 index,
                                 image: FrameImage::Luma(luma),
@@ -386,7 +490,12 @@ impl<'a> Session<'a> {
                     let Some(&(next_start, _)) = self.runs.get(run) else {
                         break 'decode;
                     };
-                    if next_start > index + 1 + preroll_max.max(1) {
+                    let seek = if keyframes.is_empty() {
+                        next_start > index + 1 + preroll_max.max(1)
+                    } else {
+                        keyframe_before(next_start).is_some_and(|k| k > index + 1)
+                    };
+                    if seek {
                         seek_to = Some(next_start);
                         continue 'decode;
                     }
@@ -399,6 +508,7 @@ impl<'a> Session<'a> {
         if request.motion_energy {
             out.motion_energy = Some(energy);
         }
+        self.keyframes = keyframes;
         Ok(())
     }
 

@@ -165,3 +165,61 @@ fn pillow_images_decode() {
             .all(|m| (0.8..=1.2).contains(m))
     );
 }
+
+#[test]
+fn long_gop_video_samples_keyframe_aligned_bursts_at_a_bounded_cost() {
+    // 600 frames, a keyframe every 50 (`-g 50 -keyint_min 50 -sc_threshold 0`), B-frames.
+    let stream = camera("cam", fixture("longgop_h264.mp4"), 600);
+    let request = DecodeRequest {
+        budget: 32,
+        ..DecodeRequest::default()
+    };
+    let sampled = decode_camera(&stream, &request).unwrap();
+    assert!(
+        sampled.pixels.failures.is_empty(),
+        "{:?}",
+        sampled.pixels.failures
+    );
+    let indices: Vec<usize> = sampled.pixels.frames.iter().map(|f| f.index).collect();
+    assert_eq!(indices, sampled.pixels.requested);
+    assert_eq!(indices.len(), 32);
+    let runs = roboqc_pixels::FramePlan {
+        frames: indices.clone(),
+        thumbnails: Vec::new(),
+        every_frame: false,
+    }
+    .runs();
+    assert_eq!(runs.len(), 8, "{runs:?}");
+    assert!(
+        runs.iter().all(|&(a, b)| a % 50 == 0 && b == a + 3),
+        "bursts not on keyframes: {runs:?}"
+    );
+    assert_eq!(runs.first(), Some(&(0, 3)));
+    assert_eq!(runs.last(), Some(&(550, 553)));
+    // Exact plan: ~25 frames of pre-roll per burst; aligned: the budget plus the B-frame delay.
+    assert!(
+        sampled.decoded_frames <= 2 * 32,
+        "{} frames through the decoder",
+        sampled.decoded_frames
+    );
+    assert_eq!(sampled.thumbnails.iter().flatten().count(), 3);
+    // The frames are the ones their indices say: the same pixels as decoding every frame.
+    let all = decode_camera(
+        &stream,
+        &DecodeRequest {
+            all_frames: true,
+            ..DecodeRequest::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(all.decoded_frames, 600);
+    assert_eq!(all.pixels.frames.len(), 600);
+    for frame in &sampled.pixels.frames {
+        assert_eq!(
+            Some(frame),
+            all.pixels.frames.get(frame.index),
+            "frame {} differs",
+            frame.index
+        );
+    }
+}
