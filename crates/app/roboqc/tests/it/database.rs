@@ -181,7 +181,9 @@ fn many_episodes(root: &Path, count: usize) {
 fn results_in(db: &Path) -> usize {
     Store::open(&Location::Sqlite(db.to_owned()))
         .and_then(|mut store| store.content_digest())
-        .map_or(0, |lines| lines.iter().filter(|l| l.starts_with("result ")).count())
+        .map_or(0, |lines| {
+            lines.iter().filter(|l| l.starts_with("result ")).count()
+        })
 }
 
 #[test]
