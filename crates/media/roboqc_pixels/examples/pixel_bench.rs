@@ -99,4 +99,44 @@ fn main() {
         total - decode_secs,
         output.findings.len()
     );
+    compare_threads(&probe.codec, &episode, cameras);
+}
+
+/// Decoder threading with several cameras: the episode decode in `main` runs the cameras in
+/// parallel with one decoder thread each; this runs them with 2 threads each, in parallel and in
+/// turn.
+fn compare_threads(codec: &str, episode: &Episode, cameras: usize) {
+    for parallel in [true, false] {
+        let started = Instant::now();
+        let request = DecodeRequest {
+            threads: 2,
+            ..DecodeRequest::default()
+        };
+        let through: usize = if parallel {
+            use rayon::prelude::*;
+            episode
+                .streams
+                .par_iter()
+                .filter_map(|s| decode_camera(s, &request))
+                .map(|d| d.decoded_frames)
+                .sum()
+        } else {
+            episode
+                .streams
+                .iter()
+                .filter_map(|s| decode_camera(s, &request))
+                .map(|d| d.decoded_frames)
+                .sum()
+        };
+        println!(
+            "{}: the same {cameras} cameras with 2 decoder threads each, {}: {:.3} s decoding ({through} through the decoder)",
+            codec,
+            if parallel {
+                "in parallel"
+            } else {
+                "one after another"
+            },
+            started.elapsed().as_secs_f64()
+        );
+    }
 }
