@@ -99,8 +99,14 @@ impl EpisodeSummary {
             .as_ref()
             .and_then(|a| episode.resolve(a))
             .map(|(_, data, dims)| {
+                // Each column read in place, row by row (`NumericData::column` without the
+                // copy); `resolve` returns only dims below `data.dims()`.
                 dims.iter()
-                    .map(|d| ColumnMoments::of(data.column(*d)))
+                    .map(|&d| {
+                        ColumnMoments::of(
+                            data.values().iter().skip(d).step_by(data.dims()).copied(),
+                        )
+                    })
                     .collect()
             })
             .unwrap_or_default();

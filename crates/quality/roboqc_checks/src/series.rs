@@ -6,6 +6,14 @@ use roboqc_model::NANOS_PER_SEC;
 
 use crate::finding::FrameRange;
 
+/// The finite values, copied into one allocation of the right size (collecting a filter grows
+/// the vector step by step, which cost more than the selection that follows).
+fn finite_copy(values: &[f64]) -> Vec<f64> {
+    let mut finite = Vec::with_capacity(values.len());
+    finite.extend(values.iter().copied().filter(|v| v.is_finite()));
+    finite
+}
+
 /// Median of finite values (`None` when there are none).
 pub fn median(values: &[f64]) -> Option<f64> {
     percentile(values, 0.5)
@@ -13,7 +21,7 @@ pub fn median(values: &[f64]) -> Option<f64> {
 
 /// The `q`-quantile (0..=1) of finite values, by linear interpolation.
 pub fn percentile(values: &[f64], q: f64) -> Option<f64> {
-    let mut finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    let mut finite = finite_copy(values);
     if finite.is_empty() {
         return None;
     }
@@ -28,6 +36,54 @@ pub fn percentile(values: &[f64], q: f64) -> Option<f64> {
         a
     };
     Some(a + (b - a) * (position - low as f64))
+}
+
+/// The `q_low`- and `q_high`-quantiles (`q_low <= q_high`) of finite values, each exactly as
+/// [`percentile`] computes it, from one copy of the values and two selections.
+pub fn percentile_pair(values: &[f64], q_low: f64, q_high: f64) -> Option<(f64, f64)> {
+    let mut finite = finite_copy(values);
+    if finite.is_empty() {
+        return None;
+    }
+    let last = (finite.len() - 1) as f64;
+    let position_low = q_low.clamp(0.0, 1.0) * last;
+    let position_high = q_high.clamp(0.0, 1.0) * last;
+    let low = position_low.floor() as usize;
+    let high = position_high.floor() as usize;
+    if high < low {
+        return Some((percentile(values, q_low)?, percentile(values, q_high)?));
+    }
+    let interpolate =
+        |a: f64, b: f64, position: f64, index: usize| a + (b - a) * (position - index as f64);
+    let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
+    let a = *a;
+    let minimum = |part: &[f64]| part.iter().copied().fold(f64::INFINITY, f64::min);
+    let b = if position_low > low as f64 {
+        minimum(upper)
+    } else {
+        a
+    };
+    let first = interpolate(a, b, position_low, low);
+    // Every value after position `low` is at or above `a`: the high quantile is among them
+    // (or is `a` itself).
+    let second = if high == low {
+        let b = if position_high > high as f64 {
+            minimum(upper)
+        } else {
+            a
+        };
+        interpolate(a, b, position_high, high)
+    } else {
+        let (_, a, rest) = upper.select_nth_unstable_by(high - low - 1, f64::total_cmp);
+        let a = *a;
+        let b = if position_high > high as f64 {
+            minimum(rest)
+        } else {
+            a
+        };
+        interpolate(a, b, position_high, high)
+    };
+    Some((first, second))
 }
 
 /// Consecutive differences of integer nanosecond timestamps.
@@ -143,6 +199,39 @@ mod tests {
         assert_eq!(median(&[1.0, 2.0, 3.0, 4.0]), Some(2.5));
         assert_eq!(median(&[f64::NAN]), None);
         assert_eq!(percentile(&[0.0, 10.0], 0.9), Some(9.0));
+    }
+
+    #[test]
+    fn percentile_pairs_equal_two_percentiles() {
+        let mut state = 11_u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 33) as f64 / f64::from(1_u32 << 31)
+        };
+        for len in [0_usize, 1, 2, 3, 7, 100, 321] {
+            let mut values: Vec<f64> = (0..len).map(|_| (next() * 6.0).round() - 3.0).collect();
+            if len > 3 {
+                values[1] = f64::NAN;
+                values[2] = -0.0;
+            }
+            for (q_low, q_high) in [
+                (0.01, 0.99),
+                (0.0, 1.0),
+                (0.5, 0.5),
+                (0.25, 0.26),
+                (0.9, 0.1),
+            ] {
+                let pair = percentile_pair(&values, q_low, q_high);
+                let apart = percentile(&values, q_low).zip(percentile(&values, q_high));
+                assert_eq!(
+                    pair.map(|(a, b)| (a.to_bits(), b.to_bits())),
+                    apart.map(|(a, b)| (a.to_bits(), b.to_bits())),
+                    "{len} {q_low} {q_high}"
+                );
+            }
+        }
     }
 
     #[test]

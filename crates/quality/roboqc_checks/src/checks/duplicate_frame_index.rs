@@ -32,6 +32,9 @@ impl Check for DuplicateFrameIndex {
             let Some(indices) = &timeline.stream.frame_index else {
                 continue;
             };
+            if indices.windows(2).all(|pair| pair[0] < pair[1]) {
+                continue; // strictly increasing: nothing repeats (the usual case, no map needed)
+            }
             let mut seen: BTreeMap<i64, usize> = BTreeMap::new();
             let mut duplicates = 0usize;
             let mut first_row = None;

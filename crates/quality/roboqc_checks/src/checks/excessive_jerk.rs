@@ -3,7 +3,7 @@ use roboqc_model::{NANOS_PER_SEC, Stream};
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
 use crate::score::{Component, zone_score};
-use crate::series::{frame_range, median, percentile, runs, savgol_jerk};
+use crate::series::{frame_range, median, percentile_pair, runs, savgol_jerk};
 
 declare_check! {
     /// **What it checks.** The jerk (third derivative of position) of the end-effector
@@ -212,9 +212,9 @@ impl ExcessiveJerk {
         let mut spike = vec![false; rows];
         let mut worst: Option<(f64, usize, usize)> = None; // (share of range, row, dim)
         let mut estimated = false;
-        let range_of = |column: &[f64]| match (percentile(column, 0.01), percentile(column, 0.99)) {
-            (Some(low), Some(high)) => high - low,
-            _ => 0.0,
+        let range_of = |column: &[f64]| match percentile_pair(column, 0.01, 0.99) {
+            Some((low, high)) => high - low,
+            None => 0.0,
         };
         // A joint that barely moves in this episode has a tiny range, and a sensor wiggle would
         // be a large share of it: judge each joint against at least the stream's median range.
@@ -233,11 +233,13 @@ impl ExcessiveJerk {
             // deviations) and the column's typical non-zero step, which for a quantised joint
             // that flickers between two encoder counts is the whole of its range.
             let noise = median(&deviations[half..column.len() - half]).unwrap_or(0.0) * 1.4826;
-            let steps: Vec<f64> = column
-                .windows(2)
-                .map(|pair| (pair[1] - pair[0]).abs())
-                .filter(|step| *step > 0.0)
-                .collect();
+            let mut steps: Vec<f64> = Vec::with_capacity(column.len());
+            steps.extend(
+                column
+                    .windows(2)
+                    .map(|pair| (pair[1] - pair[0]).abs())
+                    .filter(|step| *step > 0.0),
+            );
             let typical_step = median(&steps).unwrap_or(0.0);
             let limit = (thresholds.glitch_fraction * range)
                 .max(8.0 * noise)
@@ -331,16 +333,25 @@ impl ExcessiveJerk {
     }
 }
 
-/// `|x[i] - median(x[i-half..=i+half])|` for interior samples, 0 at the edges. One reused
-/// buffer and a selection instead of a sort per sample: this is the hot loop of the check.
+/// `|x[i] - median(x[i-half..=i+half])|` for interior samples, 0 at the edges. The window is
+/// kept sorted as it slides (one removal and one insertion into `2 * half + 1` values per
+/// sample) instead of selecting the median afresh: this is the hot loop of the check. The
+/// median is the same value either way: the `half`-th of the window in `f64::total_cmp` order.
 fn rolling_median_deviation(column: &[f64], half: usize) -> Vec<f64> {
     let mut out = vec![0.0; column.len()];
-    let mut window: Vec<f64> = Vec::with_capacity(2 * half + 1);
-    for i in half..column.len().saturating_sub(half) {
-        window.clear();
-        window.extend_from_slice(&column[i - half..=i + half]);
-        let (_, middle, _) = window.select_nth_unstable_by(half, f64::total_cmp);
-        let deviation = (column[i] - *middle).abs();
+    let width = 2 * half + 1;
+    if column.len() < width {
+        return out;
+    }
+    let mut window: Vec<f64> = column[..width].to_vec();
+    window.sort_unstable_by(f64::total_cmp);
+    for i in half..column.len() - half {
+        if i > half && !slide(&mut window, column[i - half - 1], column[i + half]) {
+            window.clear();
+            window.extend_from_slice(&column[i - half..=i + half]);
+            window.sort_unstable_by(f64::total_cmp);
+        }
+        let deviation = (column[i] - window[half]).abs();
         out[i] = if deviation.is_finite() {
             deviation
         } else {
@@ -348,4 +359,70 @@ fn rolling_median_deviation(column: &[f64], half: usize) -> Vec<f64> {
         };
     }
     out
+}
+
+/// Replaces one `outgoing` value of the sorted `window` by `incoming`, keeping it sorted;
+/// `false` (window unchanged) if `outgoing` is not in it.
+fn slide(window: &mut Vec<f64>, outgoing: f64, incoming: f64) -> bool {
+    // `total_cmp` orders every bit pattern (NaNs included), and only identical values compare
+    // equal, so the outgoing value is found exactly.
+    let Ok(position) = window.binary_search_by(|value| value.total_cmp(&outgoing)) else {
+        return false;
+    };
+    window.remove(position);
+    let position = window.partition_point(|value| value.total_cmp(&incoming).is_lt());
+    window.insert(position, incoming);
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The selection per sample that the sliding window replaces.
+    fn by_selection(column: &[f64], half: usize) -> Vec<f64> {
+        let mut out = vec![0.0; column.len()];
+        for i in half..column.len().saturating_sub(half) {
+            let mut window = column[i - half..=i + half].to_vec();
+            let (_, middle, _) = window.select_nth_unstable_by(half, f64::total_cmp);
+            let deviation = (column[i] - *middle).abs();
+            out[i] = if deviation.is_finite() {
+                deviation
+            } else {
+                0.0
+            };
+        }
+        out
+    }
+
+    #[test]
+    fn sliding_median_equals_selection() {
+        let mut state = 7_u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 33) as f64 / f64::from(1_u32 << 31)
+        };
+        let mut column: Vec<f64> = (0..400).map(|_| (next() * 8.0).round() / 4.0).collect();
+        column[10] = f64::NAN;
+        column[11] = -0.0;
+        column[12] = 0.0;
+        column[200] = f64::INFINITY;
+        column[201] = f64::NEG_INFINITY;
+        column[300] = -f64::NAN;
+        for half in [1, 2, 3, 5, 10] {
+            for len in [0, 2 * half, 2 * half + 1, 2 * half + 2, 57, 400] {
+                let slice = &column[..len];
+                let (a, b) = (
+                    rolling_median_deviation(slice, half),
+                    by_selection(slice, half),
+                );
+                assert!(
+                    a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()) && a.len() == b.len(),
+                    "half {half}, len {len}"
+                );
+            }
+        }
+    }
 }

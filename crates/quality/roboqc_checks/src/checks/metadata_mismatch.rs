@@ -93,16 +93,21 @@ impl Check for MetadataMismatch {
             let mut worst: Option<(usize, &str, f64, f64)> = None;
             let mut count = 0;
             for dim in 0..data.dims().min(mins.len()).min(maxs.len()) {
-                let column: Vec<f64> = data
-                    .column(dim)
-                    .into_iter()
+                // One pass over the column in place (no copy), in row order as before.
+                let (low, high, finite) = data
+                    .values()
+                    .iter()
+                    .skip(dim)
+                    .step_by(data.dims())
+                    .copied()
                     .filter(|v| v.is_finite())
-                    .collect();
-                if column.is_empty() {
+                    .fold(
+                        (f64::INFINITY, f64::NEG_INFINITY, 0_usize),
+                        |(low, high, count), v| (low.min(v), high.max(v), count + 1),
+                    );
+                if finite == 0 {
                     continue;
                 }
-                let low = column.iter().copied().fold(f64::INFINITY, f64::min);
-                let high = column.iter().copied().fold(f64::NEG_INFINITY, f64::max);
                 let span = (maxs[dim] - mins[dim]).abs().max(1e-9);
                 for (which, actual, stated) in [("min", low, mins[dim]), ("max", high, maxs[dim])] {
                     if (actual - stated).abs() > thresholds.range_tolerance * span.max(stated.abs())
