@@ -9,8 +9,9 @@
 #   2. warms the page cache, then times, one line each:
 #        cat       all parquet files > /dev/null
 #        baseline  bench/baseline_numpy.py --warm
-#        roboqc    "${ROBOQC_BIN:-target/release/roboqc}" check DIR --format json --no-progress
-#   3. prints roboqc/numpy and roboqc/cat speed ratios
+#        roboqc    "${ROBOQC_BIN:-target/release/roboqc}" check DIR --format json --no-progress --no-db
+#        roboqc+db the same, also writing every result to a fresh SQLite quality database
+#   3. prints roboqc/numpy and roboqc/cat speed ratios (of the --no-db run)
 #
 # Env: PYTHON (default /root/.cache/roboqc-venv/bin/python, else python3), ROBOQC_BIN.
 set -euo pipefail
@@ -42,7 +43,7 @@ now() { date +%s.%N; }
 # line NAME SECONDS -> "NAME: N episodes, X MB, T s, E episodes/s, M MB/s"; echoes MB/s on fd 3
 line() {
     awk -v n="$1" -v e="$NEP" -v mb="$MB" -v t="$2" 'BEGIN{
-        printf "%-9s %d episodes, %s MB, %.3f s, %.1f episodes/s, %.2f MB/s\n", n":", e, mb, t, e/t, mb/t}'
+        printf "%-10s %d episodes, %s MB, %.3f s, %.1f episodes/s, %.2f MB/s\n", n":", e, mb, t, e/t, mb/t}'
 }
 
 echo "dataset: $DIR ($NEP episodes, $MB MB parquet)"
@@ -61,10 +62,18 @@ BASE_T=$(echo "$BASE_LINE" | awk -F', ' '{for(i=1;i<=NF;i++) if ($i ~ / s$/ && $
 # roboqc
 if [ -x "$BIN" ]; then
     t0=$(now)
-    "$BIN" check "$DIR" --format json --no-progress > /dev/null || echo "(roboqc exited with $?)" >&2
+    "$BIN" check "$DIR" --format json --no-progress --no-db > /dev/null || echo "(roboqc exited with $?)" >&2
     t1=$(now)
     RQ_T=$(awk -v a="$t0" -v b="$t1" 'BEGIN{print b-a}')
     line roboqc "$RQ_T"
+    # The same with the quality database (a fresh SQLite file: every episode is written).
+    DB_DIR=$(mktemp -d)
+    t0=$(now)
+    "$BIN" check "$DIR" --format json --no-progress --db "$DB_DIR/bench.db" > /dev/null 2>&1 || echo "(roboqc exited with $?)" >&2
+    t1=$(now)
+    rm -rf "$DB_DIR"
+    DB_T=$(awk -v a="$t0" -v b="$t1" 'BEGIN{print b-a}')
+    line roboqc+db "$DB_T"
     awk -v r="$RQ_T" -v b="$BASE_T" -v c="$CAT_T" 'BEGIN{
         printf "roboqc speed / numpy speed: %.1fx\n", b/r
         printf "roboqc speed / cat speed:   %.2fx\n", c/r}'
