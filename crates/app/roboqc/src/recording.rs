@@ -102,6 +102,29 @@ pub struct EpisodeFacts {
     pub files: Vec<PathBuf>,
 }
 
+impl EpisodeFacts {
+    /// The database record of `report`, with these facts.
+    pub fn record<'a>(
+        &'a self,
+        identity: &'a ResultIdentity,
+        dataset_format: &'a str,
+        report: &'a EpisodeReport,
+        latency_secs: Option<f64>,
+        amends: bool,
+    ) -> EpisodeRecord<'a> {
+        EpisodeRecord {
+            identity,
+            dataset_format,
+            report,
+            operator: self.operator.as_deref(),
+            session: self.session.as_deref(),
+            success: self.success,
+            latency_secs,
+            amends,
+        }
+    }
+}
+
 /// The identity of a result, short of the episode: the same for every episode of a run.
 #[derive(Debug, Clone)]
 pub struct RunIdentity {
@@ -228,7 +251,7 @@ impl Recorder {
     /// Queues one episode's result (called from worker threads).
     pub fn record(&self, report: &EpisodeReport, facts: &EpisodeFacts, latency_secs: Option<f64>) {
         let identity = self.identity(&report.id, &facts.files);
-        self.record_as(identity, report, facts, latency_secs);
+        self.send(identity, report, facts, latency_secs, false);
     }
 
     /// Queues a corrected result for an episode this run already recorded (the dataset-level
@@ -236,17 +259,6 @@ impl Recorder {
     pub fn amend(&self, report: &EpisodeReport, facts: &EpisodeFacts) {
         let identity = self.identity(&report.id, &facts.files);
         self.send(identity, report, facts, None, true);
-    }
-
-    /// Queues a result under an identity computed earlier.
-    pub fn record_as(
-        &self,
-        identity: ResultIdentity,
-        report: &EpisodeReport,
-        facts: &EpisodeFacts,
-        latency_secs: Option<f64>,
-    ) {
-        self.send(identity, report, facts, latency_secs, false);
     }
 
     fn send(
@@ -312,16 +324,13 @@ fn write_all(
         if error.is_some() {
             continue; // drain, so workers never block on a full channel
         }
-        let record = EpisodeRecord {
-            identity: &message.identity,
+        let record = message.facts.record(
+            &message.identity,
             dataset_format,
-            report: &message.report,
-            operator: message.facts.operator.as_deref(),
-            session: message.facts.session.as_deref(),
-            success: message.facts.success,
-            latency_secs: message.latency_secs,
-            amends: message.amends,
-        };
+            &message.report,
+            message.latency_secs,
+            message.amends,
+        );
         match store.write_result(run_id, &record) {
             Ok(_) if message.amends => {}
             Ok(_) => written += 1,

@@ -31,7 +31,7 @@ use roboqc_checks::{Severity, Verdict};
 use roboqc_formats::Dataset;
 use roboqc_model::{EpisodeEntry, ReadIssueKind};
 use roboqc_report::EpisodeReport;
-use roboqc_store::{ContentHasher, EpisodeRecord, NewRun, RunStatus, Store};
+use roboqc_store::{ContentHasher, NewRun, RunStatus, Store};
 
 use crate::cli::WatchArgs;
 use crate::commands::check::{Prepared, check_read, prepare};
@@ -301,20 +301,12 @@ impl Watch<'_> {
             .filter(|at| *at >= self.started)
             .and_then(|at| SystemTime::now().duration_since(at).ok())
             .map(|d| d.as_secs_f64());
-        if let (Some(store), Some((run_id, _))) = (&mut self.store, &self.run) {
-            store.write_result(
-                run_id,
-                &EpisodeRecord {
-                    identity: &identity,
-                    dataset_format: &run_identity_format(self.run.as_ref()),
-                    report: &report,
-                    operator: checked.facts.operator.as_deref(),
-                    session: checked.facts.session.as_deref(),
-                    success: checked.facts.success,
-                    latency_secs: latency,
-                    amends: false,
-                },
-            )?;
+        if let (Some(store), Some((run_id, run))) = (&mut self.store, &self.run) {
+            let record =
+                checked
+                    .facts
+                    .record(&identity, &run.dataset_format, &report, latency, false);
+            store.write_result(run_id, &record)?;
         }
         self.done
             .insert(entry.id.clone(), (identity.content_hash.clone(), files));
@@ -324,11 +316,6 @@ impl Watch<'_> {
         announce(self.args, &report, &checked.facts, latency);
         Ok(false)
     }
-}
-
-fn run_identity_format(run: Option<&(String, RunIdentity)>) -> String {
-    run.map(|(_, identity)| identity.dataset_format.clone())
-        .unwrap_or_default()
 }
 
 fn newest_mtime(files: &[PathBuf]) -> Option<SystemTime> {
