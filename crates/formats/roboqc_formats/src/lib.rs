@@ -7,8 +7,11 @@
 //! (`*.tfrecord-NNNNN-of-NNNNN`, with TFDS's `dataset_info.json`) is RLDS; a `.hdf5`/`.h5`
 //! file, or a folder of them, is HDF5; an `.mcap`/`.bag`/`.db3` file, a folder with a rosbag2
 //! `metadata.yaml`, or a folder of those is a ROS bag (the magic bytes are checked). An
-//! explicit [`FormatChoice`] skips detection. What this crate does not do: parse anything
+//! explicit [`FormatChoice`] skips detection. [`StoredFrames`] reads frames kept inside bags,
+//! `TFRecord` files and tables back for the pixel decoder. What this crate does not do: parse anything
 //! itself; each reader owns its format.
+
+mod frames;
 
 use std::path::{Path, PathBuf};
 
@@ -16,6 +19,8 @@ use roboqc_lerobot::{LeRobotDataset, LeRobotError};
 use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
 use roboqc_rlds::{RldsDataset, RldsError};
 use roboqc_rosbag::{RosbagDataset, RosbagError};
+
+pub use crate::frames::StoredFrames;
 
 /// Which format to read a path as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -9,6 +9,8 @@
 //! misplaced videos, absent or mistyped columns and empty episodes become [`ReadIssue`]s; an
 //! unreadable data file becomes an [`EpisodeReadError`]. Nothing here panics on bad input.
 //!
+//! [`read_image_cells`] reads some cells of an `image` feature back, for the pixel checks.
+//!
 //! What it does not: decode video or PNG pixels, write anything, download missing files, or read
 //! pre-v2 datasets (HF `datasets` arrow + `meta_data/`), which it refuses with a hint on how to
 //! convert them. It runs no checks: it only says what the files hold.
@@ -16,6 +18,7 @@
 //! [`ReadIssue`]: roboqc_model::ReadIssue
 
 mod episode;
+mod image_rows;
 mod info;
 mod meta;
 mod stats;
@@ -26,6 +29,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
+
+pub use crate::image_rows::{CellVisit, read_image_cells};
 
 use crate::info::{Info, InfoProblem, Layout, TemplateValue, fill_template, parse_info};
 use crate::meta::EpisodeRecord;

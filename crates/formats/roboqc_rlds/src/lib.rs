@@ -17,6 +17,9 @@
 //! ([`ReadOptions::fps`]), else from `dataset_info.json` when it names a rate, else
 //! [`DEFAULT_FPS`]; where the rate came from is recorded as `fps_source` in the metadata.
 //!
+//! [`read_frames`] reads some of a camera's encoded images back, for the pixel checks, without
+//! decoding the rest of the record.
+//!
 //! What it does not: decode JPEG/PNG pixels or serialized tensors (`encoding: bytes/zlib`),
 //! read `tf.train.SequenceExample` records, or need TensorFlow. It runs no checks.
 //!
@@ -26,6 +29,7 @@
 mod episode;
 mod example;
 mod features;
+mod frames;
 mod tfrecord;
 
 use std::path::{Path, PathBuf};
@@ -34,6 +38,8 @@ use prost::Message;
 use roboqc_model::{
     Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadIssue, ReadIssueKind, ReadOptions,
 };
+
+pub use crate::frames::{frame_digest, read_frames};
 
 use crate::features::{FeatureTree, parse_features};
 use crate::tfrecord::{FramingProblem, RecordSpan, index_shard, read_record};

@@ -478,6 +478,8 @@ pub struct FrameMessage<'a> {
     pub step: u32,
     /// Whether `data` is JPEG/PNG rather than raw pixels.
     pub compressed: bool,
+    /// `sensor_msgs/Image`'s `is_bigendian` (multi-byte pixels); `false` for compressed ones.
+    pub big_endian: bool,
     /// The pixel or encoded bytes.
     pub data: &'a [u8],
 }
@@ -491,6 +493,55 @@ pub fn read_frames(
     topic: &str,
     visit: &mut dyn FnMut(FrameMessage<'_>),
 ) -> Result<u64, RosbagError> {
+    read_topic(path, topic, None, &mut |_, frame| {
+        if let Ok(frame) = frame {
+            visit(frame);
+        }
+    })
+}
+
+/// Reads only the image messages of `topic` logged at one of `log_times` (as listed in
+/// [`roboqc_model::FrameSource::BagMessages`]) and gives each to `visit` with its log time, in
+/// storage order: `Err` for a message on the topic that does not decode as an image (so that a
+/// damaged frame is reported as such). Messages of other topics and at other times are not
+/// decoded, and storage outside the first to the last wanted time is skipped where the container
+/// allows (MCAP chunks, `.db3` rows). Returns how many messages were given.
+pub fn read_frames_at(
+    path: &Path,
+    topic: &str,
+    log_times: &[i64],
+    visit: &mut dyn FnMut(i64, Result<FrameMessage<'_>, String>),
+) -> Result<u64, RosbagError> {
+    let mut wanted = log_times.to_vec();
+    wanted.sort_unstable();
+    wanted.dedup();
+    let (Some(&first), Some(&last)) = (wanted.first(), wanted.last()) else {
+        return Ok(0);
+    };
+    let filter = Filter {
+        window: Window {
+            start: first,
+            end: last.saturating_add(1),
+        },
+        log_times: &wanted,
+    };
+    read_topic(path, topic, Some(&filter), visit)
+}
+
+/// Which messages of a topic [`read_topic`] decodes.
+struct Filter<'w> {
+    /// Storage outside it is not read.
+    window: Window,
+    /// Sorted log times to decode.
+    log_times: &'w [i64],
+}
+
+fn read_topic(
+    path: &Path,
+    topic: &str,
+    filter: Option<&Filter<'_>>,
+    visit: &mut dyn FnMut(i64, Result<FrameMessage<'_>, String>),
+) -> Result<u64, RosbagError> {
     let bag = open_bag(path, String::new());
     if let Some(reason) = bag.refused {
         return Err(RosbagError::Open {
@@ -499,71 +550,88 @@ pub fn read_frames(
             path: path.to_path_buf(),
         });
     }
-    let mut decoder: Option<(msg::MessageSet, msg::Wire, String)> = None;
+    let mut decoder: Option<Result<(msg::MessageSet, msg::Wire, String), String>> = None;
     let mut given = 0_u64;
     for storage in bag.files.iter().flatten() {
         let mut each = |connection: &Connection, log_time: i64, data: &[u8]| {
-            if connection.topic != topic {
+            if connection.topic != topic
+                || filter.is_some_and(|filter| filter.log_times.binary_search(&log_time).is_err())
+            {
                 return;
             }
-            if decoder.is_none() {
-                decoder = episode::decoder_for(connection).ok().map(|(set, wire)| {
+            let decoder = decoder.get_or_insert_with(|| {
+                episode::decoder_for(connection).map(|(set, wire)| {
                     (
                         (*set).clone(),
                         wire,
                         msg::normalise_type_name(&connection.msg_type),
                     )
-                });
-            }
-            let Some((set, wire, type_name)) = &decoder else {
-                return;
-            };
-            let Ok(decoded) = msg::decode(set, *wire, data) else {
-                return;
-            };
-            let stamp = decoded
-                .path("header.stamp")
-                .and_then(msg::Value::stamp_nanos)
-                .filter(|&stamp| stamp != 0);
-            let text = |name: &str| {
-                decoded
-                    .get(name)
-                    .and_then(msg::Value::as_str)
-                    .unwrap_or_default()
-            };
-            let Some(bytes) = decoded.get("data").and_then(msg::Value::as_bytes) else {
-                return;
-            };
-            let frame = match type_name.as_str() {
-                "sensor_msgs/Image" => FrameMessage {
-                    log_time,
-                    stamp,
-                    encoding: text("encoding"),
-                    size: decoded
-                        .f64("width")
-                        .zip(decoded.f64("height"))
-                        .map(|(width, height)| (width as u32, height as u32)),
-                    step: decoded.f64("step").unwrap_or(0.0) as u32,
-                    compressed: false,
-                    data: bytes,
-                },
-                "sensor_msgs/CompressedImage" => FrameMessage {
-                    log_time,
-                    stamp,
-                    encoding: text("format"),
-                    size: msg::views::image_size(bytes),
-                    step: 0,
-                    compressed: true,
-                    data: bytes,
-                },
-                _ => return,
-            };
+                })
+            });
             given += 1;
-            visit(frame);
+            if let Err(message) = frame_message(decoder.as_ref(), log_time, data, visit) {
+                visit(log_time, Err(message));
+            }
         };
-        storage.read(None, &mut each);
+        storage.read(filter.map(|filter| filter.window), &mut each);
     }
     Ok(given)
+}
+
+/// Gives `visit` one serialised image message as a [`FrameMessage`] borrowing its bytes from the
+/// decoded tree; `Err` when it is not one.
+fn frame_message(
+    decoder: Result<&(msg::MessageSet, msg::Wire, String), &String>,
+    log_time: i64,
+    data: &[u8],
+    visit: &mut dyn FnMut(i64, Result<FrameMessage<'_>, String>),
+) -> Result<(), String> {
+    let (set, wire, type_name) =
+        decoder.map_err(|reason| format!("the topic's messages cannot be decoded: {reason}"))?;
+    let decoded = msg::decode(set, *wire, data)
+        .map_err(|error| format!("the {type_name} message does not decode: {error}"))?;
+    let stamp = decoded
+        .path("header.stamp")
+        .and_then(msg::Value::stamp_nanos)
+        .filter(|&stamp| stamp != 0);
+    let text = |name: &str| {
+        decoded
+            .get(name)
+            .and_then(msg::Value::as_str)
+            .unwrap_or_default()
+    };
+    let bytes = decoded
+        .get("data")
+        .and_then(msg::Value::as_bytes)
+        .ok_or_else(|| format!("the {type_name} message has no `data` bytes"))?;
+    let frame = match type_name.as_str() {
+        "sensor_msgs/Image" => FrameMessage {
+            log_time,
+            stamp,
+            encoding: text("encoding"),
+            size: decoded
+                .f64("width")
+                .zip(decoded.f64("height"))
+                .map(|(width, height)| (width as u32, height as u32)),
+            step: decoded.f64("step").unwrap_or(0.0) as u32,
+            compressed: false,
+            big_endian: decoded.f64("is_bigendian").is_some_and(|flag| flag != 0.0),
+            data: bytes,
+        },
+        "sensor_msgs/CompressedImage" => FrameMessage {
+            log_time,
+            stamp,
+            encoding: text("format"),
+            size: msg::views::image_size(bytes),
+            step: 0,
+            compressed: true,
+            big_endian: false,
+            data: bytes,
+        },
+        other => return Err(format!("{other} is not an image message type")),
+    };
+    visit(log_time, Ok(frame));
+    Ok(())
 }
 
 /// Per-topic serialisation formats from `metadata.yaml`, which rosbag2 treats as authoritative.

@@ -3,7 +3,9 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use image::RgbImage;
-use roboqc_model::{CameraPixels, FrameFailure, FrameSource, Stream, StreamData};
+use roboqc_model::{
+    CameraPixels, FrameFailure, FrameReader, FrameSource, NoFrameReader, Stream, StreamData,
+};
 
 use crate::plan::FramePlan;
 
@@ -64,8 +66,21 @@ pub fn is_depth_stream(stream: &Stream) -> bool {
 }
 
 /// Decodes the planned frames of one camera stream. `None` for a numeric stream. Never panics
-/// and never fails: problems are [`FrameFailure`]s in the result.
+/// and never fails: problems are [`FrameFailure`]s in the result. Frames stored inside another
+/// container (bag messages, TFRecord features, table cells) are skipped: see
+/// [`decode_camera_with`].
 pub fn decode_camera(stream: &Stream, request: &DecodeRequest) -> Option<Decoded> {
+    decode_camera_with(stream, request, &NoFrameReader)
+}
+
+/// [`decode_camera`], reading frames stored inside another container (ROS bag messages, RLDS
+/// TFRecord features, LeRobot table cells) through `reader` (the application passes
+/// `roboqc_formats::StoredFrames`; this crate cannot know the formats).
+pub fn decode_camera_with(
+    stream: &Stream,
+    request: &DecodeRequest,
+    reader: &dyn FrameReader,
+) -> Option<Decoded> {
     let StreamData::Frames(frames) = &stream.data else {
         return None;
     };
@@ -83,7 +98,15 @@ pub fn decode_camera(stream: &Stream, request: &DecodeRequest) -> Option<Decoded
         ..Decoded::default()
     };
     let attempt = catch_unwind(AssertUnwindSafe(|| {
-        decode_source(stream, &frames.source, &plan, request, depth, &mut decoded);
+        decode_source(
+            stream,
+            &frames.source,
+            &plan,
+            request,
+            depth,
+            reader,
+            &mut decoded,
+        );
     }));
     if attempt.is_err() {
         decoded.pixels.failures.push(FrameFailure {
@@ -103,6 +126,7 @@ fn decode_source(
     plan: &FramePlan,
     request: &DecodeRequest,
     depth: bool,
+    reader: &dyn FrameReader,
     decoded: &mut Decoded,
 ) {
     match source {
@@ -114,17 +138,24 @@ fn decode_source(
         FrameSource::Hdf5 { path, dataset } => {
             decode_hdf5(path, dataset, stream, plan, depth, decoded);
         }
-        FrameSource::Table { .. } => {
-            decoded.skipped =
-                Some("images stored inside the data table are not decoded yet".to_owned());
+        FrameSource::Table { .. }
+        | FrameSource::Record { .. }
+        | FrameSource::BagMessages { .. }
+            if reader.reads(source) =>
+        {
+            crate::stored::decode(source, plan, request, depth, reader, decoded);
         }
-        // Missing files (reported by unreadable_episode) and storages this crate does not decode
-        // yet (RLDS records, ROS bag messages) are skipped with the reason.
-        _ => {
+        FrameSource::Table { .. }
+        | FrameSource::Record { .. }
+        | FrameSource::BagMessages { .. } => {
             decoded.skipped = Some(
-                "the frames are not available to decode (a missing file, or a storage roboqc does not decode yet)"
+                "frames stored inside a table, a TFRecord or a bag need a frame reader, and none was given"
                     .to_owned(),
             );
+        }
+        // A missing file is reported by unreadable_episode.
+        FrameSource::Missing { .. } => {
+            decoded.skipped = Some("the frames' file is missing".to_owned());
         }
     }
 }

@@ -4,9 +4,11 @@ use std::path::Path;
 
 use image::RgbImage;
 use rayon::prelude::*;
-use roboqc_model::{Episode, EpisodePixels, StreamData};
+use roboqc_model::{
+    Episode, EpisodePixels, FrameReader, FrameSource, NoFrameReader, Stream, StreamData,
+};
 
-use crate::camera::{DecodeRequest, decode_camera, is_depth_stream};
+use crate::camera::{DecodeRequest, Decoded, decode_camera_with, is_depth_stream};
 use crate::thumbnail::{ThumbnailError, tile_thumbnails, write_png};
 
 /// How to decode one episode's cameras.
@@ -51,8 +53,49 @@ pub fn motion_energy_camera(episode: &Episode) -> Option<String> {
         .map(|stream| stream.name.clone())
 }
 
-/// Decodes every camera of `episode` (cameras in parallel on the current rayon pool).
+/// Why a camera is not decoded although it has frames: the source declares it absent
+/// (`Declared::content`, RLDS `has_image_N = false`) and every frame is one repeated image, by the
+/// digests the reader kept. Such a camera is padding (Bridge pads its fourth view with black
+/// JPEGs), so black or frozen frames there are not a camera defect; `content_flag_mismatch`
+/// judges the flag against the frames instead. A camera declared absent that holds real frames is
+/// still decoded.
+fn declared_placeholder(episode: &Episode, stream: &Stream) -> Option<String> {
+    let (present, place) = episode.declared.content.get(&stream.name)?;
+    let StreamData::Frames(frames) = &stream.data else {
+        return None;
+    };
+    let FrameSource::Record {
+        frame_sizes,
+        frame_crc32c,
+        ..
+    } = &frames.source
+    else {
+        return None;
+    };
+    let mut distinct: Vec<(u64, u32)> = frame_sizes
+        .iter()
+        .copied()
+        .zip(frame_crc32c.iter().copied())
+        .collect();
+    distinct.sort_unstable();
+    distinct.dedup();
+    (!present && distinct.len() <= 1).then(|| {
+        format!("{place} declares it absent and every frame is the same placeholder image")
+    })
+}
+
+/// Decodes every camera of `episode` (cameras in parallel on the current rayon pool). Frames
+/// stored inside another container are skipped: see [`decode_episode_with`].
 pub fn decode_episode(episode: &Episode, request: &EpisodeRequest) -> EpisodeDecoded {
+    decode_episode_with(episode, request, &NoFrameReader)
+}
+
+/// [`decode_episode`], reading frames stored inside bags, `TFRecord` files and tables through `reader`.
+pub fn decode_episode_with(
+    episode: &Episode,
+    request: &EpisodeRequest,
+    reader: &dyn FrameReader,
+) -> EpisodeDecoded {
     let cameras: Vec<_> = episode.cameras().collect();
     // Cameras decode in parallel; a lone camera gets the decoder's own threads instead.
     let threads = if cameras.len() > 1 {
@@ -63,11 +106,21 @@ pub fn decode_episode(episode: &Episode, request: &EpisodeRequest) -> EpisodeDec
     let results: Vec<_> = cameras
         .par_iter()
         .filter_map(|stream| {
+            if let Some(reason) = declared_placeholder(episode, stream) {
+                return Some((
+                    stream.name.clone(),
+                    Decoded {
+                        skipped: Some(reason),
+                        ..Decoded::default()
+                    },
+                ));
+            }
             let mut camera_request = request.frames;
             camera_request.threads = threads;
             camera_request.motion_energy =
                 request.motion_energy_camera.as_deref() == Some(stream.name.as_str());
-            decode_camera(stream, &camera_request).map(|decoded| (stream.name.clone(), decoded))
+            decode_camera_with(stream, &camera_request, reader)
+                .map(|decoded| (stream.name.clone(), decoded))
         })
         .collect();
     let mut out = EpisodeDecoded::default();

@@ -4,7 +4,9 @@
 //! What it decodes: MP4 (AV1, H.264, HEVC, MPEG-4 Part 2, anything the system `FFmpeg` decodes) with
 //! the `video` feature; JPEG and PNG bytes; raw arrays in the `sensor_msgs/Image` encodings
 //! (`rgb8`, `bgr8`, `rgba8`, `bgra8`, `mono8`, `mono16`, `16UC1`, `32FC1`); HDF5 image arrays
-//! (`[T, H, W, C]` raw or `[T, N]` JPEG rows) with the `hdf5` feature.
+//! (`[T, H, W, C]` raw or `[T, N]` JPEG rows) with the `hdf5` feature; and frames stored one by one
+//! inside other containers (ROS bag messages, RLDS TFRecord features, LeRobot `image` cells),
+//! whose bytes a [`roboqc_model::FrameReader`] passed in by the application reads back.
 //!
 //! Only the frames a [`FramePlan`] asks for are decoded: bursts of consecutive frames spread over
 //! the episode (so that frozen and moving cameras show), seeking between bursts when the video's
@@ -13,7 +15,8 @@
 //! full-range luma at most [`WORKING_MAX_WIDTH`] pixels wide; depth frames become metres.
 //!
 //! What it does not do: judge the pixels (that is `roboqc_checks`, on the decoded frames) or
-//! know any dataset format beyond where a camera's frames live ([`roboqc_model::FrameSource`]).
+//! know any dataset format beyond where a camera's frames live ([`roboqc_model::FrameSource`]):
+//! frames inside bags, `TFRecord` files and tables come through the reader (see `stored.rs` for why).
 //! Nothing here panics on bad input: a corrupt or missing source becomes a
 //! [`roboqc_model::FrameFailure`].
 
@@ -23,13 +26,16 @@ mod episode;
 mod hdf5_frames;
 mod plan;
 mod still;
+mod stored;
 mod thumbnail;
 #[cfg(feature = "video")]
 mod video;
 mod working;
 
-pub use camera::{DecodeRequest, Decoded, decode_camera, is_depth_stream};
-pub use episode::{EpisodeDecoded, EpisodeRequest, decode_episode, motion_energy_camera};
+pub use camera::{DecodeRequest, Decoded, decode_camera, decode_camera_with, is_depth_stream};
+pub use episode::{
+    EpisodeDecoded, EpisodeRequest, decode_episode, decode_episode_with, motion_energy_camera,
+};
 pub use plan::FramePlan;
 pub use still::{decode_compressed, decode_raw};
 pub use thumbnail::{RgbImage, ThumbnailError, tile_thumbnails, write_png};

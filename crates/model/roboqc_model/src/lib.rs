@@ -11,6 +11,7 @@
 //! source declared about itself ([`Declared`]) and what went wrong while reading ([`ReadIssue`]).
 
 mod channel;
+mod frames;
 mod metadata;
 mod pixels;
 mod source;
@@ -18,6 +19,7 @@ mod stream;
 mod urdf;
 
 pub use channel::{ChannelRef, ChannelRefError};
+pub use frames::{EncodedFrame, FrameReader, FrameVisit, NoFrameReader};
 pub use metadata::{
     Declared, DeclaredShape, EpisodeMetadata, ReadIssue, ReadIssueKind, parse_bool,
 };

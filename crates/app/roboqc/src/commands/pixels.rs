@@ -4,6 +4,11 @@
 //!
 //! The options are set once per process by `check` ([`configure`]); every other caller of the
 //! shared episode path (`watch`) gets the spec's sampling without thumbnails.
+//!
+//! Frames kept inside a bag, a TFRecord or a parquet table are read back through
+//! `roboqc_formats::StoredFrames`, handed to `roboqc_pixels` as a `FrameReader`: the decoder
+//! (media layer) cannot depend on the format crates, and this way sampling, thumbnails, failures
+//! and motion energy stay in one place for every storage (`roboqc_model::FrameReader` says why).
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -124,7 +129,8 @@ pub(crate) fn check_episode(
             .then(|| roboqc_pixels::motion_energy_camera(episode))
             .flatten(),
     };
-    let decoded = roboqc_pixels::decode_episode(episode, &request);
+    let reader = roboqc_formats::StoredFrames::for_episode(episode.meta.episode_index);
+    let decoded = roboqc_pixels::decode_episode_with(episode, &request, &reader);
     if let Some(dir) = &run.thumbnails {
         let path = thumbnail_path(dir, entry);
         if let Err(error) = decoded.write_thumbnail(&path) {

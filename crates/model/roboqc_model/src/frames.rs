@@ -1,0 +1,78 @@
+//! The contract between the readers that keep frames inside their own containers and the pixel
+//! decoder: "give me frames 0, 1, 2, 3, 450, … of this source, as the bytes you store them in".
+//!
+//! Why a trait here, in the model: the pixel decoder (`roboqc_pixels`, media layer) may not know
+//! any format crate, and the format crates may not know the decoder, yet frames inside a ROS bag,
+//! a TFRecord or a parquet table can only be found by the crate that parses that container. The
+//! model is the one crate both already depend on, so it holds this small interface, as it holds
+//! the reader contract ([`crate::FrameSource`] says where frames are). The readers' side
+//! (`roboqc_formats::StoredFrames`) implements it; the decoder takes it as `&dyn FrameReader`
+//! and keeps everything else to itself: the sampling plan, decoding, thumbnails, motion energy,
+//! per-frame failures. The frames are handed over one at a time and borrowed, so a reader can
+//! stream them (one bag chunk, one table page, one record at a time) and only the sampled frames
+//! are ever decoded or kept.
+
+use crate::FrameSource;
+
+/// One stored frame, as its container keeps it, borrowed for the duration of one visit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EncodedFrame<'a> {
+    /// JPEG or PNG bytes (ROS `CompressedImage`, RLDS image features, LeRobot `image` features).
+    Compressed(&'a [u8]),
+    /// Raw pixels in a `sensor_msgs/Image` encoding.
+    Raw {
+        /// The pixel bytes.
+        data: &'a [u8],
+        /// `rgb8`, `bgr8`, `rgba8`, `mono8`, `mono16`, `16UC1`, `32FC1`, ….
+        encoding: &'a str,
+        /// Width in pixels.
+        width: u32,
+        /// Height in pixels.
+        height: u32,
+        /// Row length in bytes (0: packed rows).
+        step: usize,
+        /// Whether multi-byte pixels are big-endian (`is_bigendian`).
+        big_endian: bool,
+    },
+}
+
+/// What a reader hands the decoder for one wanted frame: its bytes, or why they cannot be had
+/// (a message that does not parse, a row without image bytes).
+pub type FrameVisit<'v> = dyn FnMut(usize, Result<EncodedFrame<'_>, String>) + 'v;
+
+/// Reads stored frames back from the container a [`FrameSource`] names.
+pub trait FrameReader: Sync {
+    /// Whether this reader can read frames of `source` at all (a `false` here means the decoder
+    /// reports the camera as not decoded, with the reason, instead of as a failure).
+    fn reads(&self, source: &FrameSource) -> bool;
+
+    /// Gives `visit` each frame of `source` whose index (0-based, in the stream's order) is in
+    /// `wanted` (sorted, unique), in any order, each at most once. Wanted frames never visited
+    /// were not found. `Err` when the source cannot be read at all (a missing or unparseable
+    /// file); frames visited before it stand.
+    fn read(
+        &self,
+        source: &FrameSource,
+        wanted: &[usize],
+        visit: &mut FrameVisit<'_>,
+    ) -> Result<(), String>;
+}
+
+/// A reader that reads nothing: every source is reported as not decodable by this build.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoFrameReader;
+
+impl FrameReader for NoFrameReader {
+    fn reads(&self, _source: &FrameSource) -> bool {
+        false
+    }
+
+    fn read(
+        &self,
+        _source: &FrameSource,
+        _wanted: &[usize],
+        _visit: &mut FrameVisit<'_>,
+    ) -> Result<(), String> {
+        Err("no reader for frames stored in this container".to_owned())
+    }
+}
