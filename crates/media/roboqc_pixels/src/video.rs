@@ -1,5 +1,8 @@
 //! MP4 (any codec the system `FFmpeg` decodes: AV1 through libdav1d, H.264, HEVC, MPEG-4 Part 2)
-//! through `ffmpeg-next`.
+//! through `FFmpeg`, loaded at the first video probed or decoded ([`ffmpeg_runtime`]: linking it
+//! cost every `roboqc` start ~45 ms of dynamic loading). When its libraries are missing, each
+//! video camera fails with the reason and the packages to install; the rest of a run is
+//! unaffected.
 //!
 //! Only the frames asked for are decoded. When sampling, the packet index is read first (demux
 //! only, no decoding): the keyframes of the episode's span, as frame indices. When the planned
@@ -10,14 +13,18 @@
 //! and the next run's first frame, else it goes straight on. Without an index (every frame
 //! decoded) it seeks when the gap is longer than the longest pre-roll seen so far.
 
-use std::collections::BTreeSet;
-use std::path::Path;
-use std::sync::Once;
+#[expect(
+    unsafe_code,
+    reason = "FFmpeg is called through function pointers; all unsafe code is in this one module"
+)]
+mod ffmpeg_runtime;
 
-use ffmpeg::format::Pixel;
-use ffmpeg::software::scaling;
-use ffmpeg::util::frame::video::Video as VideoFrame;
-use ffmpeg_next as ffmpeg;
+use std::collections::BTreeSet;
+use std::ffi::c_int;
+use std::path::Path;
+
+use ffmpeg_runtime::{Decoder, Ffmpeg, Frame, Input, OpenError, Packet, Scaler};
+use ffmpeg_sys_next::AVPixelFormat;
 use image::RgbImage;
 use roboqc_model::{DecodedFrame, FrameFailure, FrameImage, LumaImage};
 
@@ -82,54 +89,64 @@ pub struct VideoProbe {
     pub fps: f64,
 }
 
-fn init() {
-    static INIT: Once = Once::new();
-    INIT.call_once(|| {
-        // Errors are reported as findings with FFmpeg's message; its own log would only repeat
-        // them on stderr, once per corrupt packet.
-        if ffmpeg::init().is_ok() {
-            ffmpeg::util::log::set_level(ffmpeg::util::log::Level::Fatal);
-        }
-    });
+// The pixel formats the working image is taken from directly, or whose range is known.
+const YUV420P: c_int = AVPixelFormat::AV_PIX_FMT_YUV420P as c_int;
+const YUVJ420P: c_int = AVPixelFormat::AV_PIX_FMT_YUVJ420P as c_int;
+const YUV422P: c_int = AVPixelFormat::AV_PIX_FMT_YUV422P as c_int;
+const YUVJ422P: c_int = AVPixelFormat::AV_PIX_FMT_YUVJ422P as c_int;
+const YUV444P: c_int = AVPixelFormat::AV_PIX_FMT_YUV444P as c_int;
+const YUVJ444P: c_int = AVPixelFormat::AV_PIX_FMT_YUVJ444P as c_int;
+const YUV440P: c_int = AVPixelFormat::AV_PIX_FMT_YUV440P as c_int;
+const YUVJ440P: c_int = AVPixelFormat::AV_PIX_FMT_YUVJ440P as c_int;
+const YUV411P: c_int = AVPixelFormat::AV_PIX_FMT_YUV411P as c_int;
+const YUV410P: c_int = AVPixelFormat::AV_PIX_FMT_YUV410P as c_int;
+const NV12: c_int = AVPixelFormat::AV_PIX_FMT_NV12 as c_int;
+const NV21: c_int = AVPixelFormat::AV_PIX_FMT_NV21 as c_int;
+const GRAY8: c_int = AVPixelFormat::AV_PIX_FMT_GRAY8 as c_int;
+const RGB24: c_int = AVPixelFormat::AV_PIX_FMT_RGB24 as c_int;
+const BGR24: c_int = AVPixelFormat::AV_PIX_FMT_BGR24 as c_int;
+const RGBA: c_int = AVPixelFormat::AV_PIX_FMT_RGBA as c_int;
+const BGRA: c_int = AVPixelFormat::AV_PIX_FMT_BGRA as c_int;
+const ARGB: c_int = AVPixelFormat::AV_PIX_FMT_ARGB as c_int;
+const ABGR: c_int = AVPixelFormat::AV_PIX_FMT_ABGR as c_int;
+
+fn rate_hz(rate: ffmpeg_runtime::Rational) -> Option<f64> {
+    (rate.denominator != 0).then(|| f64::from(rate.numerator) / f64::from(rate.denominator))
 }
 
 /// Reads a video's codec, size, frame count and rate from its container.
 pub fn probe_video(path: &Path) -> Result<VideoProbe, String> {
-    init();
-    let input = ffmpeg::format::input(path).map_err(|error| format!("cannot open: {error}"))?;
-    let stream = input
-        .streams()
-        .best(ffmpeg::media::Type::Video)
+    let ff = ffmpeg_runtime::ffmpeg()?;
+    let input = Input::open(ff, path).map_err(|error| format!("cannot open: {error}"))?;
+    let (stream, info) = input
+        .best_video_stream()
+        .and_then(|index| Some((index, input.stream_info(index)?)))
         .ok_or_else(|| "the file has no video track".to_owned())?;
-    let context = ffmpeg::codec::context::Context::from_parameters(stream.parameters())
-        .map_err(|error| format!("cannot read the codec parameters: {error}"))?;
-    let decoder = context
-        .decoder()
-        .video()
-        .map_err(|error| format!("no decoder for this codec: {error}"))?;
-    let rate = stream.avg_frame_rate();
+    let decoder = Decoder::open(&input, stream, None).map_err(|error| match error {
+        OpenError::Parameters(error) => format!("cannot read the codec parameters: {error}"),
+        OpenError::Decoder(error) => format!("no decoder for this codec: {error}"),
+    })?;
+    let (width, height) = decoder.size();
     Ok(VideoProbe {
-        codec: decoder
-            .codec()
-            .map_or_else(|| "unknown".to_owned(), |c| c.name().to_owned()),
-        width: decoder.width(),
-        height: decoder.height(),
-        frames: u64::try_from(stream.frames()).unwrap_or(0),
-        fps: if rate.denominator() == 0 {
-            0.0
-        } else {
-            f64::from(rate.numerator()) / f64::from(rate.denominator())
-        },
+        codec: decoder.codec_name().unwrap_or_else(|| "unknown".to_owned()),
+        width,
+        height,
+        frames: u64::try_from(info.frames).unwrap_or(0),
+        fps: rate_hz(info.avg_frame_rate).unwrap_or(0.0),
     })
 }
 
 /// Decodes the requested frames. Never fails: problems become [`FrameFailure`]s, and every
 /// requested frame that did not come out of the decoder is one.
 pub(crate) fn decode(request: &VideoRequest<'_>) -> VideoOutput {
-    init();
+    decode_with(ffmpeg_runtime::ffmpeg(), request)
+}
+
+/// [`decode`] with `FFmpeg` as loaded (or why it could not be).
+fn decode_with(ff: Result<&'static Ffmpeg, String>, request: &VideoRequest<'_>) -> VideoOutput {
     let mut out = VideoOutput::default();
     let mut session = Session::new(request);
-    if let Err(message) = session.run(&mut out) {
+    if let Err(message) = ff.and_then(|ff| session.run(ff, &mut out)) {
         out.failures.push(FrameFailure {
             index: None,
             path: Some(request.path.to_path_buf()),
@@ -190,7 +207,7 @@ struct Session<'a> {
     tolerance_secs: f64,
     bad_packets: usize,
     packet_error: Option<String>,
-    grey_scaler: Option<(Pixel, u32, u32, scaling::Context)>,
+    grey_scaler: Option<Scaler>,
 }
 
 impl<'a> Session<'a> {
@@ -234,7 +251,8 @@ impl<'a> Session<'a> {
     /// would be expensive to decode from those keyframes, moves them onto keyframes.
     fn plan_on_keyframes(
         &mut self,
-        input: &mut ffmpeg::format::context::Input,
+        input: &mut Input,
+        packet: &mut Packet,
         stream_index: usize,
         place: impl Fn(i64) -> Place,
     ) -> Result<(), String> {
@@ -242,15 +260,14 @@ impl<'a> Session<'a> {
         if request.from_secs > 0.5 {
             let micros = (request.from_secs * 1e6) as i64;
             input
-                .seek(micros, ..micros + 1)
+                .seek(i64::MIN, micros, micros + 1)
                 .map_err(|error| format!("cannot seek to the episode's start: {error}"))?;
         }
         let mut keys: Vec<usize> = Vec::new();
-        let mut packet = ffmpeg::Packet::empty();
         loop {
-            match packet.read(input) {
+            match input.read(packet) {
                 Ok(()) => {}
-                Err(ffmpeg::Error::InvalidData) => continue,
+                Err(error) if error.is_invalid_data() => continue,
                 // The end of the file, or where it cannot be read further (the decoding pass
                 // reports that).
                 Err(_) => break,
@@ -297,41 +314,33 @@ impl<'a> Session<'a> {
         clippy::too_many_lines,
         reason = "one demux/decode loop with its seek decisions"
     )]
-    fn run(&mut self, out: &mut VideoOutput) -> Result<(), String> {
+    fn run(&mut self, ff: &'static Ffmpeg, out: &mut VideoOutput) -> Result<(), String> {
         let request = self.request;
-        let mut input = ffmpeg::format::input(request.path)
+        let mut input = Input::open(ff, request.path)
             .map_err(|error| format!("cannot open the video: {error}"))?;
-        let (stream_index, time_base, fps) = {
-            let stream = input
-                .streams()
-                .best(ffmpeg::media::Type::Video)
-                .ok_or_else(|| "the file has no video track".to_owned())?;
-            let rate = stream.avg_frame_rate();
-            let fps = if rate.denominator() == 0 || rate.numerator() == 0 {
-                30.0
-            } else {
-                f64::from(rate.numerator()) / f64::from(rate.denominator())
-            };
-            (stream.index(), stream.time_base(), fps)
+        let (stream_index, info) = input
+            .best_video_stream()
+            .and_then(|index| Some((index, input.stream_info(index)?)))
+            .ok_or_else(|| "the file has no video track".to_owned())?;
+        let time_base = info.time_base;
+        let fps = match rate_hz(info.avg_frame_rate) {
+            Some(rate) if rate != 0.0 => rate,
+            _ => 30.0,
         };
-        let mut decoder = {
-            let stream = input
-                .stream(stream_index)
-                .ok_or_else(|| "the video track vanished".to_owned())?;
-            let mut context = ffmpeg::codec::context::Context::from_parameters(stream.parameters())
-                .map_err(|error| format!("cannot read the codec parameters: {error}"))?;
-            context.set_threading(ffmpeg::codec::threading::Config {
-                kind: ffmpeg::codec::threading::Type::Frame,
-                count: request.threads.max(1),
-                ..Default::default()
-            });
-            context
-                .decoder()
-                .video()
-                .map_err(|error| format!("no decoder for this video's codec: {error}"))?
-        };
+        let mut decoder = Decoder::open(&input, stream_index, Some(request.threads.max(1)))
+            .map_err(|error| match error {
+                OpenError::Parameters(error) => {
+                    format!("cannot read the codec parameters: {error}")
+                }
+                OpenError::Decoder(error) => {
+                    format!("no decoder for this video's codec: {error}")
+                }
+            })?;
+        let no_memory = || "out of memory for FFmpeg's packet or frame".to_owned();
+        let mut packet = Packet::new(ff).map_err(|_| no_memory())?;
+        let mut frame = Frame::new(ff).ok_or_else(no_memory)?;
         let seconds = |ts: i64| {
-            ts as f64 * f64::from(time_base.numerator()) / f64::from(time_base.denominator().max(1))
+            ts as f64 * f64::from(time_base.numerator) / f64::from(time_base.denominator.max(1))
         };
         let times = request.frame_times_secs;
         let tolerance_secs = self.tolerance_secs;
@@ -365,7 +374,9 @@ impl<'a> Session<'a> {
 
         let scanned = !(request.every_frame || request.motion_energy);
         if scanned {
-            self.plan_on_keyframes(&mut input, stream_index, |ts| place(seconds(ts)))?;
+            self.plan_on_keyframes(&mut input, &mut packet, stream_index, |ts| {
+                place(seconds(ts))
+            })?;
         }
         let keyframes = std::mem::take(&mut self.keyframes);
         let keyframe_before = |index: usize| {
@@ -388,37 +399,35 @@ impl<'a> Session<'a> {
         } else {
             Vec::new()
         };
-        let mut frame = VideoFrame::empty();
-        let mut packet = ffmpeg::Packet::empty();
         let mut at_eof = false;
         'decode: while run < self.runs.len() {
             if let Some(target) = seek_to.take() {
                 // The last keyframe at or before the frame (which may be the frame itself).
                 let micros = ((time_of(target) + tolerance_secs) * 1e6) as i64;
                 input
-                    .seek(micros.max(0), ..micros.max(0) + 1)
+                    .seek(i64::MIN, micros.max(0), micros.max(0) + 1)
                     .map_err(|error| format!("cannot seek to frame {target}: {error}"))?;
                 decoder.flush();
                 since_seek = Some(0);
                 at_eof = false;
             }
             if !at_eof {
-                match packet.read(&mut input) {
+                match input.read(&mut packet) {
                     Ok(()) => {
                         if packet.stream() != stream_index {
                             continue;
                         }
-                        if let Err(error) = decoder.send_packet(&packet) {
+                        if let Err(error) = decoder.send(&packet) {
                             self.bad_packets += 1;
                             self.packet_error.get_or_insert_with(|| error.to_string());
                             continue;
                         }
                     }
-                    Err(ffmpeg::Error::Eof) => {
+                    Err(error) if error.is_eof() => {
                         at_eof = true;
                         let _ = decoder.send_eof();
                     }
-                    Err(ffmpeg::Error::InvalidData) => {
+                    Err(error) if error.is_invalid_data() => {
                         self.bad_packets += 1;
                         self.packet_error
                             .get_or_insert_with(|| "invalid data".to_owned());
@@ -430,10 +439,10 @@ impl<'a> Session<'a> {
                 }
             }
             let mut received_any = false;
-            while decoder.receive_frame(&mut frame).is_ok() {
+            while decoder.receive(&mut frame).is_ok() {
                 received_any = true;
                 out.decoded += 1;
-                let Some(ts) = frame.timestamp().or_else(|| frame.pts()) else {
+                let Some(ts) = frame.best_effort_timestamp().or_else(|| frame.pts()) else {
                     continue;
                 };
                 let index = match place(seconds(ts)) {
@@ -458,7 +467,7 @@ impl<'a> Session<'a> {
                 last_index = Some(index);
                 let needs_grey = self.wanted.contains(&index);
                 if needs_grey {
-                    if let Some(luma) = self.luma(&frame) {
+                    if let Some(luma) = self.luma(ff, &frame) {
                         if request.motion_energy {
                             let grid = motion_grid(&luma);
                             if let Some((previous, prev_grid)) = &previous_grid
@@ -477,7 +486,7 @@ impl<'a> Session<'a> {
                         }
                     }
                     if self.thumbnails.contains(&index)
-                        && let Some(rgb) = rgb_of(&frame)
+                        && let Some(rgb) = rgb_of(ff, &frame)
                     {
                         out.thumbnails.push((index, rgb));
                     }
@@ -514,93 +523,85 @@ impl<'a> Session<'a> {
 
     /// The working image of a frame: the luma plane itself for planar/semi-planar 8-bit YUV and
     /// grey, the `FFmpeg` scaler to `GRAY8` for anything else (10-bit, RGB, palettes).
-    fn luma(&mut self, frame: &VideoFrame) -> Option<LumaImage> {
+    fn luma(&mut self, ff: &'static Ffmpeg, frame: &Frame) -> Option<LumaImage> {
         let format = frame.format();
-        let full_range = frame.color_range() == ffmpeg::util::color::Range::JPEG
-            || matches!(
-                format,
-                Pixel::YUVJ420P
-                    | Pixel::YUVJ422P
-                    | Pixel::YUVJ444P
-                    | Pixel::YUVJ440P
-                    | Pixel::GRAY8
-            );
+        let full_range = frame.full_range()
+            || matches!(format, YUVJ420P | YUVJ422P | YUVJ444P | YUVJ440P | GRAY8);
         let direct = matches!(
             format,
-            Pixel::YUV420P
-                | Pixel::YUVJ420P
-                | Pixel::YUV422P
-                | Pixel::YUVJ422P
-                | Pixel::YUV444P
-                | Pixel::YUVJ444P
-                | Pixel::YUV440P
-                | Pixel::YUVJ440P
-                | Pixel::YUV411P
-                | Pixel::YUV410P
-                | Pixel::NV12
-                | Pixel::NV21
-                | Pixel::GRAY8
+            YUV420P
+                | YUVJ420P
+                | YUV422P
+                | YUVJ422P
+                | YUV444P
+                | YUVJ444P
+                | YUV440P
+                | YUVJ440P
+                | YUV411P
+                | YUV410P
+                | NV12
+                | NV21
+                | GRAY8
         );
         let (width, height) = (frame.width(), frame.height());
         if direct {
-            return to_working(width, height, frame.stride(0), frame.data(0), !full_range);
+            let (stride, data) = frame.plane0()?;
+            return to_working(width, height, stride, data, !full_range);
         }
         let scaler_matches = self
             .grey_scaler
             .as_ref()
-            .is_some_and(|(f, w, h, _)| *f == format && *w == width && *h == height);
+            .is_some_and(|scaler| scaler.converts(format, width, height));
         if !scaler_matches {
-            let scaler = scaling::Context::get(
-                format,
-                width,
-                height,
-                Pixel::GRAY8,
-                width,
-                height,
-                scaling::Flags::BILINEAR,
-            )
-            .ok()?;
-            self.grey_scaler = Some((format, width, height, scaler));
+            self.grey_scaler = Some(Scaler::new(ff, format, width, height, GRAY8)?);
         }
-        let (_, _, _, scaler) = self.grey_scaler.as_mut()?;
-        let mut grey = VideoFrame::empty();
-        scaler.run(frame, &mut grey).ok()?;
-        let rgb_source = matches!(
-            format,
-            Pixel::RGB24 | Pixel::BGR24 | Pixel::RGBA | Pixel::BGRA | Pixel::ARGB | Pixel::ABGR
-        );
-        to_working(
-            width,
-            height,
-            grey.stride(0),
-            grey.data(0),
-            !(full_range || rgb_source),
-        )
+        let grey = self.grey_scaler.as_mut()?.run(frame)?;
+        let rgb_source = matches!(format, RGB24 | BGR24 | RGBA | BGRA | ARGB | ABGR);
+        let (stride, data) = grey.plane0()?;
+        to_working(width, height, stride, data, !(full_range || rgb_source))
     }
 }
 
 /// A frame in colour (`RGB24` through the `FFmpeg` scaler), for the thumbnail.
-fn rgb_of(frame: &VideoFrame) -> Option<RgbImage> {
+fn rgb_of(ff: &'static Ffmpeg, frame: &Frame) -> Option<RgbImage> {
     let (width, height) = (frame.width(), frame.height());
-    let mut scaler = scaling::Context::get(
-        frame.format(),
-        width,
-        height,
-        Pixel::RGB24,
-        width,
-        height,
-        scaling::Flags::BILINEAR,
-    )
-    .ok()?;
-    let mut rgb = VideoFrame::empty();
-    scaler.run(frame, &mut rgb).ok()?;
-    let stride = rgb.stride(0);
+    let rgb = Scaler::new(ff, frame.format(), width, height, RGB24)?.run(frame)?;
+    let (stride, plane) = rgb.plane0()?;
     let row_bytes = width as usize * 3;
-    let data: Vec<u8> = rgb
-        .data(0)
-        .chunks(stride)
+    let data: Vec<u8> = plane
+        .chunks(stride.max(1))
         .take(height as usize)
         .flat_map(|row| row.get(..row_bytes).unwrap_or_default().iter().copied())
         .collect();
     RgbImage::from_raw(width, height, data)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn without_ffmpeg_each_video_fails_once_with_the_reason() {
+        let frames = [0, 1, 2, 3, 10, 11];
+        let request = VideoRequest {
+            path: Path::new("episode.mp4"),
+            from_secs: 0.0,
+            to_secs: None,
+            frame_times_secs: &[],
+            frames: &frames,
+            thumbnails: &[0, 11],
+            budget: 8,
+            frame_count: 12,
+            every_frame: false,
+            motion_energy: true,
+            threads: 1,
+        };
+        let reason = "video decoding needs FFmpeg 5's libavcodec.so.59 (…)".to_owned();
+        let out = decode_with(Err(reason.clone()), &request);
+        assert_eq!(out.failures.len(), 1, "{:?}", out.failures);
+        assert_eq!(out.failures[0].index, None);
+        assert_eq!(out.failures[0].message, reason);
+        assert!(out.frames.is_empty() && out.thumbnails.is_empty());
+        assert_eq!((out.decoded, out.motion_energy), (0, None));
+    }
 }

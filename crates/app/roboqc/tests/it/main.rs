@@ -12,6 +12,7 @@
 mod check_options;
 mod database;
 mod describe;
+mod dynamic_libraries;
 mod exit_codes;
 mod json_report;
 mod real_data;
