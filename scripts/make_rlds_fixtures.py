@@ -49,10 +49,10 @@ def tensor(shape, dtype, description):
     }
 
 
-def image(description):
+def image(description, size=8):
     return {
         "pythonClassName": "tensorflow_datasets.core.features.image_feature.Image",
-        "image": {"shape": {"dimensions": ["8", "8", "3"]}, "dtype": "uint8", "encodingFormat": "jpeg"},
+        "image": {"shape": {"dimensions": [str(size), str(size), "3"]}, "dtype": "uint8", "encodingFormat": "jpeg"},
         "description": description,
     }
 
@@ -61,15 +61,15 @@ def text(description):
     return {"pythonClassName": "tensorflow_datasets.core.features.text_feature.Text", "text": {}, "description": description}
 
 
-def features_json(reward_dtype="float32"):
+def features_json(reward_dtype="float32", image_size=8):
     step = {
         "action": tensor([4], "float32", "Robot action: 3 joint velocities, 1 gripper command."),
         "observation": {
             "pythonClassName": "tensorflow_datasets.core.features.features_dict.FeaturesDict",
             "featuresDict": {"features": {
                 "state": tensor([4], "float32", "Robot state: 3 joint angles, 1 gripper opening."),
-                "image_0": image("Main camera RGB observation."),
-                "image_1": image("Wrist camera RGB observation."),
+                "image_0": image("Main camera RGB observation.", image_size),
+                "image_1": image("Wrist camera RGB observation.", image_size),
             }},
         },
         "is_first": tensor([], "bool", "True on first step of the episode."),
@@ -225,12 +225,64 @@ def defects():
     write_json(root / "features.json", features_json(reward_dtype="int32"))
 
 
+PIXEL_STEPS = 20
+
+
+def pixel_jpeg(rng, black=False):
+    """A 32x32 RGB JPEG of noise (well exposed, never frozen), or an all-black one."""
+    pixels = np.zeros((32, 32, 3), dtype=np.uint8) if black else rng.integers(16, 240, (32, 32, 3), dtype=np.uint8)
+    buffer = io.BytesIO()
+    Image.fromarray(pixels).save(buffer, format="JPEG", quality=90)
+    return buffer.getvalue()
+
+
+def pixel_episode(seed, truncate=None, black=()):
+    """A 20-step episode with 32x32 frames for the pixel checks: `truncate` cuts that step's JPEG
+    to half its bytes (a damaged frame), `black` steps are all black; image_1 is a declared-absent
+    placeholder (`has_image_1` false, one repeated black JPEG)."""
+    rng = np.random.default_rng(seed)
+    frames = [pixel_jpeg(rng, black=i in black) for i in range(PIXEL_STEPS)]
+    if truncate is not None:
+        frames[truncate] = frames[truncate][: len(frames[truncate]) // 2]
+    datum = episode(seed)
+    steps = PIXEL_STEPS
+    t = np.arange(steps, dtype=np.float64)
+    state = np.stack([np.sin(0.3 * t + seed), np.cos(0.2 * t), 0.1 * t, (t > 2).astype(float)], axis=1)
+    action = np.diff(np.vstack([state, state[-1:]]), axis=0)
+    datum.update({
+        "steps/observation/state": (state.astype(np.float32).ravel().tolist(), "float"),
+        "steps/action": (action.astype(np.float32).ravel().tolist(), "float"),
+        "steps/observation/image_0": (frames, "byte"),
+        "steps/observation/image_1": ([pixel_jpeg(rng, black=True)] * steps, "byte"),
+        "steps/is_first": ([1] + [0] * (steps - 1), "int"),
+        "steps/is_last": ([0] * (steps - 1) + [1], "int"),
+        "steps/is_terminal": ([0] * (steps - 1) + [1], "int"),
+        "steps/reward": ([0.0] * (steps - 1) + [1.0], "float"),
+        "steps/discount": ([1.0] * (steps - 1) + [0.0], "float"),
+        "steps/language_instruction": ([b"put the cube in the bowl"] * steps, "byte"),
+    })
+    return datum
+
+
+def pixels():
+    root = OUT / "pixels/1.0.0"
+    root.mkdir(parents=True)
+    write_shard(root / "pixels-train.tfrecord-00000-of-00001", [
+        pixel_episode(40),
+        pixel_episode(41, truncate=7),
+        pixel_episode(42, black=range(4, 12)),
+    ])
+    write_json(root / "dataset_info.json", dataset_info("pixels", [("train", [3])]))
+    write_json(root / "features.json", features_json(image_size=32))
+
+
 def main():
     if OUT.exists():
         shutil.rmtree(OUT)
     OUT.mkdir(parents=True)
     clean()
     defects()
+    pixels()
     versions = {name: version(name) for name in ["tfrecord", "protobuf", "crc32c", "numpy", "pillow"]}
     (OUT / "README.md").write_text(README.format(
         versions=", ".join(f"{name} {v}" for name, v in versions.items())))
@@ -260,6 +312,10 @@ episode_id, has_image_0, has_image_1, has_language}}`.
   - shard 1: record 0 has one flipped bit inside a JPEG (data CRC mismatch, still decodes);
     record 1 has a damaged length field (its length CRC fails); record 2 is sound.
   - shard 2: cut in the middle of record 1 (truncated shard).
+- `pixels/1.0.0/` (one train shard, 3 episodes of 20 steps with 32x32 JPEGs for the pixel
+  checks; image_1 a declared-absent black placeholder): record 0 clean; record 1 has step 7's
+  JPEG cut to half its bytes (undecodable_frames); record 2 has steps 4-11 all black
+  (black_frames).
 """
 
 

@@ -12,7 +12,8 @@ flipped inside a chunk (a bad copy), messages not published (a dropped-message g
 Run with the project venv:
     /root/.cache/roboqc-venv/bin/pip install rosbags mcap mcap-ros2-support
     /root/.cache/roboqc-venv/bin/python scripts/make_ros_fixtures.py [OUT_DIR]
-The bench (`cargo bench -p roboqc_rosbag`) uses `--bench SIZE_MB OUT.mcap [--joints-only]` to
+`--pixels [OUT_DIR]` writes only the pixel fixtures (`pixels/`: camera frames the pixel checks
+decode from bag messages; JPEGs by Pillow). The bench (`cargo bench -p roboqc_rosbag`) uses `--bench SIZE_MB OUT.mcap [--joints-only]` to
 write one large bag.
 """
 import io
@@ -304,9 +305,87 @@ def write_urdf_bag(out, m):
     write_bare_mcap(out / "urdf.mcap", messages, m, "zstd", chunk_size=2048)
 
 
+def noise(rng, height, width, channels):
+    """A textured frame: not black, not frozen, well exposed (uniform noise)."""
+    shape = (height, width, channels) if channels > 1 else (height, width)
+    return rng.integers(16, 240, shape, dtype=np.uint8)
+
+
+def jpeg_bytes(pixels):
+    from PIL import Image as PilImage
+    buffer = io.BytesIO()
+    PilImage.fromarray(pixels).save(buffer, format="JPEG", quality=90)
+    return buffer.getvalue()
+
+
+def write_pixel_fixtures(out):
+    """Camera frames for the pixel checks, one defect per camera, 2.4 s at 10 Hz:
+    - pixels/defects_mcap/ (rosbags rosbag2, MCAP storage):
+      /camera/color/image_raw rgb8 32x24, frames 8-15 all black (8 of 24: black_frames);
+      /camera/color/image_raw/compressed JPEG 32x24, frame 5 cut to half its bytes (a truncated
+      JPEG: undecodable_frames); /camera/depth/image_raw 16UC1 (mm) 32x24 with the left 8
+      columns 0 (25% invalid: depth_holes); /joint_states at 10 Hz.
+    - pixels/clean.bag (rosbags ROS 1 writer, lz4 chunks): /camera/rgb/image_raw bgr8 32x24 and
+      /camera/depth/image_raw mono16 (millimetres, as RealSense bags publish depth), 12 frames,
+      every pixel valid: no pixel finding.
+    """
+    out = Path(out) / "pixels"
+    out.mkdir(parents=True, exist_ok=True)
+    m = Ros2Messages()
+    rng = np.random.default_rng(7)
+    messages = []
+    for i in range(24):
+        log = T0 + i * 100_000_000
+        header = m.header(log - 30_000_000, "camera")
+        colour = np.zeros((24, 32, 3), dtype=np.uint8) if 8 <= i < 16 else noise(rng, 24, 32, 3)
+        messages.append(("/camera/color/image_raw", "sensor_msgs/msg/Image", log + 1_000,
+                         m.t["sensor_msgs/msg/Image"](header=header, height=24, width=32, encoding="rgb8",
+                                                      is_bigendian=0, step=32 * 3, data=colour.ravel())))
+        encoded = jpeg_bytes(noise(rng, 24, 32, 3))
+        if i == 5:
+            encoded = encoded[: len(encoded) // 2]
+        messages.append(("/camera/color/image_raw/compressed", "sensor_msgs/msg/CompressedImage", log + 2_000,
+                         m.t["sensor_msgs/msg/CompressedImage"](header=header, format="jpeg",
+                                                                data=np.frombuffer(encoded, dtype=np.uint8))))
+        depth = rng.integers(500, 1500, (24, 32), dtype=np.uint16)
+        depth[:, :8] = 0
+        messages.append(("/camera/depth/image_raw", "sensor_msgs/msg/Image", log + 3_000,
+                         m.t["sensor_msgs/msg/Image"](header=header, height=24, width=32, encoding="16UC1",
+                                                      is_bigendian=0, step=32 * 2,
+                                                      data=np.frombuffer(depth.astype("<u2").tobytes(), dtype=np.uint8))))
+        messages.append(("/joint_states", "sensor_msgs/msg/JointState", log, m.joint_state(log - 2_000_000, i)))
+    write_rosbag2(out / "defects_mcap", sorted(messages, key=lambda item: item[2]), m, StoragePlugin.MCAP)
+
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    t = ts.types
+    path = out / "clean.bag"
+    path.unlink(missing_ok=True)
+    writer = Writer1(path)
+    writer.set_compression(Writer1.CompressionFormat.LZ4)
+    with writer:
+        rgb = writer.add_connection("/camera/rgb/image_raw", "sensor_msgs/msg/Image", typestore=ts)
+        dep = writer.add_connection("/camera/depth/image_raw", "sensor_msgs/msg/Image", typestore=ts)
+        for i in range(12):
+            log = T0 + i * 100_000_000
+            stamp = t["builtin_interfaces/msg/Time"](sec=log // 10**9, nanosec=log % 10**9)
+            header = t["std_msgs/msg/Header"](seq=i, stamp=stamp, frame_id="camera")
+            colour = noise(rng, 24, 32, 3)
+            writer.write(rgb, log + 1_000, ts.serialize_ros1(t["sensor_msgs/msg/Image"](
+                header=header, height=24, width=32, encoding="bgr8", is_bigendian=0, step=32 * 3,
+                data=colour.ravel()), "sensor_msgs/msg/Image"))
+            depth = rng.integers(500, 1500, (24, 32), dtype=np.uint16)
+            writer.write(dep, log + 2_000, ts.serialize_ros1(t["sensor_msgs/msg/Image"](
+                header=header, height=24, width=32, encoding="mono16", is_bigendian=0, step=32 * 2,
+                data=np.frombuffer(depth.astype("<u2").tobytes(), dtype=np.uint8)), "sensor_msgs/msg/Image"))
+    for file in sorted(out.rglob("*")):
+        if file.is_file():
+            print(f"{file.relative_to(out.parent)}: {file.stat().st_size} bytes")
+
+
 def main():
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parent.parent / "crates/formats/roboqc_rosbag/tests/fixtures"
     out.mkdir(parents=True, exist_ok=True)
+    write_pixel_fixtures(out)
     m = Ros2Messages()
     messages = robot_messages(m)
     custom = {"operator": "alice", "task": "pick the red cube", "rig": "bench-2"}
@@ -389,5 +468,8 @@ def bench(size_mb, path, joints_only=False):
 if __name__ == "__main__":
     if len(sys.argv) in (4, 5) and sys.argv[1] == "--bench":
         bench(int(sys.argv[2]), sys.argv[3], joints_only=sys.argv[4:] == ["--joints-only"])
+    elif len(sys.argv) in (2, 3) and sys.argv[1] == "--pixels":
+        write_pixel_fixtures(sys.argv[2] if len(sys.argv) == 3 else
+                             Path(__file__).resolve().parent.parent / "crates/formats/roboqc_rosbag/tests/fixtures")
     else:
         main()

@@ -53,17 +53,37 @@ pub fn motion_energy_camera(episode: &Episode) -> Option<String> {
         .map(|stream| stream.name.clone())
 }
 
-/// Why a camera is not decoded although it has frames: the source declares it absent
+/// Frames with a shorter side than this are not judged: exposure spread, blockwise motion and
+/// the frozen-pixel fraction are statistics over pixels, meaningless on a handful of them (the
+/// reader fixtures store 2×2 placeholder PNGs; no camera records fewer than 16 px a side). Applied
+/// to frames stored in bags, records and tables; videos and HDF5 arrays are judged at any size,
+/// as before (their fixtures' tests rely on it).
+const MIN_JUDGED_SIDE: u32 = 16;
+
+/// Why a camera is not decoded although it has frames: its frames are too small to judge
+/// ([`MIN_JUDGED_SIDE`]), or the source declares it absent
 /// (`Declared::content`, RLDS `has_image_N = false`) and every frame is one repeated image, by the
 /// digests the reader kept. Such a camera is padding (Bridge pads its fourth view with black
 /// JPEGs), so black or frozen frames there are not a camera defect; `content_flag_mismatch`
 /// judges the flag against the frames instead. A camera declared absent that holds real frames is
 /// still decoded.
-fn declared_placeholder(episode: &Episode, stream: &Stream) -> Option<String> {
-    let (present, place) = episode.declared.content.get(&stream.name)?;
+fn not_judged(episode: &Episode, stream: &Stream) -> Option<String> {
     let StreamData::Frames(frames) = &stream.data else {
         return None;
     };
+    let stored = matches!(
+        frames.source,
+        FrameSource::Table { .. } | FrameSource::Record { .. } | FrameSource::BagMessages { .. }
+    );
+    if let Some((width, height)) = frames.size
+        && stored
+        && width.min(height) < MIN_JUDGED_SIDE
+    {
+        return Some(format!(
+            "its frames are {width}×{height} px, too small to judge (the pixel checks need at least {MIN_JUDGED_SIDE} px a side)"
+        ));
+    }
+    let (present, place) = episode.declared.content.get(&stream.name)?;
     let FrameSource::Record {
         frame_sizes,
         frame_crc32c,
@@ -106,7 +126,7 @@ pub fn decode_episode_with(
     let results: Vec<_> = cameras
         .par_iter()
         .filter_map(|stream| {
-            if let Some(reason) = declared_placeholder(episode, stream) {
+            if let Some(reason) = not_judged(episode, stream) {
                 return Some((
                     stream.name.clone(),
                     Decoded {

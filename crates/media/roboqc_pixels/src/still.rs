@@ -22,6 +22,13 @@ pub fn decode_compressed(bytes: &[u8], depth: bool) -> Result<Still, String> {
             "{format:?} images are not supported (JPEG and PNG are)"
         ));
     }
+    if format == ImageFormat::Jpeg && !has_end_of_image(bytes) {
+        // The JPEG decoder fills a cut-off scan with grey and succeeds, so a frame truncated in
+        // transport (a dropped packet, a short write) would be judged as a real picture.
+        return Err(
+            "the JPEG ends before its end-of-image marker: the frame is truncated".to_owned(),
+        );
+    }
     let image = image::load_from_memory_with_format(bytes, format)
         .map_err(|error| format!("the {format:?} image cannot be decoded: {error}"))?;
     let (width, height) = (image.width(), image.height());
@@ -45,6 +52,17 @@ pub fn decode_compressed(bytes: &[u8], depth: bool) -> Result<Still, String> {
             Ok((FrameImage::Luma(working), Some(rgb)))
         }
     }
+}
+
+/// Whether a JPEG holds its end-of-image marker (`FF D9`) near its end: writers end every JPEG
+/// with it; some pad after it (ALOHA's fixed-length rows, with zeros), hence the search over the
+/// last KiB. Inside the entropy-coded data `FF` is always followed by `00` or a restart marker,
+/// so a cut-off scan does not hold it by chance.
+fn has_end_of_image(bytes: &[u8]) -> bool {
+    let tail = bytes
+        .get(bytes.len().saturating_sub(1024)..)
+        .unwrap_or(bytes);
+    tail.windows(2).any(|pair| pair == [0xff, 0xd9])
 }
 
 /// Decodes one raw frame in a `sensor_msgs/Image` encoding: `rgb8`, `bgr8`, `rgba8`, `bgra8`,
@@ -215,5 +233,21 @@ mod tests {
     fn garbage_is_an_error() {
         assert!(decode_compressed(b"not an image", false).is_err());
         assert!(decode_compressed(&[0xff, 0xd8, 0xff, 0xe0, 0, 0], false).is_err());
+    }
+
+    #[test]
+    fn a_truncated_jpeg_is_an_error_a_padded_one_is_not() {
+        let pixels: Vec<u8> = (0..64 * 48 * 3).map(|i| (i * 7 % 251) as u8).collect();
+        let image = RgbImage::from_raw(64, 48, pixels).unwrap();
+        let mut jpeg = Vec::new();
+        image
+            .write_to(&mut std::io::Cursor::new(&mut jpeg), ImageFormat::Jpeg)
+            .unwrap();
+        assert!(decode_compressed(&jpeg, false).is_ok());
+        let message = decode_compressed(&jpeg[..jpeg.len() / 2], false).unwrap_err();
+        assert!(message.contains("truncated"), "{message}");
+        let mut padded = jpeg.clone();
+        padded.extend([0_u8; 300]);
+        assert!(decode_compressed(&padded, false).is_ok());
     }
 }

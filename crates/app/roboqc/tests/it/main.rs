@@ -16,6 +16,7 @@ mod dynamic_libraries;
 mod exit_codes;
 mod json_report;
 mod real_data;
+mod stored_pixels;
 mod watch;
 
 use std::ffi::OsStr;

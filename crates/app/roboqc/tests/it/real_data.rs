@@ -175,3 +175,73 @@ fn so101_has_4_episodes_and_handover_7() {
     assert_eq!(report["dataset"]["episodes"], 7);
     assert_eq!(report["summary"]["checked"], 7);
 }
+
+/// The `P` findings of a report's episode as `(check, severity, stream)`, sorted.
+fn pixel_findings(episode: &Value) -> Vec<(String, String, String)> {
+    let text = |finding: &Value, key: &str| finding[key].as_str().unwrap_or_default().to_owned();
+    let mut found: Vec<(String, String, String)> = episode["findings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|finding| text(finding, "code").starts_with('P'))
+        .map(|finding| {
+            (
+                text(finding, "check"),
+                text(finding, "severity"),
+                text(finding, "stream"),
+            )
+        })
+        .collect();
+    found.sort();
+    found
+}
+
+#[test]
+fn realsense_bag_depth_and_colour_reach_the_pixel_checks() {
+    let Some(dir) = real_dir() else { return };
+    let report = check(&dir.join("lerobot_realsense_bag")).json();
+    let bag = episode(&report, 0);
+    // README §10: mono16 depth (millimetres) and a dark rgb8 colour stream, 640×480. The depth
+    // is judged as depth (a quarter of its pixels have no return), the colour as colour.
+    assert_eq!(
+        pixel_findings(bag),
+        vec![
+            (
+                "bad_exposure".to_owned(),
+                "fail".to_owned(),
+                "/device_0/sensor_1/Color_0/image/data".to_owned()
+            ),
+            (
+                "depth_holes".to_owned(),
+                "warn".to_owned(),
+                "/device_0/sensor_0/Depth_0/image/data".to_owned()
+            ),
+        ],
+        "{bag}"
+    );
+}
+
+#[test]
+fn rerun_mcap_images_and_compressed_images_decode() {
+    let Some(dir) = real_dir() else { return };
+    let report = check(&dir.join("rerun_rosbag2_mcap")).json();
+    let bag = episode(&report, 0);
+    // README §12: /image (rgb8 640×480) and /compressed_image (JPEG) of a scripted publisher:
+    // noise, which decodes and is neither black, frozen, blurry nor badly exposed.
+    assert!(pixel_findings(bag).is_empty(), "{bag}");
+    assert!(bag["components"].get("image").is_some(), "{bag}");
+}
+
+#[test]
+fn octo_bridge_cameras_decode_and_the_padding_camera_is_not_judged() {
+    let Some(dir) = real_dir() else { return };
+    let report = check(&dir.join("octo_bridge_debug")).json();
+    let episodes = report["episodes"].as_array().unwrap();
+    assert_eq!(episodes.len(), 50);
+    for episode in episodes {
+        // Three real 64×64 JPEG cameras, judged and clean; image_3 is Bridge's black padding
+        // view (declared absent, one repeated JPEG): not a dead camera.
+        assert!(pixel_findings(episode).is_empty(), "{episode}");
+        assert!(episode["components"].get("image").is_some(), "{episode}");
+    }
+}
