@@ -40,6 +40,13 @@ impl Window {
     }
 }
 
+/// Whether the sorted `times` hold one in `[first, last]`: a pass that reads only some log times
+/// skips a chunk that holds none of them without decompressing it.
+pub fn holds_any(times: &[i64], first: i64, last: i64) -> bool {
+    let at = times.partition_point(|&time| time < first);
+    times.get(at).is_some_and(|&time| time <= last)
+}
+
 /// A structural problem found while reading (a CRC, an index, a truncation).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Defect {
@@ -98,4 +105,17 @@ pub type Visit<'v> = dyn FnMut(&Connection, i64, &[u8]) + 'v;
 /// Formats nanoseconds since the epoch (or since the bag's zero) as seconds, for messages.
 pub fn secs(nanos: i64) -> String {
     format!("{:.3} s", nanos as f64 / 1e9)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn holds_any_is_inclusive_at_both_ends() {
+        let times = [10, 20, 30];
+        assert!(holds_any(&times, 10, 10) && holds_any(&times, 25, 30));
+        assert!(!holds_any(&times, 11, 19) && !holds_any(&times, 31, 99));
+        assert!(!holds_any(&[], 0, 100));
+    }
 }

@@ -504,8 +504,10 @@ pub fn read_frames(
 /// [`roboqc_model::FrameSource::BagMessages`]) and gives each to `visit` with its log time, in
 /// storage order: `Err` for a message on the topic that does not decode as an image (so that a
 /// damaged frame is reported as such). Messages of other topics and at other times are not
-/// decoded, and storage outside the first to the last wanted time is skipped where the container
-/// allows (MCAP chunks, `.db3` rows). Returns how many messages were given.
+/// decoded, and storage holding none of the wanted times is skipped where the container allows:
+/// MCAP and ROS 1 chunks are not decompressed (their time ranges come from the summary or the
+/// index; the bytes are still read past), `.db3` rows outside the first to the last wanted time
+/// are not queried. Returns how many messages were given.
 pub fn read_frames_at(
     path: &Path,
     topic: &str,
@@ -573,7 +575,11 @@ fn read_topic(
                 visit(log_time, Err(message));
             }
         };
-        storage.read(filter.map(|filter| filter.window), &mut each);
+        storage.read_some(
+            filter.map(|filter| filter.window),
+            filter.map(|filter| filter.log_times),
+            &mut each,
+        );
     }
     Ok(given)
 }

@@ -16,7 +16,7 @@ use std::path::Path;
 use mcap::records::{Record, Statistics};
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
-use crate::bag::{Connection, Integrity, Visit, Window, secs};
+use crate::bag::{Connection, Integrity, Visit, Window, holds_any, secs};
 
 /// MCAP's magic bytes.
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -193,6 +193,8 @@ struct Pass<'p, 'v> {
     /// Whether chunks outside the window may be skipped undecompressed: only when the summary
     /// already defines every channel (writers put Channel records inside the first chunk).
     may_skip_chunks: bool,
+    /// Only these log times are wanted (sorted): chunks holding none are skipped.
+    times: Option<&'p [i64]>,
 }
 
 impl Pass<'_, '_> {
@@ -254,10 +256,13 @@ impl Pass<'_, '_> {
             header.message_start_time as i64,
             header.message_end_time as i64,
         );
-        if let Some(window) = self.window
-            && self.may_skip_chunks
-            && !window.overlaps(first, last)
-        {
+        let outside = self
+            .window
+            .is_some_and(|window| !window.overlaps(first, last))
+            || self
+                .times
+                .is_some_and(|times| !holds_any(times, first, last));
+        if outside && self.may_skip_chunks {
             // Counted for the summary comparison without decompressing: only the index tells
             // how many messages it holds, so the comparison is skipped for windowed passes.
             return;
@@ -441,15 +446,16 @@ fn count_messages(records: &[u8]) -> u64 {
     count
 }
 
-/// Reads every message of `path` (inside `window`, if given) into `visit`.
+/// Reads every message of `path` (inside `window`, if given) into `visit`, skipping the chunks that hold none of `times` (sorted log times), when given.
 #[expect(
     clippy::too_many_lines,
     reason = "the sans-io event loop and its three outcomes read best in one place"
 )]
-pub fn read(
+pub fn read_some(
     path: &Path,
     summary: Option<&McapSummary>,
     window: Option<Window>,
+    times: Option<&[i64]>,
     visit: &mut Visit<'_>,
 ) -> Integrity {
     let mut pass = Pass {
@@ -463,6 +469,7 @@ pub fn read(
         chunks: 0,
         lost_in_bad_chunks: 0,
         may_skip_chunks: false,
+        times,
     };
     if let Some(summary) = summary
         && summary.missing.is_none()

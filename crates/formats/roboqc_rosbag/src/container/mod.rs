@@ -84,10 +84,24 @@ impl StorageFile {
 
     /// Reads the file's messages into `visit`.
     pub fn read(&self, window: Option<Window>, visit: &mut Visit<'_>) -> Integrity {
+        self.read_some(window, None, visit)
+    }
+
+    /// [`Self::read`], for a caller that wants only the messages logged at `times` (sorted): MCAP
+    /// and ROS 1 chunks holding none of them (by the summary's or the index's chunk time ranges)
+    /// are skipped undecompressed. Other messages may still be delivered; the caller filters.
+    pub fn read_some(
+        &self,
+        window: Option<Window>,
+        times: Option<&[i64]>,
+        visit: &mut Visit<'_>,
+    ) -> Integrity {
         match self {
-            Self::Mcap { path, summary } => mcap_file::read(path, Some(summary), window, visit),
+            Self::Mcap { path, summary } => {
+                mcap_file::read_some(path, Some(summary), window, times, visit)
+            }
             Self::Db3 { path, topics } => sqlite::read(path, topics, window, visit),
-            Self::Ros1 { path, index } => ros1::read(path, Some(index), window, visit),
+            Self::Ros1 { path, index } => ros1::read_some(path, Some(index), window, times, visit),
         }
     }
 }

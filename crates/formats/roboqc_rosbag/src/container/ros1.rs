@@ -18,7 +18,7 @@ use std::fs::File;
 use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
-use crate::bag::{Connection, Integrity, Visit, Window, secs};
+use crate::bag::{Connection, Integrity, Visit, Window, holds_any, secs};
 
 /// First line of every ROS 1 bag of format 2.0.
 pub const MAGIC: &[u8; 13] = b"#ROSBAG V2.0\n";
@@ -106,6 +106,9 @@ pub struct Ros1Index {
     pub chunk_infos: u32,
     /// Earliest and latest message time from the chunk infos.
     pub time_range: Option<(i64, i64)>,
+    /// Each chunk's first and last message time, by the chunk record's byte offset (chunk info
+    /// `chunk_pos`), so that a pass wanting some times only can skip the other chunks.
+    pub chunk_times: BTreeMap<u64, (i64, i64)>,
     /// Why the index cannot be used (a crashed recording has none), if so.
     pub missing: Option<String>,
 }
@@ -252,6 +255,9 @@ pub fn read_index(path: &Path) -> Result<Ros1Index, String> {
                         if let (Some(start), Some(end)) =
                             (fields.time("start_time"), fields.time("end_time"))
                         {
+                            if let Some(position) = fields.u64("chunk_pos") {
+                                index.chunk_times.insert(position, (start, end));
+                            }
                             index.time_range =
                                 Some(index.time_range.map_or((start, end), |(first, last)| {
                                     (first.min(start), last.max(end))
@@ -410,11 +416,14 @@ impl Pass<'_, '_> {
 }
 
 /// Reads every message of `path` (inside `window`, if given) into `visit`, from the start of
-/// the file to its end, so that a bag without an index (a crashed recording) is still read.
-pub fn read(
+/// the file to its end, so that a bag without an index (a crashed recording) is still read;
+/// skipping undecompressed the chunks that the index says hold none of `times`
+/// (sorted log times), when given.
+pub fn read_some(
     path: &Path,
     index: Option<&Ros1Index>,
     window: Option<Window>,
+    times: Option<&[i64]>,
     visit: &mut Visit<'_>,
 ) -> Integrity {
     let mut pass = Pass {
@@ -453,6 +462,7 @@ pub fn read(
     }
     let mut left = len - 13;
     loop {
+        let offset = len - left;
         match next_record(&mut input, left) {
             Ok(Some((header, data))) => {
                 left = left.saturating_sub(8 + header.len() as u64 + data.len() as u64);
@@ -469,7 +479,17 @@ pub fn read(
                     );
                     break;
                 };
+                let unwanted = |(first, last): &(i64, i64)| {
+                    times.is_some_and(|times| !holds_any(times, *first, *last))
+                };
                 match fields.op() {
+                    Some(OP_CHUNK)
+                        if index
+                            .and_then(|index| index.chunk_times.get(&offset))
+                            .is_some_and(unwanted) =>
+                    {
+                        pass.chunks += 1;
+                    }
                     Some(OP_CHUNK) => {
                         if let Err(message) = pass.chunk(&fields, &data) {
                             pass.integrity

@@ -423,6 +423,8 @@ fn a_folder_of_bags_is_a_dataset_of_episodes() {
             "json.mcap",
             "lz4.bag",
             "lz4.mcap",
+            "pixels/clean.bag",
+            "pixels/defects_mcap",
             "ros2_db3",
             "ros2_mcap",
             "split_mcap",
@@ -504,6 +506,43 @@ fn frames_read_back_with_their_pixels() {
     )
     .unwrap();
     assert_eq!(compressed, 6);
+}
+
+#[test]
+fn frames_read_at_some_log_times_are_exactly_those() {
+    // lz4.mcap has 2 KB chunks: the chunks holding none of the wanted times are skipped.
+    for bag in [
+        "pixels/defects_mcap",
+        "pixels/clean.bag",
+        "ros2_db3",
+        "lz4.mcap",
+    ] {
+        let episode = only_episode(&fixture(bag), &ReadOptions::default());
+        for camera in episode.cameras() {
+            let FrameSource::BagMessages {
+                path,
+                topic,
+                log_times,
+                ..
+            } = &frames(&episode, &camera.name).source
+            else {
+                panic!("not bag messages")
+            };
+            // The first, one in the middle and the last: chunks in between may be skipped.
+            let wanted = [
+                log_times[0],
+                log_times[log_times.len() / 2],
+                log_times[log_times.len() - 1],
+            ];
+            let mut got = Vec::new();
+            roboqc_rosbag::read_frames_at(path, topic, &wanted, &mut |time, frame| {
+                assert!(frame.is_ok(), "{bag} {topic}: {:?}", frame.err());
+                got.push(time);
+            })
+            .unwrap();
+            assert_eq!(got, wanted, "{bag} {topic}");
+        }
+    }
 }
 
 #[test]
