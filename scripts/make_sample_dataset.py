@@ -9,6 +9,8 @@ The layout mirrors what LeRobot (codebase_version "v2.1") writes:
     DIR/meta/episodes_stats.jsonl   per-episode, per-feature min/max/mean/std/count
     DIR/data/chunk-000/episode_000000.parquet        (pyarrow, one row group)
     DIR/videos/chunk-000/observation.images.{wrist,top}/episode_000000.mp4   (--videos)
+    or the same frames as LeRobot `image` features: PNG bytes in the parquet, a
+    struct {bytes, path} per row (--images; needs Pillow)
     DIR/robot.urdf                  6 revolute joints (+-3.0 rad) + prismatic gripper (0..0.08 m)
     DIR/DEFECTS.md                  which episode carries which injected defect (--defects)
 
@@ -311,9 +313,28 @@ def hf_metadata() -> bytes:
     return json.dumps({"info": {"features": feats}}).encode()
 
 
-def features(videos: bool) -> dict:
+IMAGE_CELL = pa.struct([("bytes", pa.binary()), ("path", pa.string())])
+
+
+def png_cells(frames: np.ndarray, ep_idx: int) -> list:
+    """LeRobot `image` cells: {bytes: PNG, path} per frame, as `datasets.Image` stores them."""
+    import io
+    from PIL import Image
+    cells = []
+    for i, frame in enumerate(frames):
+        buffer = io.BytesIO()
+        Image.fromarray(frame).save(buffer, format="PNG")
+        cells.append({"bytes": buffer.getvalue(), "path": f"frame_{ep_idx:06d}_{i:06d}.png"})
+    return cells
+
+
+def features(videos: bool, images: bool = False) -> dict:
     vec = {"dtype": "float32", "shape": [DOF], "names": list(JOINT_NAMES)}
     f = {"observation.state": dict(vec), "action": dict(vec)}
+    if images:
+        for cam in CAMERAS:
+            f[cam] = {"dtype": "image", "shape": [VIDEO_H, VIDEO_W, 3],
+                      "names": ["height", "width", "channels"]}
     if videos:
         for cam in CAMERAS:
             f[cam] = {
@@ -330,7 +351,8 @@ def features(videos: bool) -> dict:
     return f
 
 
-def write_parquet(path: Path, ep: dict, ep_idx: int, start: int, task_idx: int) -> None:
+def write_parquet(path: Path, ep: dict, ep_idx: int, start: int, task_idx: int,
+                  images: dict | None = None) -> None:
     n = len(ep["state"])
     fi = ep["frame_index"]
     vec_t = pa.list_(pa.float32(), DOF)
@@ -346,8 +368,11 @@ def write_parquet(path: Path, ep: dict, ep_idx: int, start: int, task_idx: int) 
     schema = pa.schema([pa.field("observation.state", vec_t), pa.field("action", vec_t),
                         pa.field("timestamp", pa.float32())]
                        + [pa.field(k, pa.int64()) for k in
-                          ("frame_index", "episode_index", "index", "task_index")],
+                          ("frame_index", "episode_index", "index", "task_index")]
+                       + [pa.field(cam, IMAGE_CELL) for cam in (images or {})],
                        metadata={b"huggingface": hf_metadata()})
+    for cam, cells in (images or {}).items():
+        cols[cam] = pa.array(cells, type=IMAGE_CELL)
     path.parent.mkdir(parents=True, exist_ok=True)
     pq.write_table(pa.table(cols, schema=schema), path)
 
@@ -365,6 +390,8 @@ def main(argv=None) -> int:
     ap.add_argument("--episodes", type=int, default=12)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--videos", action=argparse.BooleanOptionalAction, default=False)
+    ap.add_argument("--images", action="store_true",
+                    help="store the cameras as LeRobot `image` features (PNG in the parquet)")
     ap.add_argument("--defects", action=argparse.BooleanOptionalAction, default=True)
     ap.add_argument("--length-secs", type=float, default=8.0,
                     help="mean episode length in seconds (each episode varies +-25%%)")
@@ -416,8 +443,10 @@ def main(argv=None) -> int:
             task_list.append(task)
         t_idx = task_list.index(task)
         chunk = ep // CHUNKS_SIZE
+        images = ({cam: png_cells(render_frames(data["state"], cam, ep), ep) for cam in CAMERAS}
+                  if args.images else None)
         write_parquet(out / DATA_PATH.format(episode_chunk=chunk, episode_index=ep),
-                      data, ep, start, t_idx)
+                      data, ep, start, t_idx, images)
         fi = data["frame_index"]
         st = {"observation.state": _stats(data["state"]), "action": _stats(data["action"])}
         if args.videos:
@@ -473,7 +502,7 @@ def main(argv=None) -> int:
         "splits": {"train": f"0:{n_ep}"},
         "data_path": DATA_PATH,
         "video_path": VIDEO_PATH if args.videos else None,
-        "features": features(args.videos),
+        "features": features(args.videos, args.images),
     }
     (out / "meta" / "info.json").write_text(json.dumps(info, indent=4) + "\n")
     write_urdf(out / "robot.urdf")

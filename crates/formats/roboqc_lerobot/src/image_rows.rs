@@ -160,3 +160,53 @@ fn cell_bytes(array: &ArrayRef, row: usize) -> Result<&[u8], String> {
         }),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The v3.0 fixture's data file: episode 0 (4 rows) then episode 1 (5 rows), each wrist cell
+    /// a 2×2 grey PNG of shade `40 × frame`.
+    fn v30() -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/v30/data/chunk-000/file-000.parquet")
+    }
+
+    #[test]
+    fn only_the_wanted_cells_of_the_episode_are_given() {
+        let mut got = Vec::new();
+        let rows = read_image_cells(
+            &v30(),
+            "observation.images.wrist",
+            Some(1),
+            &[0, 3, 4, 9],
+            &mut |frame, bytes| got.push((frame, bytes.map(<[u8]>::to_vec))),
+        )
+        .unwrap();
+        assert_eq!(rows, 5);
+        // Frame 9 is past the episode's 5 rows: not given.
+        let frames: Vec<usize> = got.iter().map(|(frame, _)| *frame).collect();
+        assert_eq!(frames, vec![0, 3, 4]);
+        assert!(
+            got.iter()
+                .all(|(_, bytes)| bytes.as_ref().is_ok_and(|b| b.starts_with(b"\x89PNG")))
+        );
+        // Episode 0 has 4 rows of its own: its frame 4 does not exist (it would be episode 1's
+        // frame 0 if rows were counted over the file).
+        let mut frames = Vec::new();
+        let rows = read_image_cells(
+            &v30(),
+            "observation.images.wrist",
+            Some(0),
+            &[3, 4],
+            &mut |frame, _| frames.push(frame),
+        )
+        .unwrap();
+        assert_eq!((rows, frames), (4, vec![3]));
+        assert!(
+            read_image_cells(&v30(), "no.such.column", Some(0), &[0], &mut |_, _| {})
+                .unwrap_err()
+                .contains("no column")
+        );
+    }
+}

@@ -5,7 +5,8 @@
 //! Fixtures: `crates/formats/roboqc_rosbag/tests/fixtures/pixels/` (rosbags' rosbag2 and ROS 1
 //! writers, `scripts/make_ros_fixtures.py --pixels`) and
 //! `crates/formats/roboqc_rlds/tests/fixtures/pixels/` (the `tfrecord` package's writer,
-//! `scripts/make_rlds_fixtures.py`); each README says what was injected where.
+//! `scripts/make_rlds_fixtures.py`) and `crates/app/roboqc/tests/fixtures/lerobot_images/`
+//! (pyarrow, `scripts/make_sample_dataset.py --images`); each README says what was injected where.
 
 use std::path::{Path, PathBuf};
 
@@ -20,6 +21,10 @@ fn ros_fixture(name: &str) -> PathBuf {
     workspace()
         .join("crates/formats/roboqc_rosbag/tests/fixtures/pixels")
         .join(name)
+}
+
+fn lerobot_images() -> PathBuf {
+    workspace().join("crates/app/roboqc/tests/fixtures/lerobot_images")
 }
 
 fn rlds_fixture() -> PathBuf {
@@ -176,6 +181,37 @@ fn lerobot_image_cells_decode() {
         FrameImage::Luma(luma) if (luma.width, luma.height) == (2, 2)
     )));
     assert_eq!(decoded.thumbnails.iter().flatten().count(), 3);
+}
+
+#[test]
+fn lerobot_image_features_read_only_the_sampled_rows() {
+    let all = episodes(&lerobot_images());
+    let second = &all[1];
+    let count = 80;
+    let decoded = decode(second, "observation.images.top", &budget(8));
+    let plan = FramePlan::new(count, 8, false);
+    assert_eq!(decoded.pixels.frame_count, count);
+    assert_eq!(decoded.decoded_frames, plan.frames.len());
+    let indices: Vec<usize> = decoded.pixels.frames.iter().map(|f| f.index).collect();
+    assert_eq!(indices, plan.frames);
+    assert!(decoded.pixels.frames.iter().all(|frame| matches!(
+        &frame.image,
+        FrameImage::Luma(luma) if (luma.width, luma.height) == (96, 72)
+    )));
+}
+
+#[test]
+fn check_judges_the_pixels_of_lerobot_image_features() {
+    let thumbnails = tempfile::tempdir().unwrap();
+    let dir = thumbnails.path().to_str().unwrap();
+    let report = check_json(&lerobot_images(), &["--no-db", "--thumbnails", dir], 0);
+    for index in [0, 1] {
+        let clean = episode(&report, index);
+        assert!(pixel_findings(clean).is_empty(), "{clean}");
+        assert!(clean["components"].get("image").is_some(), "{clean}");
+    }
+    let png = image_size(&thumbnails.path().join("episode_000000.png"));
+    assert_eq!(png.1, 2 * 160 + 3 * 4);
 }
 
 #[test]
