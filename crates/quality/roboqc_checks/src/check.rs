@@ -68,6 +68,9 @@ pub struct EpisodeContext<'a> {
     /// The decoded sampled frames of its cameras, when the caller decoded them (the pixel
     /// checks report nothing without them, and the image score component is left out).
     pub pixels: Option<&'a roboqc_model::EpisodePixels>,
+    /// Measurements of `pixels` that several pixel checks share (each frame's exposure),
+    /// measured once on first use; `Some` whenever `pixels` is.
+    pub pixel_measures: Option<&'a crate::pixel_stats::PixelMeasures<'a>>,
 }
 
 /// What running the checks on one episode produced.

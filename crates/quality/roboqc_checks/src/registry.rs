@@ -212,10 +212,12 @@ impl Runner {
         pixels: Option<&EpisodePixels>,
     ) -> (CheckOutput, EpisodeSummary) {
         self.apply_overrides(episode);
+        let measures = pixels.map(crate::pixel_stats::PixelMeasures::new);
         let cx = EpisodeContext {
             episode,
             settings: &self.settings,
             pixels,
+            pixel_measures: measures.as_ref(),
         };
         let mut out = CheckOutput::default();
         for check in &self.checks {

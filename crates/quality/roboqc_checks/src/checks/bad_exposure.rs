@@ -1,6 +1,6 @@
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
-use crate::pixel_stats::{Exposure, camera_range, exposure, luma_frames, sample_note};
+use crate::pixel_stats::{Exposure, camera_range, sample_note};
 use crate::score::{Component, zone_score};
 use crate::series::median;
 
@@ -36,14 +36,15 @@ impl Check for BadExposure {
     }
 
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
-        let Some(pixels) = cx.pixels else {
+        let Some(measures) = cx.pixel_measures else {
             return;
         };
         let thresholds = &cx.settings.spec.checks.bad_exposure;
         let black = &cx.settings.spec.checks.black_frames;
-        for camera in pixels.cameras.iter().filter(|c| !c.depth) {
-            let judged: Vec<(usize, Exposure)> = luma_frames(camera)
-                .map(|(index, image)| (index, exposure(image)))
+        for (camera, frames) in measures.colour_cameras() {
+            let judged: Vec<(usize, Exposure)> = frames
+                .iter()
+                .map(|frame| (frame.index, frame.exposure))
                 .filter(|(_, s)| !(s.mean <= black.max_mean && s.spread <= black.max_spread))
                 .collect();
             if judged.is_empty() {

@@ -1,6 +1,6 @@
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
-use crate::pixel_stats::{camera_range, exposure, luma_frames, sample_note};
+use crate::pixel_stats::{camera_range, sample_note};
 use crate::score::{Component, zone_score};
 
 declare_check! {
@@ -33,16 +33,17 @@ impl Check for BlackFrames {
     }
 
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
-        let Some(pixels) = cx.pixels else {
+        let Some(measures) = cx.pixel_measures else {
             return;
         };
         let thresholds = &cx.settings.spec.checks.black_frames;
-        for camera in pixels.cameras.iter().filter(|c| !c.depth) {
-            let judged: Vec<(usize, bool)> = luma_frames(camera)
-                .map(|(index, image)| {
-                    let stats = exposure(image);
+        for (camera, frames) in measures.colour_cameras() {
+            let judged: Vec<(usize, bool)> = frames
+                .iter()
+                .map(|frame| {
+                    let stats = frame.exposure;
                     (
-                        index,
+                        frame.index,
                         stats.mean <= thresholds.max_mean && stats.spread <= thresholds.max_spread,
                     )
                 })

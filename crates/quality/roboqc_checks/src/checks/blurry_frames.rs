@@ -1,6 +1,8 @@
+use rayon::prelude::*;
+
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
-use crate::pixel_stats::{camera_range, exposure, laplacian_variance, luma_frames, sample_note};
+use crate::pixel_stats::{camera_range, laplacian_variance, sample_note};
 use crate::score::{Component, zone_score};
 use crate::series::median;
 
@@ -38,38 +40,38 @@ impl Check for BlurryFrames {
     }
 
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
-        let Some(pixels) = cx.pixels else {
+        let Some(measures) = cx.pixel_measures else {
             return;
         };
         let thresholds = &cx.settings.spec.checks.blurry_frames;
         let exposure_limits = &cx.settings.spec.checks.bad_exposure;
-        for camera in pixels.cameras.iter().filter(|c| !c.depth) {
+        for (camera, frames) in measures.colour_cameras() {
             // Sharpness is judged on well-exposed frames only: a dark or flat frame has a low
             // Laplacian variance whatever the focus, and is bad_exposure's (or black_frames')
-            // finding.
-            let scores: Vec<(usize, f64, bool)> = luma_frames(camera)
-                .filter(|(_, image)| {
-                    let stats = exposure(image);
+            // finding. On thumbnail-sized frames the Laplacian's statistics say more about how
+            // little the frame holds than about focus.
+            let judged: Vec<_> = frames
+                .iter()
+                .filter(|frame| {
+                    let stats = frame.exposure;
                     stats.mean >= exposure_limits.min_mean
                         && stats.mean <= exposure_limits.max_mean
                         && stats.spread >= exposure_limits.min_spread
-                })
-                .map(|(index, image)| {
-                    // On thumbnail-sized frames the Laplacian's statistics say more about how
-                    // little the frame holds than about focus.
-                    let judged = image.width >= thresholds.min_width_px;
-                    (index, laplacian_variance(image), judged)
+                        && frame.image.width >= thresholds.min_width_px
                 })
                 .collect();
-            let scores: Vec<(usize, f64, bool)> = scores.into_iter().filter(|s| s.2).collect();
+            let scores: Vec<(usize, f64)> = judged
+                .par_iter()
+                .map(|frame| (frame.index, laplacian_variance(frame.image)))
+                .collect();
             if scores.is_empty() {
                 continue;
             }
-            let values: Vec<f64> = scores.iter().map(|(_, v, _)| *v).collect();
+            let values: Vec<f64> = scores.iter().map(|(_, v)| *v).collect();
             let blurry: Vec<usize> = scores
                 .iter()
-                .filter(|(_, v, judged)| *v < thresholds.min_laplacian_variance && *judged)
-                .map(|(i, _, _)| *i)
+                .filter(|(_, v)| *v < thresholds.min_laplacian_variance)
+                .map(|(i, _)| *i)
                 .collect();
             let fraction = blurry.len() as f64 / scores.len() as f64;
             let median_var = median(&values).unwrap_or(0.0);

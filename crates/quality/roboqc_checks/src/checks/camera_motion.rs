@@ -1,6 +1,6 @@
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
-use crate::pixel_stats::{camera_range, consecutive_pairs, global_motion, sample_note};
+use crate::pixel_stats::{camera_range, consecutive_pairs, global_motions, sample_note};
 use crate::score::{Component, zone_score};
 use crate::series::median;
 
@@ -50,10 +50,12 @@ impl Check for CameraMotion {
                 .moving_mounts
                 .iter()
                 .any(|word| lower.contains(&word.to_ascii_lowercase()));
-            let measured: Vec<(usize, f64, f64)> = consecutive_pairs(camera)
-                .into_iter()
-                .filter_map(|(index, a, b)| {
-                    global_motion(a, b).map(|m| (index, m.magnitude(), m.agreement))
+            let pairs = consecutive_pairs(camera);
+            let measured: Vec<(usize, f64, f64)> = pairs
+                .iter()
+                .zip(global_motions(&pairs))
+                .filter_map(|(&(index, _, _), motion)| {
+                    motion.map(|m| (index, m.magnitude(), m.agreement))
                 })
                 .collect();
             if measured.is_empty() {

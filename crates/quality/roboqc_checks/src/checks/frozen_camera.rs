@@ -1,8 +1,8 @@
+use rayon::prelude::*;
+
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
-use crate::pixel_stats::{
-    camera_range, camera_span_secs, changed_fraction, exposure, luma_frames, sample_note,
-};
+use crate::pixel_stats::{camera_range, camera_span_secs, changed_fraction, sample_note};
 use crate::score::{Component, zone_score};
 
 declare_check! {
@@ -46,29 +46,41 @@ impl Check for FrozenCamera {
         reason = "one pass per camera: runs, the robot-motion gate, severity, finding"
     )]
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
-        let Some(pixels) = cx.pixels else {
+        let Some(measures) = cx.pixel_measures else {
             return;
         };
         let thresholds = &cx.settings.spec.checks.frozen_camera;
-        for camera in pixels.cameras.iter().filter(|c| !c.depth) {
-            let black = &cx.settings.spec.checks.black_frames;
+        let black = &cx.settings.spec.checks.black_frames;
+        // The robot's speed, for the motion gate below (the same for every camera).
+        let speed = crate::content_sync::robot_speed(cx.episode);
+        for (camera, frames) in measures.colour_cameras() {
             // Black frames (a lens cap) are black_frames' finding, not a frozen stream.
-            let frames: Vec<_> = luma_frames(camera)
-                .filter(|(_, image)| {
-                    let stats = exposure(image);
+            let frames: Vec<_> = frames
+                .iter()
+                .filter(|frame| {
+                    let stats = frame.exposure;
                     !(stats.mean <= black.max_mean && stats.spread <= black.max_spread)
                 })
+                .map(|frame| (frame.index, frame.image))
                 .collect();
             if frames.len() < 2 {
                 continue;
             }
+            // Whether each neighbour pair is identical, pairs in parallel.
+            let same: Vec<bool> = frames
+                .par_windows(2)
+                .map(|pair| match pair {
+                    [(_, a), (_, b)] => {
+                        changed_fraction(a, b).is_some_and(|f| f <= thresholds.max_changed_fraction)
+                    }
+                    _ => false,
+                })
+                .collect();
             // Runs of identical neighbours, as (first index, last index).
             let mut runs: Vec<(usize, usize)> = Vec::new();
             let mut open: Option<(usize, usize)> = None;
-            for pair in frames.windows(2) {
-                let [(i, a), (j, b)] = pair else { continue };
-                let same =
-                    changed_fraction(a, b).is_some_and(|f| f <= thresholds.max_changed_fraction);
+            for (pair, &same) in frames.windows(2).zip(&same) {
+                let [(i, _), (j, _)] = pair else { continue };
                 match (&mut open, same) {
                     (Some(run), true) => run.1 = *j,
                     (None, true) => open = Some((*i, *j)),
@@ -82,7 +94,6 @@ impl Check for FrozenCamera {
             runs.extend(open);
             // A still image matters while the robot moves; with the robot still, a fixed
             // camera is expected to show a still scene.
-            let speed = crate::content_sync::robot_speed(cx.episode);
             let nanos = cx
                 .episode
                 .stream(&camera.stream)
