@@ -505,9 +505,10 @@ pub fn read_frames(
 /// storage order: `Err` for a message on the topic that does not decode as an image (so that a
 /// damaged frame is reported as such). Messages of other topics and at other times are not
 /// decoded, and storage holding none of the wanted times is skipped where the container allows:
-/// MCAP and ROS 1 chunks are not decompressed (their time ranges come from the summary or the
-/// index; the bytes are still read past), `.db3` rows outside the first to the last wanted time
-/// are not queried. Returns how many messages were given.
+/// an MCAP file with a summary is read only at the chunks whose time range holds a wanted time
+/// (seeking through the chunk index); ROS 1 chunks holding none are not decompressed (their
+/// bytes are still read past); `.db3` rows outside the first to the last wanted time are not
+/// queried. Returns how many messages were given.
 pub fn read_frames_at(
     path: &Path,
     topic: &str,

@@ -36,8 +36,22 @@ pub struct McapSummary {
     pub statistics: Option<Statistics>,
     /// Number of `ChunkIndex` records.
     pub chunk_indexes: usize,
+    /// Where each chunk is and which log times it spans, from the `ChunkIndex` records, so that a
+    /// pass wanting a few log times can seek to the chunks holding them.
+    pub chunks: Vec<ChunkSpan>,
     /// Why there is no usable summary (truncated file, bad CRC), if so.
     pub missing: Option<String>,
+}
+
+/// One chunk record's place in the file and the log times of its messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ChunkSpan {
+    /// Offset of the chunk record (its opcode) from the start of the file.
+    pub offset: u64,
+    /// Length of the record, opcode and length prefix included.
+    pub length: u64,
+    /// First and last message log time in it.
+    pub times: (i64, i64),
 }
 
 /// Whether the file starts with the MCAP magic.
@@ -150,7 +164,17 @@ pub fn read_summary(path: &Path) -> Result<McapSummary, String> {
             }
             Ok(Record::Channel(channel)) => channels.push(channel),
             Ok(Record::Statistics(statistics)) => summary.statistics = Some(statistics),
-            Ok(Record::ChunkIndex(_)) => summary.chunk_indexes += 1,
+            Ok(Record::ChunkIndex(index)) => {
+                summary.chunk_indexes += 1;
+                summary.chunks.push(ChunkSpan {
+                    offset: index.chunk_start_offset,
+                    length: index.chunk_length,
+                    times: (
+                        index.message_start_time as i64,
+                        index.message_end_time as i64,
+                    ),
+                });
+            }
             Ok(_) => {}
             Err(error) => {
                 summary.missing = Some(format!("the summary section does not parse: {error}"));
@@ -481,6 +505,12 @@ pub fn read_some(
             .map(|(id, connection)| (*id, connection.clone()))
             .collect();
         pass.may_skip_chunks = true;
+        if let Some(times) = times
+            && !summary.chunks.is_empty()
+        {
+            read_indexed(&mut pass, &summary.chunks, times);
+            return pass.integrity;
+        }
     }
     let file = match File::open(path) {
         Ok(file) => file,
@@ -563,6 +593,53 @@ pub fn read_some(
     }
     compare_with_summary(&mut pass, summary);
     pass.integrity
+}
+
+/// Reads only the chunks whose time range holds one of `times`, seeking to each through the
+/// summary's chunk index: a few sampled frames of a long recording cost a few chunks, not the
+/// file. The summary's channels are already in `pass`.
+fn read_indexed(pass: &mut Pass<'_, '_>, chunks: &[ChunkSpan], times: &[i64]) {
+    let hint = "the file is corrupt; re-record or re-copy it";
+    let mut file = match File::open(pass.path) {
+        Ok(file) => file,
+        Err(error) => {
+            pass.integrity
+                .defect(pass.path, format!("cannot open: {error}"), hint);
+            return;
+        }
+    };
+    let file_len = file.metadata().map_or(0, |meta| meta.len());
+    for chunk in chunks {
+        let (first, last) = chunk.times;
+        if !holds_any(times, first, last)
+            || pass
+                .window
+                .is_some_and(|window| !window.overlaps(first, last))
+        {
+            continue;
+        }
+        let fits = chunk.length > 9 && chunk.offset.saturating_add(chunk.length) <= file_len;
+        let mut record = vec![0_u8; if fits { chunk.length as usize } else { 0 }];
+        let read = fits
+            && file.seek(SeekFrom::Start(chunk.offset)).is_ok()
+            && file.read_exact(&mut record).is_ok();
+        let parsed = record
+            .split_first()
+            .filter(|(opcode, _)| read && **opcode == mcap::records::op::CHUNK)
+            .and_then(|(_, rest)| rest.get(8..))
+            .map(|body| mcap::parse_record(mcap::records::op::CHUNK, body));
+        match parsed {
+            Some(Ok(Record::Chunk { header, data })) => pass.chunk(&header, &data),
+            _ => pass.integrity.defect(
+                pass.path,
+                format!(
+                    "the summary indexes a chunk at byte {} ({} bytes) that cannot be read there",
+                    chunk.offset, chunk.length
+                ),
+                hint,
+            ),
+        }
+    }
 }
 
 /// Summary vs content, like `mcap doctor`: chunk count and per-channel message counts.
