@@ -222,7 +222,7 @@ fn frozen_camera_at_the_changed_pixels_boundary() {
         move |i: usize| {
             let mut frame = scene(7);
             for p in frame.data.iter_mut().take(pixels) {
-                *p = if i % 2 == 0 { 10 } else { 200 };
+                *p = if i.is_multiple_of(2) { 10 } else { 200 };
             }
             frame
         }
