@@ -325,7 +325,7 @@ def write_pixel_fixtures(out):
       /camera/color/image_raw/compressed JPEG 32x24, frame 5 cut to half its bytes (a truncated
       JPEG: undecodable_frames); /camera/depth/image_raw 16UC1 (mm) 32x24 with the left 8
       columns 0 (25% invalid: depth_holes); /joint_states at 10 Hz.
-    - pixels/clean.bag (rosbags ROS 1 writer, lz4 chunks): /camera/rgb/image_raw bgr8 32x24 and
+    - pixels/clean.bag (rosbags ROS 1 writer, lz4 chunks of 8 KB): /camera/rgb/image_raw bgr8 32x24 and
       /camera/depth/image_raw mono16 (millimetres, as RealSense bags publish depth), 12 frames,
       every pixel valid: no pixel finding.
     """
@@ -362,6 +362,7 @@ def write_pixel_fixtures(out):
     path.unlink(missing_ok=True)
     writer = Writer1(path)
     writer.set_compression(Writer1.CompressionFormat.LZ4)
+    writer.chunk_threshold = 8 * 1024  # several chunks: reading some frames seeks to theirs
     with writer:
         rgb = writer.add_connection("/camera/rgb/image_raw", "sensor_msgs/msg/Image", typestore=ts)
         dep = writer.add_connection("/camera/depth/image_raw", "sensor_msgs/msg/Image", typestore=ts)

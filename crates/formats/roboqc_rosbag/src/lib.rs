@@ -506,9 +506,10 @@ pub fn read_frames(
 /// damaged frame is reported as such). Messages of other topics and at other times are not
 /// decoded, and storage holding none of the wanted times is skipped where the container allows:
 /// an MCAP file with a summary is read only at the chunks whose time range holds a wanted time
-/// (seeking through the chunk index); ROS 1 chunks holding none are not decompressed (their
-/// bytes are still read past); `.db3` rows outside the first to the last wanted time are not
-/// queried. Returns how many messages were given.
+/// (seeking through the chunk index), a ROS 1 bag with an index only at the chunks its chunk
+/// infos say hold one (a bag without summary or index is read through, its chunks holding none
+/// not decompressed); `.db3` rows outside the first to the last wanted time are not queried.
+/// Returns how many messages were given.
 pub fn read_frames_at(
     path: &Path,
     topic: &str,

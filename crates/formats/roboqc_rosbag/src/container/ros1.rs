@@ -416,9 +416,8 @@ impl Pass<'_, '_> {
 }
 
 /// Reads every message of `path` (inside `window`, if given) into `visit`, from the start of
-/// the file to its end, so that a bag without an index (a crashed recording) is still read;
-/// skipping undecompressed the chunks that the index says hold none of `times`
-/// (sorted log times), when given.
+/// the file to its end, so that a bag without an index (a crashed recording) is still read. With
+/// `times` (sorted log times) and an index, only the chunks the index says hold one are read.
 pub fn read_some(
     path: &Path,
     index: Option<&Ros1Index>,
@@ -449,6 +448,13 @@ pub fn read_some(
             return pass.integrity;
         }
     };
+    if let (Some(times), Some(index)) = (times, index)
+        && index.missing.is_none()
+        && !index.chunk_times.is_empty()
+    {
+        read_indexed(&mut pass, file, len, index, times);
+        return pass.integrity;
+    }
     let mut input = BufReader::with_capacity(1 << 20, file);
     let mut magic = [0_u8; 13];
     if read_full(&mut input, &mut magic) != 13 || &magic != MAGIC {
@@ -462,7 +468,6 @@ pub fn read_some(
     }
     let mut left = len - 13;
     loop {
-        let offset = len - left;
         match next_record(&mut input, left) {
             Ok(Some((header, data))) => {
                 left = left.saturating_sub(8 + header.len() as u64 + data.len() as u64);
@@ -479,17 +484,7 @@ pub fn read_some(
                     );
                     break;
                 };
-                let unwanted = |(first, last): &(i64, i64)| {
-                    times.is_some_and(|times| !holds_any(times, *first, *last))
-                };
                 match fields.op() {
-                    Some(OP_CHUNK)
-                        if index
-                            .and_then(|index| index.chunk_times.get(&offset))
-                            .is_some_and(unwanted) =>
-                    {
-                        pass.chunks += 1;
-                    }
                     Some(OP_CHUNK) => {
                         if let Err(message) = pass.chunk(&fields, &data) {
                             pass.integrity
@@ -526,6 +521,49 @@ pub fn read_some(
     }
     compare_with_index(&mut pass, index);
     pass.integrity
+}
+
+/// Reads only the chunks whose time range (from the index's chunk infos) holds one of `times`,
+/// seeking to each: a few sampled frames of a long recording cost a few chunks, not the file.
+fn read_indexed(
+    pass: &mut Pass<'_, '_>,
+    mut file: File,
+    len: u64,
+    index: &Ros1Index,
+    times: &[i64],
+) {
+    for (&position, &(first, last)) in &index.chunk_times {
+        if !holds_any(times, first, last)
+            || pass
+                .window
+                .is_some_and(|window| !window.overlaps(first, last))
+        {
+            continue;
+        }
+        let record = file
+            .seek(SeekFrom::Start(position))
+            .map_err(|error| error.to_string())
+            .and_then(|_| next_record(&mut file, len.saturating_sub(position)));
+        let chunk = match &record {
+            Ok(Some((header, data))) => Fields::parse(header)
+                .filter(|fields| fields.op() == Some(OP_CHUNK))
+                .map(|fields| (fields, data)),
+            _ => None,
+        };
+        match chunk {
+            Some((fields, data)) => {
+                if let Err(message) = pass.chunk(&fields, data) {
+                    pass.integrity
+                        .defect(pass.path, message, "the bag is corrupt; re-copy it");
+                }
+            }
+            None => pass.integrity.defect(
+                pass.path,
+                format!("the index puts a chunk at byte {position}, but none can be read there"),
+                "the index is stale or the bag is corrupt; `rosbag reindex` rebuilds the index",
+            ),
+        }
+    }
 }
 
 fn compare_with_index(pass: &mut Pass<'_, '_>, index: Option<&Ros1Index>) {
