@@ -318,6 +318,14 @@ def jpeg_bytes(pixels):
     return buffer.getvalue()
 
 
+def png16(values):
+    """A 16-bit grey PNG (Pillow)."""
+    from PIL import Image as PilImage
+    buffer = io.BytesIO()
+    PilImage.fromarray(values.astype(np.uint16)).save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
 def write_pixel_fixtures(out):
     """Camera frames for the pixel checks, one defect per camera, 2.4 s at 10 Hz:
     - pixels/defects_mcap/ (rosbags rosbag2, MCAP storage):
@@ -326,8 +334,9 @@ def write_pixel_fixtures(out):
       JPEG: undecodable_frames); /camera/depth/image_raw 16UC1 (mm) 32x24 with the left 8
       columns 0 (25% invalid: depth_holes); /joint_states at 10 Hz.
     - pixels/clean.bag (rosbags ROS 1 writer, lz4 chunks of 8 KB): /camera/rgb/image_raw bgr8 32x24 and
-      /camera/depth/image_raw mono16 (millimetres, as RealSense bags publish depth), 12 frames,
-      every pixel valid: no pixel finding.
+      /camera/depth/image_raw mono16 (millimetres, as RealSense bags publish depth), and the same
+      depth as compressed_depth_image_transport sends it (16UC1 and 32FC1 `compressedDepth png`),
+      12 frames, every pixel valid: no pixel finding.
     """
     out = Path(out) / "pixels"
     out.mkdir(parents=True, exist_ok=True)
@@ -366,6 +375,10 @@ def write_pixel_fixtures(out):
     with writer:
         rgb = writer.add_connection("/camera/rgb/image_raw", "sensor_msgs/msg/Image", typestore=ts)
         dep = writer.add_connection("/camera/depth/image_raw", "sensor_msgs/msg/Image", typestore=ts)
+        dmm = writer.add_connection("/camera/depth/image_raw/compressedDepth", "sensor_msgs/msg/CompressedImage",
+                                    typestore=ts)
+        dinv = writer.add_connection("/camera/depth_registered/image_raw/compressedDepth",
+                                     "sensor_msgs/msg/CompressedImage", typestore=ts)
         for i in range(12):
             log = T0 + i * 100_000_000
             stamp = t["builtin_interfaces/msg/Time"](sec=log // 10**9, nanosec=log % 10**9)
@@ -378,6 +391,18 @@ def write_pixel_fixtures(out):
             writer.write(dep, log + 2_000, ts.serialize_ros1(t["sensor_msgs/msg/Image"](
                 header=header, height=24, width=32, encoding="mono16", is_bigendian=0, step=32 * 2,
                 data=np.frombuffer(depth.astype("<u2").tobytes(), dtype=np.uint8)), "sensor_msgs/msg/Image"))
+            # compressed_depth_image_transport: a 12-byte header (format int32, depthQuantA,
+            # depthQuantB float32), then a 16-bit PNG: millimetres for 16UC1, quantised inverse
+            # depth for 32FC1 (its defaults: depth_max 10 m, depth_quantization 100).
+            quant_a = 100.0 * (100.0 + 1.0)
+            quant_b = 1.0 - quant_a / 10.0
+            inverse = np.round(quant_a / (depth / 1000.0) + quant_b).astype(np.uint16)
+            for conn, fmt, values, (qa, qb) in ((dmm, "16UC1; compressedDepth png", depth, (0.0, 0.0)),
+                                                (dinv, "32FC1; compressedDepth png", inverse, (quant_a, quant_b))):
+                payload = struct.pack("<iff", 0, qa, qb) + png16(values)
+                writer.write(conn, log + 3_000, ts.serialize_ros1(t["sensor_msgs/msg/CompressedImage"](
+                    header=header, format=fmt, data=np.frombuffer(payload, dtype=np.uint8)),
+                    "sensor_msgs/msg/CompressedImage"))
     for file in sorted(out.rglob("*")):
         if file.is_file():
             print(f"{file.relative_to(out.parent)}: {file.stat().st_size} bytes")

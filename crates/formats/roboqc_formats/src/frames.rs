@@ -64,20 +64,24 @@ impl FrameReader for StoredFrames {
                     let Some(frame) = index_of.get_mut(&time).and_then(VecDeque::pop_front) else {
                         return;
                     };
-                    let encoded = message.map(|message| {
-                        if message.compressed {
-                            EncodedFrame::Compressed(message.data)
-                        } else {
-                            let (width, height) = message.size.unwrap_or((0, 0));
-                            EncodedFrame::Raw {
-                                data: message.data,
-                                encoding: message.encoding,
-                                width,
-                                height,
-                                step: message.step as usize,
-                                big_endian: message.big_endian,
-                            }
-                        }
+                    let encoded = message.and_then(|message| {
+                        Ok(
+                            if message.compressed && message.encoding.contains("compressedDepth") {
+                                compressed_depth(message.encoding, message.data)?
+                            } else if message.compressed {
+                                EncodedFrame::Compressed(message.data)
+                            } else {
+                                let (width, height) = message.size.unwrap_or((0, 0));
+                                EncodedFrame::Raw {
+                                    data: message.data,
+                                    encoding: message.encoding,
+                                    width,
+                                    height,
+                                    step: message.step as usize,
+                                    big_endian: message.big_endian,
+                                }
+                            },
+                        )
                     });
                     visit(frame, encoded);
                 })
@@ -129,5 +133,34 @@ impl FrameReader for StoredFrames {
                 Err("these frames are not stored inside a bag, a record or a table".to_owned())
             }
         }
+    }
+}
+
+/// A `CompressedImage` from ROS `compressed_depth_image_transport` (format
+/// `16UC1; compressedDepth png` or `32FC1; compressedDepth png`): a 12-byte header (the
+/// compression format as `int32`, then `depthQuantA`, `depthQuantB` as `float32`, little-endian)
+/// before a 16-bit PNG. `16UC1` PNGs hold millimetres as they are; `32FC1` ones quantised
+/// inverse depth. RVL-compressed depth (`compressedDepth rvl`) is not decoded.
+fn compressed_depth<'d>(format: &str, data: &'d [u8]) -> Result<EncodedFrame<'d>, String> {
+    if format.contains("rvl") {
+        return Err(format!("`{format}` (RVL-compressed depth) is not decoded"));
+    }
+    let (header, png) = data
+        .split_at_checked(12)
+        .ok_or("the compressedDepth message is shorter than its 12-byte header")?;
+    let float = |at: usize| {
+        header
+            .get(at..at + 4)
+            .and_then(|bytes| <[u8; 4]>::try_from(bytes).ok())
+            .map_or(f32::NAN, f32::from_le_bytes)
+    };
+    if format.starts_with("32FC1") {
+        Ok(EncodedFrame::InverseDepthPng {
+            data: png,
+            depth_quant_a: float(4),
+            depth_quant_b: float(8),
+        })
+    } else {
+        Ok(EncodedFrame::Compressed(png))
     }
 }

@@ -122,6 +122,11 @@ pub(crate) fn decode(
 fn decode_frame(frame: EncodedFrame<'_>, depth: bool) -> Result<Still, String> {
     match frame {
         EncodedFrame::Compressed(bytes) => decode_compressed(bytes, depth),
+        EncodedFrame::InverseDepthPng {
+            data,
+            depth_quant_a,
+            depth_quant_b,
+        } => decode_inverse_depth_png(data, depth_quant_a, depth_quant_b),
         EncodedFrame::Raw {
             data,
             encoding,
@@ -145,6 +150,37 @@ fn decode_frame(frame: EncodedFrame<'_>, depth: bool) -> Result<Still, String> {
             )
         }
     }
+}
+
+/// A `32FC1` `compressedDepth` PNG: 16-bit quantised inverse depth, `a / (value - b)` metres, 0
+/// invalid (as `compressed_depth_image_transport` decodes it).
+fn decode_inverse_depth_png(bytes: &[u8], a: f32, b: f32) -> Result<Still, String> {
+    let image = image::load_from_memory_with_format(bytes, image::ImageFormat::Png)
+        .map_err(|error| format!("the compressedDepth PNG cannot be decoded: {error}"))?;
+    let image::DynamicImage::ImageLuma16(grey) = image else {
+        return Err("the compressedDepth PNG is not 16-bit grey".to_owned());
+    };
+    let (width, height) = grey.dimensions();
+    let metres = grey
+        .as_raw()
+        .iter()
+        .map(|&value| {
+            let metres = a / (f32::from(value) - b);
+            if value == 0 || !metres.is_finite() || metres <= 0.0 {
+                f32::NAN
+            } else {
+                metres
+            }
+        })
+        .collect();
+    Ok((
+        FrameImage::Depth(roboqc_model::DepthImage {
+            width,
+            height,
+            metres,
+        }),
+        None,
+    ))
 }
 
 /// A grey thumbnail for frames without colour: grey frames as they are, depth near = bright,

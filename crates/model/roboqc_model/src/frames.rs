@@ -15,10 +15,20 @@
 use crate::FrameSource;
 
 /// One stored frame, as its container keeps it, borrowed for the duration of one visit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum EncodedFrame<'a> {
     /// JPEG or PNG bytes (ROS `CompressedImage`, RLDS image features, LeRobot `image` features).
     Compressed(&'a [u8]),
+    /// A 16-bit PNG of quantised inverse depth (ROS `compressedDepth` of a `32FC1` image):
+    /// depth in metres is `depth_quant_a / (value - depth_quant_b)`, 0 is invalid.
+    InverseDepthPng {
+        /// The PNG bytes (after the 12-byte `compressedDepth` header).
+        data: &'a [u8],
+        /// `depthQuantA` from the header.
+        depth_quant_a: f32,
+        /// `depthQuantB` from the header.
+        depth_quant_b: f32,
+    },
     /// Raw pixels in a `sensor_msgs/Image` encoding.
     Raw {
         /// The pixel bytes.

@@ -114,7 +114,7 @@ fn bag_messages_decode_only_the_sampled_frames() {
 }
 
 #[test]
-fn ros1_mono16_depth_is_depth_and_bgr8_is_colour() {
+fn ros1_mono16_and_compressed_depth_are_depth_and_bgr8_is_colour() {
     let episode = &episodes(&ros_fixture("clean.bag"))[0];
     let depth = decode(episode, "/camera/depth/image_raw", &budget(32));
     assert!(depth.pixels.depth);
@@ -123,6 +123,37 @@ fn ros1_mono16_depth_is_depth_and_bgr8_is_colour() {
         &frame.image,
         FrameImage::Depth(d) if d.metres.iter().all(|m| (0.5..1.5).contains(m))
     )));
+    // The same depth through compressed_depth_image_transport: 16UC1 millimetres, and 32FC1
+    // quantised inverse depth (to within its quantisation, ~1 mm at 1.5 m).
+    let raw: Vec<f32> = match &depth.pixels.frames[0].image {
+        FrameImage::Depth(d) => d.metres.clone(),
+        FrameImage::Luma(_) => panic!("depth frames are depth"),
+    };
+    for (topic, tolerance) in [
+        ("/camera/depth/image_raw/compressedDepth", 1e-6),
+        ("/camera/depth_registered/image_raw/compressedDepth", 2e-3),
+    ] {
+        let compressed = decode(episode, topic, &budget(32));
+        assert!(compressed.pixels.depth, "{topic}");
+        assert!(
+            compressed.pixels.failures.is_empty(),
+            "{topic}: {:?}",
+            compressed.pixels.failures
+        );
+        assert_eq!(compressed.pixels.frames.len(), 12, "{topic}");
+        let FrameImage::Depth(first) = &compressed.pixels.frames[0].image else {
+            panic!("{topic} is depth");
+        };
+        assert_eq!(first.metres.len(), raw.len());
+        assert!(
+            first
+                .metres
+                .iter()
+                .zip(&raw)
+                .all(|(a, b)| (a - b).abs() < tolerance),
+            "{topic}"
+        );
+    }
     let colour = decode(episode, "/camera/rgb/image_raw", &budget(32));
     assert!(!colour.pixels.depth);
     assert!(colour.pixels.failures.is_empty());
