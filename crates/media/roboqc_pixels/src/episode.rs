@@ -61,7 +61,9 @@ pub fn motion_energy_camera(episode: &Episode) -> Option<String> {
 const MIN_JUDGED_SIDE: u32 = 16;
 
 /// Why a camera is not decoded although it has frames: its frames are too small to judge
-/// ([`MIN_JUDGED_SIDE`]), or the source declares it absent
+/// ([`MIN_JUDGED_SIDE`]); it is a bag topic in an encoding roboqc does not decode (Bayer, YUV,
+/// RVL: every frame would otherwise be an "undecodable" P001 failure, blaming the data for
+/// roboqc's gap); or the source declares it absent
 /// (`Declared::content`, RLDS `has_image_N = false`) and every frame is one repeated image, by the
 /// digests the reader kept. Such a camera is padding (Bridge pads its fourth view with black
 /// JPEGs), so black or frozen frames there are not a camera defect; `content_flag_mismatch`
@@ -82,6 +84,20 @@ fn not_judged(episode: &Episode, stream: &Stream) -> Option<String> {
         return Some(format!(
             "its frames are {width}×{height} px, too small to judge (the pixel checks need at least {MIN_JUDGED_SIDE} px a side)"
         ));
+    }
+    if let FrameSource::BagMessages { msg_type, .. } = &frames.source {
+        let encoding = frames.encoding.as_deref().unwrap_or_default();
+        let raw = msg_type.ends_with("/Image") || msg_type.ends_with("msg/Image");
+        if raw && !encoding.is_empty() && crate::still::raw_bytes_per_pixel(encoding).is_none() {
+            return Some(format!(
+                "its `{encoding}` images are not decoded (rgb8, bgr8, rgba8, bgra8, mono8, mono16, 16UC1 and 32FC1 are), so its pixels are not judged"
+            ));
+        }
+        if !raw && encoding.contains("rvl") {
+            return Some(format!(
+                "its `{encoding}` (RVL-compressed depth) images are not decoded, so its pixels are not judged"
+            ));
+        }
     }
     let (present, place) = episode.declared.content.get(&stream.name)?;
     let FrameSource::Record {
@@ -154,4 +170,54 @@ pub fn decode_episode_with(
         out.pixels.cameras.push(decoded.pixels);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use roboqc_model::{FrameData, StreamKind, Timestamps};
+
+    fn bag_camera(name: &str, msg_type: &str, encoding: &str, size: (u32, u32)) -> Stream {
+        Stream {
+            name: name.to_owned(),
+            kind: StreamKind::Camera,
+            timestamps: Timestamps::nominal(5, 10.0),
+            frame_index: None,
+            unit: None,
+            data: StreamData::Frames(FrameData {
+                source: FrameSource::BagMessages {
+                    path: "bag.mcap".into(),
+                    topic: name.to_owned(),
+                    msg_type: msg_type.to_owned(),
+                    log_times: (0..5).collect(),
+                },
+                count: 5,
+                size: Some(size),
+                encoding: Some(encoding.to_owned()),
+            }),
+        }
+    }
+
+    #[test]
+    fn cameras_roboqc_cannot_judge_say_why() {
+        let episode = Episode {
+            streams: vec![
+                bag_camera("/bayer", "sensor_msgs/msg/Image", "bayer_rggb8", (640, 480)),
+                bag_camera(
+                    "/rvl",
+                    "sensor_msgs/msg/CompressedImage",
+                    "16UC1; compressedDepth rvl",
+                    (64, 48),
+                ),
+                bag_camera("/tiny", "sensor_msgs/msg/Image", "rgb8", (8, 6)),
+                bag_camera("/fine", "sensor_msgs/msg/Image", "rgb8", (64, 48)),
+            ],
+            ..Episode::default()
+        };
+        let reason = |name: &str| episode.stream(name).and_then(|s| not_judged(&episode, s));
+        assert!(reason("/bayer").is_some_and(|r| r.contains("bayer_rggb8")));
+        assert!(reason("/rvl").is_some_and(|r| r.contains("RVL")));
+        assert!(reason("/tiny").is_some_and(|r| r.contains("too small")));
+        assert_eq!(reason("/fine"), None);
+    }
 }

@@ -65,6 +65,18 @@ fn has_end_of_image(bytes: &[u8]) -> bool {
     tail.windows(2).any(|pair| pair == [0xff, 0xd9])
 }
 
+/// Bytes per pixel of the raw `sensor_msgs/Image` encodings [`decode_raw`] decodes; `None` for
+/// the others (Bayer mosaics, YUV 4:2:2, 16-bit colour, …).
+pub(crate) fn raw_bytes_per_pixel(encoding: &str) -> Option<usize> {
+    match encoding.to_ascii_lowercase().as_str() {
+        "rgb8" | "bgr8" | "8uc3" => Some(3),
+        "rgba8" | "bgra8" | "8uc4" | "32fc1" => Some(4),
+        "mono8" | "8uc1" => Some(1),
+        "mono16" | "16uc1" => Some(2),
+        _ => None,
+    }
+}
+
 /// Decodes one raw frame in a `sensor_msgs/Image` encoding: `rgb8`, `bgr8`, `rgba8`, `bgra8`,
 /// `mono8` / `8UC1`, `mono16` (grey, scaled to 8 bits), `16UC1` (depth in millimetres, 0 is
 /// invalid) and `32FC1` (depth in metres; 0, NaN and ±∞ are invalid). `step` is the row length in
@@ -79,12 +91,8 @@ pub fn decode_raw(
     big_endian: bool,
 ) -> Result<Still, String> {
     let (cols, lines) = (width as usize, height as usize);
-    let bytes_per_pixel = match encoding.to_ascii_lowercase().as_str() {
-        "rgb8" | "bgr8" | "8uc3" => 3,
-        "rgba8" | "bgra8" | "8uc4" | "32fc1" => 4,
-        "mono8" | "8uc1" => 1,
-        "mono16" | "16uc1" => 2,
-        other => return Err(format!("the raw encoding `{other}` is not supported")),
+    let Some(bytes_per_pixel) = raw_bytes_per_pixel(encoding) else {
+        return Err(format!("the raw encoding `{encoding}` is not supported"));
     };
     let step = step.unwrap_or(cols * bytes_per_pixel);
     if cols == 0
