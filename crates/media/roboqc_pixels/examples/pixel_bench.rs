@@ -2,13 +2,24 @@
 //! (frames/s), then the pixel checks of an episode with `cameras` copies of that video as its
 //! cameras, sampled as `roboqc check` does (wall-clock for the whole episode).
 //!
+//! The "pixel checks" line is what `roboqc check --select P` does per episode: decode the
+//! sampled frames (`decode_episode`, the spec's default budget), then the runner with the `P`
+//! checks (`check_episode_with_pixels`). "checking" is the runner's share (the checks, the
+//! role overrides and the episode summary; the episode copy it works on is made before the
+//! clock starts). With every check selected, `roboqc check` does more for an episode with
+//! nominal timestamps (every LeRobot episode, and this one): content-based sync decodes every
+//! frame of one camera for T006, and with `-o`/`--thumbnails` it writes the thumbnail; the
+//! "as `roboqc check`" line measures that too.
+//!
 //! `cargo run --release -p roboqc_pixels --example pixel_bench -- VIDEO [CAMERAS]`
 
 use std::time::Instant;
 
 use roboqc_checks::{Runner, Selection, Settings};
 use roboqc_model::{Episode, FrameData, FrameSource, Stream, StreamData, StreamKind, Timestamps};
-use roboqc_pixels::{DecodeRequest, EpisodeRequest, decode_camera, decode_episode, probe_video};
+use roboqc_pixels::{
+    DecodeRequest, EpisodeRequest, decode_camera, decode_episode, motion_energy_camera, probe_video,
+};
 
 fn camera(name: String, path: &str, count: usize, fps: f64) -> Stream {
     Stream {
@@ -84,10 +95,10 @@ fn main() {
         Settings::defaults(),
         Selection::new(&["P".to_owned()], &[]).unwrap_or_else(|e| panic!("{e}")),
     );
+    let mut checked = episode.clone();
     let started = Instant::now();
     let decoded = decode_episode(&episode, &EpisodeRequest::default());
     let decode_secs = started.elapsed().as_secs_f64();
-    let mut checked = episode.clone();
     let (output, _) = runner.check_episode_with_pixels(&mut checked, Some(&decoded.pixels));
     let total = started.elapsed().as_secs_f64();
     let frames: usize = decoded.pixels.cameras.iter().map(|c| c.frames.len()).sum();
@@ -99,7 +110,41 @@ fn main() {
         total - decode_secs,
         output.findings.len()
     );
+    as_roboqc_check(&probe.codec, &episode);
     compare_threads(&probe.codec, &episode, cameras);
+}
+
+/// The same episode as `roboqc check -o report.json` (every check selected) handles it: the
+/// sampled frames plus every frame of one camera for content-based sync (the timestamps are
+/// nominal), all the checks, and the thumbnail written.
+fn as_roboqc_check(codec: &str, episode: &Episode) {
+    let runner = Runner::new(
+        Settings::defaults(),
+        Selection::new(&[], &[]).unwrap_or_else(|e| panic!("{e}")),
+    );
+    let folder = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let mut checked = episode.clone();
+    let started = Instant::now();
+    let decoded = decode_episode(
+        episode,
+        &EpisodeRequest {
+            frames: DecodeRequest::default(),
+            motion_energy_camera: motion_energy_camera(episode),
+        },
+    );
+    let decode_secs = started.elapsed().as_secs_f64();
+    if let Err(error) = decoded.write_thumbnail(&folder.path().join("episode.png")) {
+        eprintln!("thumbnail: {error}");
+    }
+    let thumbnail_secs = started.elapsed().as_secs_f64() - decode_secs;
+    let (output, _) = runner.check_episode_with_pixels(&mut checked, Some(&decoded.pixels));
+    let total = started.elapsed().as_secs_f64();
+    println!(
+        "{codec}: as `roboqc check` with every check (content-based sync decodes every frame of one camera) and the thumbnail: {total:.3} s ({decode_secs:.3} s decoding, {} through the decoder; {thumbnail_secs:.3} s thumbnail; {:.3} s checking, {} findings)",
+        decoded.decoded_frames,
+        total - decode_secs - thumbnail_secs,
+        output.findings.len()
+    );
 }
 
 /// Decoder threading with several cameras: the episode decode in `main` runs the cameras in
