@@ -229,6 +229,17 @@ impl ExcessiveJerk {
             // Interior samples only: at the edges the window is one-sided and a movement that
             // starts or ends the episode would look like a jump.
             let deviations = rolling_median_deviation(column, half);
+            // The floors below only raise the limit above `glitch_fraction * range`: when no
+            // deviation exceeds that (a clean joint, the common case) there is nothing to find
+            // and their two medians are not needed.
+            let largest = deviations
+                .iter()
+                .copied()
+                .filter(|deviation| deviation.is_finite())
+                .fold(0.0, f64::max);
+            if largest <= thresholds.glitch_fraction * range {
+                continue;
+            }
             // Two floors keep noise from "glitching": sensor noise (robust spread of the
             // deviations) and the column's typical non-zero step, which for a quantised joint
             // that flickers between two encoder counts is the whole of its range.
@@ -334,24 +345,33 @@ impl ExcessiveJerk {
 }
 
 /// `|x[i] - median(x[i-half..=i+half])|` for interior samples, 0 at the edges. The window is
-/// kept sorted as it slides (one removal and one insertion into `2 * half + 1` values per
-/// sample) instead of selecting the median afresh: this is the hot loop of the check. The
-/// median is the same value either way: the `half`-th of the window in `f64::total_cmp` order.
+/// kept sorted as it slides instead of selecting the median afresh: this is the hot loop of the
+/// check. Values are kept as their `f64::total_cmp` keys (integers in the same order), so the
+/// slide is integer compares and swaps: the outgoing value is overwritten by the incoming one,
+/// which then bubbles to its place (a window is 7 samples at 30 Hz; the cost is linear in it,
+/// as a shifting insert would be, without the binary searches and `memmove` calls). The median
+/// is the same value as a selection's: the `half`-th of the window in `total_cmp` order.
 fn rolling_median_deviation(column: &[f64], half: usize) -> Vec<f64> {
     let mut out = vec![0.0; column.len()];
     let width = 2 * half + 1;
     if column.len() < width {
         return out;
     }
-    let mut window: Vec<f64> = column[..width].to_vec();
-    window.sort_unstable_by(f64::total_cmp);
+    let mut window: Vec<i64> = column[..width].iter().map(|v| order_key(*v)).collect();
+    window.sort_unstable();
     for i in half..column.len() - half {
-        if i > half && !slide(&mut window, column[i - half - 1], column[i + half]) {
+        if i > half
+            && !slide(
+                &mut window,
+                order_key(column[i - half - 1]),
+                order_key(column[i + half]),
+            )
+        {
             window.clear();
-            window.extend_from_slice(&column[i - half..=i + half]);
-            window.sort_unstable_by(f64::total_cmp);
+            window.extend(column[i - half..=i + half].iter().map(|v| order_key(*v)));
+            window.sort_unstable();
         }
-        let deviation = (column[i] - window[half]).abs();
+        let deviation = (column[i] - from_order_key(window[half])).abs();
         out[i] = if deviation.is_finite() {
             deviation
         } else {
@@ -361,17 +381,37 @@ fn rolling_median_deviation(column: &[f64], half: usize) -> Vec<f64> {
     out
 }
 
-/// Replaces one `outgoing` value of the sorted `window` by `incoming`, keeping it sorted;
-/// `false` (window unchanged) if `outgoing` is not in it.
-fn slide(window: &mut Vec<f64>, outgoing: f64, incoming: f64) -> bool {
-    // `total_cmp` orders every bit pattern (NaNs included), and only identical values compare
-    // equal, so the outgoing value is found exactly.
-    let Ok(position) = window.binary_search_by(|value| value.total_cmp(&outgoing)) else {
+/// An integer whose order is `f64::total_cmp`'s (the transform `total_cmp` itself uses):
+/// negative values have their magnitude bits flipped.
+fn order_key(value: f64) -> i64 {
+    flip_negative_magnitude(value.to_bits().cast_signed())
+}
+
+/// The value of an [`order_key`] (the transform is its own inverse: the sign bit is kept).
+fn from_order_key(key: i64) -> f64 {
+    f64::from_bits(flip_negative_magnitude(key).cast_unsigned())
+}
+
+fn flip_negative_magnitude(bits: i64) -> i64 {
+    bits ^ ((bits >> 63).cast_unsigned() >> 1).cast_signed()
+}
+
+/// Replaces one `outgoing` key of the sorted `window` by `incoming`, keeping it sorted;
+/// `false` (window unchanged) if `outgoing` is not in it. Keys compare equal only when the
+/// values are identical bit for bit, so the outgoing sample is found exactly.
+fn slide(window: &mut [i64], outgoing: i64, incoming: i64) -> bool {
+    let Some(mut at) = window.iter().position(|&key| key == outgoing) else {
         return false;
     };
-    window.remove(position);
-    let position = window.partition_point(|value| value.total_cmp(&incoming).is_lt());
-    window.insert(position, incoming);
+    window[at] = incoming;
+    while at > 0 && window[at - 1] > window[at] {
+        window.swap(at - 1, at);
+        at -= 1;
+    }
+    while at + 1 < window.len() && window[at + 1] < window[at] {
+        window.swap(at, at + 1);
+        at += 1;
+    }
     true
 }
 
