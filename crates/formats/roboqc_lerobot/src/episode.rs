@@ -68,7 +68,7 @@ pub(crate) fn read(
         episode: record.index as i64,
         index_range: location.from_index.zip(location.to_index),
     });
-    let table =
+    let mut table =
         read_table(&data_path, &requests, selection).map_err(|message| EpisodeReadError {
             path: data_path.clone(),
             stream: None,
@@ -104,10 +104,10 @@ pub(crate) fn read(
             });
             continue;
         }
-        match table.column(&feature.name) {
+        match table.take_column(&feature.name) {
             Some(Ok(column)) => {
                 let dims = column.dims.max(1);
-                match NumericData::new(dims, column.values.clone(), feature.names.clone()) {
+                match NumericData::new(dims, column.values, feature.names.clone()) {
                     Ok(data) => streams.push(Stream {
                         name: feature.name.clone(),
                         kind: kind_of(&feature.name),
@@ -120,7 +120,7 @@ pub(crate) fn read(
                 }
             }
             Some(Err(error)) if error != "absent" => {
-                issues.push(wrong_type(feature, &data_path, error));
+                issues.push(wrong_type(feature, &data_path, &error));
             }
             _ => issues.push(ReadIssue {
                 kind: ReadIssueKind::MissingStream,

@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
 use serde_json::Value;
 
 use crate::table::{cell_numbers, cell_strings, cell_text, primitive_f64, read_batches};
@@ -279,13 +280,19 @@ pub(crate) fn relative_text(root: &Path, path: &Path) -> String {
         .into_owned()
 }
 
+/// Lines are parsed in parallel (a 1000-episode dataset's meta files are megabytes of JSON
+/// read before any episode can be checked), and kept in file order.
 fn read_jsonl(path: &Path) -> Result<Vec<Value>, MetaProblem> {
     let text = std::fs::read_to_string(path)
         .map_err(|error| (path.to_path_buf(), format!("cannot read: {error}")))?;
-    text.lines()
+    let lines: Vec<(usize, &str)> = text
+        .lines()
         .enumerate()
         .filter(|(_, line)| !line.trim().is_empty())
-        .map(|(number, line)| {
+        .collect();
+    lines
+        .par_iter()
+        .map(|&(number, line)| {
             serde_json::from_str(line).map_err(|error| {
                 (
                     path.to_path_buf(),
@@ -298,12 +305,20 @@ fn read_jsonl(path: &Path) -> Result<Vec<Value>, MetaProblem> {
 
 /// `meta/episodes_stats.jsonl`: episode → ranges of the `wanted` features (a later line for the
 /// same episode replaces an earlier one). `None` when the file cannot be read or a line is not
-/// JSON.
+/// JSON. Lines are parsed in parallel, then applied in file order.
 fn read_v2_stats(path: &Path, wanted: &[&str]) -> Option<BTreeMap<u64, Ranges>> {
     let text = std::fs::read_to_string(path).ok()?;
+    let lines: Vec<&str> = text
+        .lines()
+        .filter(|line| !line.trim().is_empty())
+        .collect();
+    let parsed: Vec<crate::stats::StatsLine> = lines
+        .par_iter()
+        .map(|line| crate::stats::parse_line(line, wanted))
+        .collect::<Result<_, _>>()
+        .ok()?;
     let mut by_episode = BTreeMap::new();
-    for line in text.lines().filter(|line| !line.trim().is_empty()) {
-        let line = crate::stats::parse_line(line, wanted).ok()?;
+    for line in parsed {
         if let (Some(index), Some(ranges)) = (line.index, line.ranges) {
             by_episode.insert(index, ranges);
         }

@@ -42,6 +42,18 @@ impl Table {
             .find(|(column, _)| column == name)
             .map(|(_, result)| result)
     }
+
+    /// Moves a column's values out of the table (they become the stream's values without a
+    /// copy); the column stays listed, empty.
+    pub fn take_column(&mut self, name: &str) -> Option<Result<Column, String>> {
+        self.columns
+            .iter_mut()
+            .find(|(column, _)| column == name)
+            .map(|(_, result)| match result {
+                Ok(column) => Ok(std::mem::take(column)),
+                Err(error) => Err(error.clone()),
+            })
+    }
 }
 
 /// A column to read and how many values each row must hold (`None`: take what is there).
@@ -263,50 +275,62 @@ fn selected_rows(batch: &RecordBatch, selection: Option<Selection>) -> Result<Ve
 
 /// Appends the selected rows of `array` to `column`, checking that every row holds
 /// `column.dims` values (0 means "not known yet": the first row decides).
+///
+/// Values go straight from the Arrow buffers into `column.values`, a run of consecutive rows at a
+/// time (a whole v2 table is one run): no per-value null test where the array has no nulls and
+/// no intermediate `Vec<f64>` of the child array.
 fn append_rows(array: &dyn Array, rows: &[usize], column: &mut Column) -> Result<(), String> {
-    if let Some(values) = primitive_f64(array) {
+    if is_numeric(array.data_type()) {
         check_dims(column, 1)?;
-        column
-            .values
-            .extend(rows.iter().filter_map(|&row| values.get(row).copied()));
+        for run in row_runs(rows) {
+            extend_f64(array, run, &mut column.values)?;
+        }
         return Ok(());
     }
-    let (child, offsets): (&dyn Array, Vec<(usize, usize)>) = match array.data_type() {
+    let (child, spans): (&dyn Array, Spans<'_>) = match array.data_type() {
         DataType::List(_) => {
             let list = array.as_list::<i32>();
-            let offsets = list.value_offsets();
-            let spans = offsets
-                .windows(2)
-                .map(|w| (w[0] as usize, w[1] as usize))
-                .collect();
-            (list.values().as_ref(), spans)
+            (list.values().as_ref(), Spans::I32(list.value_offsets()))
         }
         DataType::LargeList(_) => {
             let list = array.as_list::<i64>();
-            let offsets = list.value_offsets();
-            let spans = offsets
-                .windows(2)
-                .map(|w| (w[0] as usize, w[1] as usize))
-                .collect();
-            (list.values().as_ref(), spans)
+            (list.values().as_ref(), Spans::I64(list.value_offsets()))
         }
         DataType::FixedSizeList(_, _) => {
             let list = array.as_fixed_size_list();
-            let length = list.value_length() as usize;
-            let spans = (0..list.len())
-                .map(|row| {
-                    let start = list.value_offset_at(row);
-                    (start, start + length)
-                })
-                .collect();
-            (list.values().as_ref(), spans)
+            (
+                list.values().as_ref(),
+                Spans::Fixed {
+                    offset: list.value_offset_at(0),
+                    length: list.value_length() as usize,
+                    rows: list.len(),
+                },
+            )
         }
         other => return Err(format!("column type {other} is not numeric")),
     };
-    let child_values = primitive_f64(child)
-        .ok_or_else(|| format!("list items of type {} are not numeric", child.data_type()))?;
+    if !is_numeric(child.data_type()) {
+        return Err(format!(
+            "list items of type {} are not numeric",
+            child.data_type()
+        ));
+    }
+    if let Spans::Fixed { offset, length, .. } = spans
+        && array.null_count() == 0
+    {
+        // Every row holds `length` values, back to back: one copy per run of rows.
+        check_dims(column, length)?;
+        for run in row_runs(rows) {
+            if run.end > array.len() {
+                return Err("list offsets point outside the values".to_owned());
+            }
+            let values = offset + run.start * length..offset + run.end * length;
+            extend_f64(child, values, &mut column.values)?;
+        }
+        return Ok(());
+    }
     for &row in rows {
-        let Some(&(start, end)) = offsets.get(row) else {
+        let Some((start, end)) = spans.get(row) else {
             continue;
         };
         if array.is_null(row) {
@@ -317,12 +341,141 @@ fn append_rows(array: &dyn Array, rows: &[usize], column: &mut Column) -> Result
             continue;
         }
         check_dims(column, end.saturating_sub(start))?;
-        let Some(slice) = child_values.get(start..end) else {
-            return Err("list offsets point outside the values".to_owned());
-        };
-        column.values.extend_from_slice(slice);
+        extend_f64(child, start..end, &mut column.values)?;
     }
     Ok(())
+}
+
+/// Where each row of a list column starts and ends in its child array.
+#[derive(Clone, Copy)]
+enum Spans<'a> {
+    I32(&'a [i32]),
+    I64(&'a [i64]),
+    Fixed {
+        offset: usize,
+        length: usize,
+        rows: usize,
+    },
+}
+
+impl Spans<'_> {
+    fn get(self, row: usize) -> Option<(usize, usize)> {
+        let pair = |a: usize, b: usize| (a <= b).then_some((a, b));
+        match self {
+            Self::I32(offsets) => {
+                let start = usize::try_from(*offsets.get(row)?).ok()?;
+                let end = usize::try_from(*offsets.get(row + 1)?).ok()?;
+                pair(start, end)
+            }
+            Self::I64(offsets) => {
+                let start = usize::try_from(*offsets.get(row)?).ok()?;
+                let end = usize::try_from(*offsets.get(row + 1)?).ok()?;
+                pair(start, end)
+            }
+            Self::Fixed {
+                offset,
+                length,
+                rows,
+            } => (row < rows).then(|| (offset + row * length, offset + (row + 1) * length)),
+        }
+    }
+}
+
+/// Consecutive selected rows as ranges (`rows` is ascending).
+fn row_runs(rows: &[usize]) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+    let mut next = 0;
+    std::iter::from_fn(move || {
+        let start = *rows.get(next)?;
+        let mut end = start + 1;
+        next += 1;
+        while rows.get(next) == Some(&end) {
+            end += 1;
+            next += 1;
+        }
+        Some(start..end)
+    })
+}
+
+/// The types [`extend_f64`] converts.
+fn is_numeric(data_type: &DataType) -> bool {
+    matches!(
+        data_type,
+        DataType::Float16
+            | DataType::Float32
+            | DataType::Float64
+            | DataType::Int8
+            | DataType::Int16
+            | DataType::Int32
+            | DataType::Int64
+            | DataType::UInt8
+            | DataType::UInt16
+            | DataType::UInt32
+            | DataType::UInt64
+            | DataType::Boolean
+    )
+}
+
+/// Appends `array[range]` as `f64` to `out`, nulls as NaN. An error for a non-numeric array or a
+/// range outside it.
+fn extend_f64(
+    array: &dyn Array,
+    range: std::ops::Range<usize>,
+    out: &mut Vec<f64>,
+) -> Result<(), String> {
+    fn extend<T, F>(
+        array: &arrow_array::PrimitiveArray<T>,
+        range: std::ops::Range<usize>,
+        out: &mut Vec<f64>,
+        convert: F,
+    ) -> Result<(), String>
+    where
+        T: arrow_array::ArrowPrimitiveType,
+        F: Fn(T::Native) -> f64,
+    {
+        let Some(values) = array.values().get(range.clone()) else {
+            return Err("list offsets point outside the values".to_owned());
+        };
+        if array.null_count() == 0 {
+            out.extend(values.iter().map(|value| convert(*value)));
+        } else {
+            out.extend(values.iter().zip(range).map(|(value, row)| {
+                if array.is_null(row) {
+                    f64::NAN
+                } else {
+                    convert(*value)
+                }
+            }));
+        }
+        Ok(())
+    }
+    match array.data_type() {
+        DataType::Float16 => extend(array.as_primitive::<Float16Type>(), range, out, f64::from),
+        DataType::Float32 => extend(array.as_primitive::<Float32Type>(), range, out, f64::from),
+        DataType::Float64 => extend(array.as_primitive::<Float64Type>(), range, out, |v| v),
+        DataType::Int8 => extend(array.as_primitive::<Int8Type>(), range, out, f64::from),
+        DataType::Int16 => extend(array.as_primitive::<Int16Type>(), range, out, f64::from),
+        DataType::Int32 => extend(array.as_primitive::<Int32Type>(), range, out, f64::from),
+        DataType::Int64 => extend(array.as_primitive::<Int64Type>(), range, out, |v| v as f64),
+        DataType::UInt8 => extend(array.as_primitive::<UInt8Type>(), range, out, f64::from),
+        DataType::UInt16 => extend(array.as_primitive::<UInt16Type>(), range, out, f64::from),
+        DataType::UInt32 => extend(array.as_primitive::<UInt32Type>(), range, out, f64::from),
+        DataType::UInt64 => extend(array.as_primitive::<UInt64Type>(), range, out, |v| v as f64),
+        DataType::Boolean => {
+            let array = array.as_boolean();
+            if range.end > array.len() {
+                return Err("list offsets point outside the values".to_owned());
+            }
+            out.extend(range.map(|row| {
+                if array.is_null(row) {
+                    f64::NAN
+                } else {
+                    f64::from(u8::from(array.value(row)))
+                }
+            }));
+            Ok(())
+        }
+        other => Err(format!("column type {other} is not numeric")),
+    }
 }
 
 fn check_dims(column: &mut Column, found: usize) -> Result<(), String> {
@@ -342,47 +495,16 @@ fn check_dims(column: &mut Column, found: usize) -> Result<(), String> {
 
 /// A primitive numeric or boolean array as `f64`, nulls as NaN; `None` for other types.
 pub(crate) fn primitive_f64(array: &dyn Array) -> Option<Vec<f64>> {
-    fn collect<T, F>(array: &arrow_array::PrimitiveArray<T>, convert: F) -> Vec<f64>
-    where
-        T: arrow_array::ArrowPrimitiveType,
-        F: Fn(T::Native) -> f64,
-    {
-        (0..array.len())
-            .map(|row| {
-                if array.is_null(row) {
-                    f64::NAN
-                } else {
-                    convert(array.value(row))
-                }
-            })
-            .collect()
-    }
-    Some(match array.data_type() {
-        DataType::Float16 => collect(array.as_primitive::<Float16Type>(), f64::from),
-        DataType::Float32 => collect(array.as_primitive::<Float32Type>(), f64::from),
-        DataType::Float64 => collect(array.as_primitive::<Float64Type>(), |v| v),
-        DataType::Int8 => collect(array.as_primitive::<Int8Type>(), f64::from),
-        DataType::Int16 => collect(array.as_primitive::<Int16Type>(), f64::from),
-        DataType::Int32 => collect(array.as_primitive::<Int32Type>(), f64::from),
-        DataType::Int64 => collect(array.as_primitive::<Int64Type>(), |v| v as f64),
-        DataType::UInt8 => collect(array.as_primitive::<UInt8Type>(), f64::from),
-        DataType::UInt16 => collect(array.as_primitive::<UInt16Type>(), f64::from),
-        DataType::UInt32 => collect(array.as_primitive::<UInt32Type>(), f64::from),
-        DataType::UInt64 => collect(array.as_primitive::<UInt64Type>(), |v| v as f64),
-        DataType::Boolean => {
-            let array = array.as_boolean();
-            (0..array.len())
-                .map(|row| {
-                    if array.is_null(row) {
-                        f64::NAN
-                    } else {
-                        f64::from(u8::from(array.value(row)))
-                    }
-                })
-                .collect()
-        }
-        _ => return None,
-    })
+    let mut values = Vec::with_capacity(array.len());
+    extend_f64(array, 0..array.len(), &mut values).ok()?;
+    Some(values)
+}
+
+/// One value of a primitive numeric or boolean array as `f64` (null as NaN).
+fn value_f64(array: &dyn Array, row: usize) -> Option<f64> {
+    let mut value = Vec::with_capacity(1);
+    extend_f64(array, row..row + 1, &mut value).ok()?;
+    value.first().copied()
 }
 
 /// One cell of a scalar column as text (strings unquoted), `None` for nulls and non-scalars.
@@ -403,11 +525,11 @@ pub(crate) fn cell_text(array: &dyn Array, row: usize) -> Option<String> {
         | DataType::UInt16
         | DataType::UInt32
         | DataType::UInt64 => {
-            let value = *primitive_f64(array)?.get(row)?;
+            let value = value_f64(array, row)?;
             Some(format!("{value}"))
         }
         DataType::Float16 | DataType::Float32 | DataType::Float64 => {
-            let value = *primitive_f64(array)?.get(row)?;
+            let value = value_f64(array, row)?;
             Some(value.to_string())
         }
         _ => None,
