@@ -36,17 +36,28 @@ impl Default for ColumnMoments {
 }
 
 impl ColumnMoments {
-    /// Moments of the finite values of a column.
-    pub fn of(values: impl IntoIterator<Item = f64>) -> Self {
+    /// Moments of the finite values of a column, in two passes (the mean, then the squared
+    /// deviations from it): as accurate as Welford's update and without its division per
+    /// value, which made this the costliest part of summarising an episode.
+    pub fn of<I>(values: I) -> Self
+    where
+        I: IntoIterator<Item = f64>,
+        I::IntoIter: Clone,
+    {
+        let values = values.into_iter().filter(|v| v.is_finite());
         let mut moments = Self::default();
-        for value in values.into_iter().filter(|v| v.is_finite()) {
+        let mut sum = 0.0;
+        for value in values.clone() {
             moments.count += 1;
-            let delta = value - moments.mean;
-            moments.mean += delta / moments.count as f64;
-            moments.m2 += delta * (value - moments.mean);
+            sum += value;
             moments.min = moments.min.min(value);
             moments.max = moments.max.max(value);
         }
+        if moments.count == 0 {
+            return moments;
+        }
+        moments.mean = sum / moments.count as f64;
+        moments.m2 = values.map(|value| (value - moments.mean).powi(2)).sum();
         moments
     }
 
