@@ -15,6 +15,12 @@ use clap::Parser;
 
 use crate::cli::{Cli, Command, ConfigCommand, SpecCommand};
 
+/// mimalloc instead of glibc's allocator: the checks allocate many short-lived column vectors
+/// on both worker threads, and glibc's malloc/free (with its arena locking and consolidation)
+/// took about an eighth of a numeric run's time (`bench/run.sh`).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let mut stdout = std::io::stdout().lock();
