@@ -61,6 +61,45 @@ impl ColumnMoments {
         moments
     }
 
+    /// Moments of the finite values of the columns `columns` of row-major `[rows, dims]`
+    /// values, each exactly as [`ColumnMoments::of`] computes it from that column in row order,
+    /// in two row-major passes (walking each column with a stride cost more than the sums).
+    pub fn of_columns(values: &[f64], dims: usize, columns: &[usize]) -> Vec<Self> {
+        let mut moments = vec![Self::default(); columns.len()];
+        if dims == 0 || columns.iter().any(|&column| column >= dims) {
+            return columns
+                .iter()
+                .map(|&column| Self::of(values.iter().skip(column).step_by(dims.max(1)).copied()))
+                .collect();
+        }
+        let mut sums = vec![0.0; columns.len()];
+        for row in values.chunks_exact(dims) {
+            for ((moment, sum), &column) in moments.iter_mut().zip(&mut sums).zip(columns) {
+                let value = row[column];
+                if value.is_finite() {
+                    moment.count += 1;
+                    *sum += value;
+                    moment.min = moment.min.min(value);
+                    moment.max = moment.max.max(value);
+                }
+            }
+        }
+        for (moment, sum) in moments.iter_mut().zip(&sums) {
+            if moment.count > 0 {
+                moment.mean = sum / moment.count as f64;
+            }
+        }
+        for row in values.chunks_exact(dims) {
+            for (moment, &column) in moments.iter_mut().zip(columns) {
+                let value = row[column];
+                if value.is_finite() {
+                    moment.m2 += (value - moment.mean).powi(2);
+                }
+            }
+        }
+        moments
+    }
+
     /// Merges another set of moments into this one.
     pub fn merge(&mut self, other: &Self) {
         if other.count == 0 {
@@ -109,17 +148,7 @@ impl EpisodeSummary {
             .action
             .as_ref()
             .and_then(|a| episode.resolve(a))
-            .map(|(_, data, dims)| {
-                // Each column read in place, row by row (`NumericData::column` without the
-                // copy); `resolve` returns only dims below `data.dims()`.
-                dims.iter()
-                    .map(|&d| {
-                        ColumnMoments::of(
-                            data.values().iter().skip(d).step_by(data.dims()).copied(),
-                        )
-                    })
-                    .collect()
-            })
+            .map(|(_, data, dims)| ColumnMoments::of_columns(data.values(), data.dims(), &dims))
             .unwrap_or_default();
         let duration_secs = episode
             .roles
@@ -195,6 +224,26 @@ pub fn action_normality(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn column_moments_equal_one_column_moments() {
+        let values: Vec<f64> = (0..60)
+            .map(|i| {
+                if i == 13 {
+                    f64::NAN
+                } else {
+                    (f64::from(i) * 0.37).sin() * 1e3 + 7.0
+                }
+            })
+            .collect();
+        let columns = [2, 1, 3];
+        let by_rows = ColumnMoments::of_columns(&values, 4, &columns);
+        for (moments, &column) in by_rows.iter().zip(&columns) {
+            let alone = ColumnMoments::of(values.iter().skip(column).step_by(4).copied());
+            assert_eq!(*moments, alone, "column {column}");
+        }
+        assert_eq!(by_rows[1].count, 14, "15 rows, one NaN in column 1");
+    }
 
     #[test]
     fn merged_moments_equal_direct_moments() {

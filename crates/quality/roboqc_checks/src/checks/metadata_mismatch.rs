@@ -92,19 +92,9 @@ impl Check for MetadataMismatch {
             };
             let mut worst: Option<(usize, &str, f64, f64)> = None;
             let mut count = 0;
-            for dim in 0..data.dims().min(mins.len()).min(maxs.len()) {
-                // One pass over the column in place (no copy), in row order as before.
-                let (low, high, finite) = data
-                    .values()
-                    .iter()
-                    .skip(dim)
-                    .step_by(data.dims())
-                    .copied()
-                    .filter(|v| v.is_finite())
-                    .fold(
-                        (f64::INFINITY, f64::NEG_INFINITY, 0_usize),
-                        |(low, high, count), v| (low.min(v), high.max(v), count + 1),
-                    );
+            let used = data.dims().min(mins.len()).min(maxs.len());
+            let extremes = finite_extremes(data.values(), data.dims(), used);
+            for (dim, &(low, high, finite)) in extremes.iter().enumerate() {
                 if finite == 0 {
                     continue;
                 }
@@ -172,4 +162,24 @@ impl Check for MetadataMismatch {
             }
         }
     }
+}
+
+/// Per column (the first `used` of `dims`): the smallest and largest finite value and how many
+/// there are. One row-major pass over the `[rows, dims]` values: walking each column with a
+/// stride cost more than the comparisons.
+fn finite_extremes(values: &[f64], dims: usize, used: usize) -> Vec<(f64, f64, usize)> {
+    let mut extremes = vec![(f64::INFINITY, f64::NEG_INFINITY, 0_usize); used];
+    if dims == 0 {
+        return extremes;
+    }
+    for row in values.chunks_exact(dims) {
+        for (extreme, &value) in extremes.iter_mut().zip(row) {
+            if value.is_finite() {
+                extreme.0 = extreme.0.min(value);
+                extreme.1 = extreme.1.max(value);
+                extreme.2 += 1;
+            }
+        }
+    }
+    extremes
 }
