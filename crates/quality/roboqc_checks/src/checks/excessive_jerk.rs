@@ -228,6 +228,21 @@ impl ExcessiveJerk {
             estimated = true;
             // Interior samples only: at the edges the window is one-sided and a movement that
             // starts or ends the episode would look like a jump.
+            // A sample's rolling median is one of the `half` samples either side, each at most
+            // `half` steps away: no sample can deviate from it by more than `half` times the
+            // largest step. When that bound is under `glitch_fraction * range` (a smooth joint,
+            // the common case) no glitch is possible and the rolling median is not needed. The
+            // margin covers rounding (the bound is a sum of rounded steps).
+            let largest_step = column
+                .windows(2)
+                .map(|pair| (pair[1] - pair[0]).abs())
+                .fold(0.0, f64::max);
+            if largest_step.is_finite()
+                && column.iter().all(|value| value.is_finite())
+                && half as f64 * largest_step * (1.0 + 1e-9) < thresholds.glitch_fraction * range
+            {
+                continue;
+            }
             let deviations = rolling_median_deviation(column, half);
             // The floors below only raise the limit above `glitch_fraction * range`: when no
             // deviation exceeds that (a clean joint, the common case) there is nothing to find
