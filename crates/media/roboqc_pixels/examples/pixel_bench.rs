@@ -148,13 +148,13 @@ fn as_roboqc_check(codec: &str, episode: &Episode) {
 }
 
 /// Decoder threading with several cameras: the episode decode in `main` runs the cameras in
-/// parallel with one decoder thread each; this runs them with 2 threads each, in parallel and in
-/// turn.
+/// parallel with 2 decoder threads each; this runs them with 1 thread each in parallel, and with
+/// 2 threads each in turn.
 fn compare_threads(codec: &str, episode: &Episode, cameras: usize) {
-    for parallel in [true, false] {
+    for (threads, parallel) in [(1, true), (2, false)] {
         let started = Instant::now();
         let request = DecodeRequest {
-            threads: 2,
+            threads,
             ..DecodeRequest::default()
         };
         let through: usize = if parallel {
@@ -174,7 +174,7 @@ fn compare_threads(codec: &str, episode: &Episode, cameras: usize) {
                 .sum()
         };
         println!(
-            "{}: the same {cameras} cameras with 2 decoder threads each, {}: {:.3} s decoding ({through} through the decoder)",
+            "{}: the same {cameras} cameras with {threads} decoder thread(s) each, {}: {:.3} s decoding ({through} through the decoder)",
             codec,
             if parallel {
                 "in parallel"

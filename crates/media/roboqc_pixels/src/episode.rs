@@ -133,8 +133,13 @@ pub fn decode_episode_with(
     reader: &dyn FrameReader,
 ) -> EpisodeDecoded {
     let cameras: Vec<_> = episode.cameras().collect();
-    // Cameras decode in parallel; a lone camera gets the decoder's own threads instead.
-    let threads = if cameras.len() > 1 {
+    // Cameras decode in parallel, one decoder thread each: for sampled bursts the decoder's
+    // frame threads gained nothing measurable once the cores decode cameras side by side
+    // (`bench/pixels.sh`, docs/pixels.md). The camera decoded in full for content-based sync,
+    // and a lone camera, get the decoder's threads: frame threading speeds up decoding every
+    // frame by 1.4-1.8x (AV1 7.7 -> 4.7 s for a 30 s camera), and that camera is most of the
+    // episode's decoding.
+    let sampled_threads = if cameras.len() > 1 {
         1
     } else {
         request.frames.threads.max(1)
@@ -152,9 +157,13 @@ pub fn decode_episode_with(
                 ));
             }
             let mut camera_request = request.frames;
-            camera_request.threads = threads;
             camera_request.motion_energy =
                 request.motion_energy_camera.as_deref() == Some(stream.name.as_str());
+            camera_request.threads = if camera_request.motion_energy {
+                request.frames.threads.max(1)
+            } else {
+                sampled_threads
+            };
             decode_camera_with(stream, &camera_request, reader)
                 .map(|decoded| (stream.name.clone(), decoded))
         })
