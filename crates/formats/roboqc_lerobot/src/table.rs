@@ -517,21 +517,8 @@ pub(crate) fn cell_text(array: &dyn Array, row: usize) -> Option<String> {
         DataType::LargeUtf8 => Some(array.as_string::<i64>().value(row).to_owned()),
         DataType::Utf8View => Some(array.as_string_view().value(row).to_owned()),
         DataType::Boolean => Some(array.as_boolean().value(row).to_string()),
-        DataType::Int8
-        | DataType::Int16
-        | DataType::Int32
-        | DataType::Int64
-        | DataType::UInt8
-        | DataType::UInt16
-        | DataType::UInt32
-        | DataType::UInt64 => {
-            let value = value_f64(array, row)?;
-            Some(format!("{value}"))
-        }
-        DataType::Float16 | DataType::Float32 | DataType::Float64 => {
-            let value = value_f64(array, row)?;
-            Some(value.to_string())
-        }
+        // Integers print without a fraction (`7`), as `f64`'s Display prints whole numbers.
+        data_type if is_numeric(data_type) => Some(value_f64(array, row)?.to_string()),
         _ => None,
     }
 }

@@ -73,16 +73,33 @@ impl ColumnMoments {
                 .collect();
         }
         let mut sums = vec![0.0; columns.len()];
+        let mut lows = vec![f64::INFINITY; columns.len()];
+        let mut highs = vec![f64::NEG_INFINITY; columns.len()];
+        let mut counts = vec![0_u64; columns.len()];
+        // No branch per value (a non-finite value adds 0 and counts as ±inf for the extremes),
+        // so the loop vectorises across the columns.
         for row in values.chunks_exact(dims) {
-            for ((moment, sum), &column) in moments.iter_mut().zip(&mut sums).zip(columns) {
+            for ((((sum, low), high), count), &column) in sums
+                .iter_mut()
+                .zip(lows.iter_mut())
+                .zip(highs.iter_mut())
+                .zip(counts.iter_mut())
+                .zip(columns)
+            {
                 let value = row[column];
-                if value.is_finite() {
-                    moment.count += 1;
-                    *sum += value;
-                    moment.min = moment.min.min(value);
-                    moment.max = moment.max.max(value);
-                }
+                let finite = value.is_finite();
+                *sum += if finite { value } else { 0.0 };
+                let for_low = if finite { value } else { f64::INFINITY };
+                let for_high = if finite { value } else { f64::NEG_INFINITY };
+                *low = if for_low < *low { for_low } else { *low };
+                *high = if for_high > *high { for_high } else { *high };
+                *count += u64::from(finite);
             }
+        }
+        for (((moment, low), high), count) in moments.iter_mut().zip(lows).zip(highs).zip(counts) {
+            moment.min = low;
+            moment.max = high;
+            moment.count = count;
         }
         for (moment, sum) in moments.iter_mut().zip(&sums) {
             if moment.count > 0 {

@@ -165,21 +165,36 @@ impl Check for MetadataMismatch {
 }
 
 /// Per column (the first `used` of `dims`): the smallest and largest finite value and how many
-/// there are. One row-major pass over the `[rows, dims]` values: walking each column with a
-/// stride cost more than the comparisons.
+/// there are. One row-major pass over the `[rows, dims]` values, with each statistic in its own
+/// array and no branch per value (a non-finite value counts as +inf for the minimum and -inf for
+/// the maximum), so the compiler vectorises across the columns: walking each column with a
+/// stride, or one array of tuples, cost more than the comparisons.
 fn finite_extremes(values: &[f64], dims: usize, used: usize) -> Vec<(f64, f64, usize)> {
-    let mut extremes = vec![(f64::INFINITY, f64::NEG_INFINITY, 0_usize); used];
-    if dims == 0 {
-        return extremes;
+    let mut lows = vec![f64::INFINITY; used];
+    let mut highs = vec![f64::NEG_INFINITY; used];
+    let mut counts = vec![0_usize; used];
+    if dims == 0 || used > dims {
+        return Vec::new();
     }
     for row in values.chunks_exact(dims) {
-        for (extreme, &value) in extremes.iter_mut().zip(row) {
-            if value.is_finite() {
-                extreme.0 = extreme.0.min(value);
-                extreme.1 = extreme.1.max(value);
-                extreme.2 += 1;
-            }
+        let row = &row[..used];
+        for (((low, high), count), &value) in lows
+            .iter_mut()
+            .zip(highs.iter_mut())
+            .zip(counts.iter_mut())
+            .zip(row)
+        {
+            let finite = value.is_finite();
+            let for_low = if finite { value } else { f64::INFINITY };
+            let for_high = if finite { value } else { f64::NEG_INFINITY };
+            *low = if for_low < *low { for_low } else { *low };
+            *high = if for_high > *high { for_high } else { *high };
+            *count += usize::from(finite);
         }
     }
-    extremes
+    lows.into_iter()
+        .zip(highs)
+        .zip(counts)
+        .map(|((low, high), count)| (low, high, count))
+        .collect()
 }
