@@ -1,3 +1,5 @@
+use roboqc_model::{FrameSource, StreamData};
+
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
 use crate::pixel_stats::camera_range;
@@ -17,9 +19,12 @@ declare_check! {
     /// all; otherwise warn above `warn_fraction` (0: any frame) of the requested frames, fail
     /// above `fail_fraction` (2%, the pipeline guide's frame-completeness limit).
     ///
-    /// **How to fix.** Check the file with `ffprobe -v error FILE` and
+    /// **How to fix.** For a video: check the file with `ffprobe -v error FILE` and
     /// `ffmpeg -v error -i FILE -f null -`; download or copy it again (an interrupted transfer
-    /// truncates videos), or re-encode it from the source frames.
+    /// truncates videos), or re-encode it from the source frames. For images in a ROS bag: check
+    /// the camera driver's image transport and compression and the disk the bag was written to,
+    /// and re-record. For images in an RLDS record or a LeRobot table: copy the file again or
+    /// re-export the episode from its source images.
     pub struct UndecodableFrames {
         code: "P001",
         name: "undecodable_frames",
@@ -39,6 +44,7 @@ impl Check for UndecodableFrames {
         };
         let thresholds = &cx.settings.spec.checks.undecodable_frames;
         for camera in &pixels.cameras {
+            let hint = hint_for(cx, &camera.stream);
             if let Some(whole) = camera.failures.iter().find(|f| f.index.is_none())
                 && camera.frames.is_empty()
             {
@@ -53,7 +59,7 @@ impl Check for UndecodableFrames {
                 )
                 .stream(&camera.stream)
                 .measured(1.0, Some(thresholds.fail_fraction), "ratio")
-                .hint(HINT);
+                .hint(hint);
                 if let Some(path) = &whole.path {
                     use std::fmt::Write as _;
                     let _ = write!(finding.message, " ({})", path.display());
@@ -84,7 +90,7 @@ impl Check for UndecodableFrames {
                             ),
                         )
                         .stream(&camera.stream)
-                        .hint(HINT),
+                        .hint(hint),
                     );
                 }
                 continue;
@@ -114,10 +120,30 @@ impl Check for UndecodableFrames {
                 .stream(&camera.stream)
                 .measured(fraction, Some(crossed), "ratio")
                 .range(camera_range(cx, &camera.stream, first, last))
-                .hint(HINT),
+                .hint(hint),
             );
         }
     }
 }
 
-const HINT: &str = "check the file with `ffmpeg -v error -i FILE -f null -`; copy or download it again (interrupted transfers truncate videos), or re-encode it from the source frames";
+/// What to do depends on where the frames are stored: a video file can be checked with ffmpeg
+/// and re-encoded; images inside a bag, a TFRecord or a table were damaged when recorded or
+/// written, and only re-recording or re-exporting brings them back.
+fn hint_for(cx: &EpisodeContext<'_>, camera: &str) -> &'static str {
+    let source = cx
+        .episode
+        .stream(camera)
+        .and_then(|stream| match &stream.data {
+            StreamData::Frames(frames) => Some(&frames.source),
+            StreamData::Numeric(_) => None,
+        });
+    match source {
+        Some(FrameSource::BagMessages { .. }) => BAG_HINT,
+        Some(FrameSource::Record { .. } | FrameSource::Table { .. }) => STORED_HINT,
+        _ => VIDEO_HINT,
+    }
+}
+
+const VIDEO_HINT: &str = "check the file with `ffmpeg -v error -i FILE -f null -`; copy or download it again (interrupted transfers truncate videos), or re-encode it from the source frames";
+const BAG_HINT: &str = "the image messages themselves are damaged or in an unexpected encoding: check the camera driver's image transport and compression settings and the disk the bag was written to, then re-record the episode";
+const STORED_HINT: &str = "the stored image bytes are damaged: copy or download the file again, or re-export the episode from its source images";

@@ -84,6 +84,57 @@ fn depth_holes_at_the_warn_boundary() {
 }
 
 #[test]
+fn undecodable_frames_hint_follows_where_the_frames_are_stored() {
+    let damaged = || {
+        let mut camera = camera(vec![grey(120); 2], false);
+        camera.requested.push(600);
+        camera.failures.push(FrameFailure {
+            index: Some(600),
+            path: None,
+            message: "the JPEG ends before its end-of-image marker".to_owned(),
+        });
+        camera
+    };
+    let video = run("P001", damaged());
+    assert!(
+        video.findings[0].hint.contains("ffmpeg"),
+        "{:?}",
+        video.findings[0].hint
+    );
+
+    let mut episode = EpisodeBuilder::clean(2.0, 30.0).build();
+    let stream = episode
+        .streams
+        .iter_mut()
+        .find(|stream| stream.name == "observation.images.wrist")
+        .expect("the clean episode has a wrist camera");
+    let roboqc_model::StreamData::Frames(frames) = &mut stream.data else {
+        panic!("the wrist camera is not a frame stream");
+    };
+    frames.source = roboqc_model::FrameSource::BagMessages {
+        path: "bag".into(),
+        topic: "/camera/image_raw".to_owned(),
+        msg_type: "sensor_msgs/msg/CompressedImage".to_owned(),
+        log_times: Vec::new(),
+    };
+    let runner = Runner::new(
+        Settings::defaults(),
+        Selection::new(&["P001".to_owned()], &[]).unwrap(),
+    );
+    let pixels = EpisodePixels {
+        cameras: vec![damaged()],
+    };
+    let bag = runner
+        .check_episode_with_pixels(&mut episode, Some(&pixels))
+        .0;
+    let hint = &bag.findings[0].hint;
+    assert!(
+        !hint.contains("ffmpeg") && hint.contains("re-record"),
+        "{hint:?}"
+    );
+}
+
+#[test]
 fn undecodable_frames_any_warns_and_a_dead_source_fails() {
     let mut one_bad = camera(vec![grey(120); 60], false);
     one_bad.requested.push(600);
