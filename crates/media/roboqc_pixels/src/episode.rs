@@ -172,6 +172,15 @@ pub fn decode_episode_with(
     for (name, decoded) in results {
         out.decoded_frames += decoded.decoded_frames;
         if let Some(reason) = decoded.skipped {
+            let missing = episode.stream(&name).is_some_and(|stream| {
+                matches!(
+                    &stream.data,
+                    StreamData::Frames(frames) if matches!(frames.source, FrameSource::Missing { .. })
+                )
+            });
+            if !missing {
+                out.pixels.not_judged.push((name.clone(), reason.clone()));
+            }
             out.skipped.push((name, reason));
             continue;
         }

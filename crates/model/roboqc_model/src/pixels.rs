@@ -14,6 +14,10 @@ use std::path::PathBuf;
 pub struct EpisodePixels {
     /// One entry per camera stream, in the episode's stream order.
     pub cameras: Vec<CameraPixels>,
+    /// Cameras deliberately not judged, with the reason (an encoding roboqc does not decode,
+    /// frames too small to judge, a placeholder camera): the pixel checks say so instead of
+    /// staying silent. Cameras whose files are missing are not listed (that is I001's finding).
+    pub not_judged: Vec<(String, String)>,
 }
 
 impl EpisodePixels {

@@ -183,7 +183,10 @@ fn pixel_findings(episode: &Value) -> Vec<(String, String, String)> {
         .as_array()
         .unwrap()
         .iter()
-        .filter(|finding| text(finding, "code").starts_with('P'))
+        // Info findings (a camera not judged, with the reason) are asserted on their own.
+        .filter(|finding| {
+            text(finding, "code").starts_with('P') && text(finding, "severity") != "info"
+        })
         .map(|finding| {
             (
                 text(finding, "check"),
@@ -243,5 +246,13 @@ fn octo_bridge_cameras_decode_and_the_padding_camera_is_not_judged() {
         // view (declared absent, one repeated JPEG): not a dead camera.
         assert!(pixel_findings(episode).is_empty(), "{episode}");
         assert!(episode["components"].get("image").is_some(), "{episode}");
+        let not_judged: Vec<&str> = episode["findings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|f| f["code"] == "P001" && f["severity"] == "info")
+            .filter_map(|f| f["stream"].as_str())
+            .collect();
+        assert_eq!(not_judged, vec!["observation/image_3"], "{episode}");
     }
 }

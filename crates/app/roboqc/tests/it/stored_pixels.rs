@@ -62,7 +62,10 @@ fn pixel_findings(episode: &Value) -> Vec<(String, String, String)> {
         .as_array()
         .unwrap()
         .iter()
-        .filter(|finding| text(finding, "code").starts_with('P'))
+        // Info findings (a camera not judged, with the reason) are asserted on their own.
+        .filter(|finding| {
+            text(finding, "code").starts_with('P') && text(finding, "severity") != "info"
+        })
         .map(|finding| {
             (
                 text(finding, "severity"),
@@ -286,6 +289,17 @@ fn check_judges_the_pixels_of_rlds_records() {
     let clean = episode(&report, 0);
     assert!(pixel_findings(clean).is_empty(), "{clean}");
     assert!(clean["components"].get("image").is_some(), "{clean}");
+    // The placeholder camera (declared absent, one repeated image) is said to be not judged.
+    let said = clean["findings"].as_array().unwrap().iter().any(|f| {
+        f["code"] == "P001"
+            && f["severity"] == "info"
+            && f["stream"] == "observation/image_1"
+            && f["message"]
+                .as_str()
+                .unwrap_or_default()
+                .contains("is not judged")
+    });
+    assert!(said, "{clean}");
     assert_eq!(
         pixel_findings(episode(&report, 1)),
         vec![(

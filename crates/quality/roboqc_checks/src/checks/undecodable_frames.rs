@@ -43,6 +43,19 @@ impl Check for UndecodableFrames {
             return;
         };
         let thresholds = &cx.settings.spec.checks.undecodable_frames;
+        for (camera, reason) in &pixels.not_judged {
+            // Said once per camera, so that a camera left out is never a silent pass; it adds
+            // nothing to the image score.
+            out.push(
+                Finding::new(
+                    &Self::INFO,
+                    Severity::Info,
+                    format!("camera {camera} is not judged: {reason}"),
+                )
+                .stream(camera)
+                .hint("its pixels are left out of the image score; record it in a supported encoding and size if it should be checked"),
+            );
+        }
         for camera in &pixels.cameras {
             let hint = hint_for(cx, &camera.stream);
             if let Some(whole) = camera.failures.iter().find(|f| f.index.is_none())

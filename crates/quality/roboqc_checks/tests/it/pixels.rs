@@ -11,6 +11,7 @@ fn run(select: &str, camera: CameraPixels) -> CheckOutput {
     let mut episode = EpisodeBuilder::clean(2.0, 30.0).build();
     let pixels = EpisodePixels {
         cameras: vec![camera],
+        ..EpisodePixels::default()
     };
     let runner = Runner::new(
         Settings::defaults(),
@@ -123,6 +124,7 @@ fn undecodable_frames_hint_follows_where_the_frames_are_stored() {
     );
     let pixels = EpisodePixels {
         cameras: vec![damaged()],
+        ..EpisodePixels::default()
     };
     let bag = runner
         .check_episode_with_pixels(&mut episode, Some(&pixels))
@@ -131,6 +133,32 @@ fn undecodable_frames_hint_follows_where_the_frames_are_stored() {
     assert!(
         !hint.contains("ffmpeg") && hint.contains("re-record"),
         "{hint:?}"
+    );
+}
+
+#[test]
+fn a_camera_not_judged_is_said_as_info_and_scores_nothing() {
+    let mut episode = EpisodeBuilder::clean(2.0, 30.0).build();
+    let runner = Runner::new(
+        Settings::defaults(),
+        Selection::new(&["P".to_owned()], &[]).unwrap(),
+    );
+    let pixels = EpisodePixels {
+        cameras: Vec::new(),
+        not_judged: vec![(
+            "/camera/bayer".to_owned(),
+            "its `bayer_rggb8` images are not decoded".to_owned(),
+        )],
+    };
+    let out = runner
+        .check_episode_with_pixels(&mut episode, Some(&pixels))
+        .0;
+    assert_eq!(out.findings.len(), 1, "{:#?}", out.findings);
+    assert_eq!(out.findings[0].severity, Severity::Info);
+    assert!(
+        out.findings[0]
+            .message
+            .contains("/camera/bayer is not judged: its `bayer_rggb8`")
     );
 }
 
