@@ -19,6 +19,8 @@ echo "== layer rules (ARCHITECTURE.md)" >&2
 python3 scripts/check_layers.py
 echo "== cargo clippy -D warnings" >&2
 cargo clippy --workspace --all-targets --locked -- -D warnings
+echo "== cargo doc -D warnings (our crates)" >&2
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 echo "== cargo test" >&2
 if [ -n "${ROBOQC_REAL_DATA_DIR:-}" ]; then echo "real-data tests on: $ROBOQC_REAL_DATA_DIR" >&2; else echo "real-data tests skipped: ROBOQC_REAL_DATA_DIR is not set" >&2; fi
 log="$(mktemp)"

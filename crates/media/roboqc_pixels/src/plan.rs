@@ -20,7 +20,7 @@ pub struct FramePlan {
 
 impl FramePlan {
     /// A plan for a stream of `count` frames: every frame when `all` is set or the budget covers
-    /// the stream; otherwise `budget` frames as bursts of [`BURST_LEN`] spread evenly from the
+    /// the stream; otherwise `budget` frames as bursts of 4 (`BURST_LEN`) spread evenly from the
     /// first frame to the last, always including the first, middle and last frames.
     pub fn new(count: usize, budget: usize, all: bool) -> Self {
         let thumbnails: Vec<usize> = if count == 0 {

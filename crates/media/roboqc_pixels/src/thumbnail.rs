@@ -27,7 +27,7 @@ pub enum ThumbnailError {
 }
 
 /// Tiles rows of frames (one row per camera, left to right in time) into one image: each tile
-/// scaled to [`TILE_HEIGHT`] pixels high, dark grey between tiles and where a frame is missing.
+/// scaled to 160 (`TILE_HEIGHT`) pixels high, dark grey between tiles and where a frame is missing.
 pub fn tile_thumbnails(rows: &[Vec<Option<RgbImage>>]) -> Result<RgbImage, ThumbnailError> {
     let scaled: Vec<Vec<Option<RgbImage>>> = rows
         .iter()

@@ -5,7 +5,7 @@ declare_check! {
     /// **What it checks.** That every gripper channel moves during the episode: its travel
     /// (max − min) must exceed `min_travel_fraction` of its limit span when limits are known,
     /// else `min_travel` in its own units. Gripper channels come from the format's conventions
-    /// (a column named `gripper`, robomimic `robot0_gripper_qpos`, ALOHA qpos[6]/[13]) or from
+    /// (a column named `gripper`, robomimic `robot0_gripper_qpos`, ALOHA `qpos[6]`/`qpos[13]`) or from
     /// `[streams] gripper` in roboqc.toml. Episodes with no gripper identified get an info finding.
     ///
     /// **Why it matters.** The pipeline guide: a manipulation episode where the gripper never
