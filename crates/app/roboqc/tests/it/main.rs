@@ -212,3 +212,26 @@ fn episode_indices(report: &Value) -> Vec<u64> {
         .map(|e| e["episode"].as_u64().unwrap())
         .collect()
 }
+
+/// The `P` findings of a report's episode as `(severity, check, stream)`, sorted.
+pub(crate) fn pixel_findings(episode: &Value) -> Vec<(String, String, String)> {
+    let text = |finding: &Value, key: &str| finding[key].as_str().unwrap_or_default().to_owned();
+    let mut found: Vec<(String, String, String)> = episode["findings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        // Info findings (a camera not judged, with the reason) are asserted on their own.
+        .filter(|finding| {
+            text(finding, "code").starts_with('P') && text(finding, "severity") != "info"
+        })
+        .map(|finding| {
+            (
+                text(finding, "severity"),
+                text(finding, "check"),
+                text(finding, "stream"),
+            )
+        })
+        .collect();
+    found.sort();
+    found
+}

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-use crate::{Run, episode, roboqc};
+use crate::{Run, episode, pixel_findings, roboqc};
 
 fn real_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("ROBOQC_REAL_DATA_DIR")
@@ -176,29 +176,6 @@ fn so101_has_4_episodes_and_handover_7() {
     assert_eq!(report["summary"]["checked"], 7);
 }
 
-/// The `P` findings of a report's episode as `(check, severity, stream)`, sorted.
-fn pixel_findings(episode: &Value) -> Vec<(String, String, String)> {
-    let text = |finding: &Value, key: &str| finding[key].as_str().unwrap_or_default().to_owned();
-    let mut found: Vec<(String, String, String)> = episode["findings"]
-        .as_array()
-        .unwrap()
-        .iter()
-        // Info findings (a camera not judged, with the reason) are asserted on their own.
-        .filter(|finding| {
-            text(finding, "code").starts_with('P') && text(finding, "severity") != "info"
-        })
-        .map(|finding| {
-            (
-                text(finding, "check"),
-                text(finding, "severity"),
-                text(finding, "stream"),
-            )
-        })
-        .collect();
-    found.sort();
-    found
-}
-
 #[test]
 fn realsense_bag_depth_and_colour_reach_the_pixel_checks() {
     let Some(dir) = real_dir() else { return };
@@ -210,13 +187,13 @@ fn realsense_bag_depth_and_colour_reach_the_pixel_checks() {
         pixel_findings(bag),
         vec![
             (
-                "bad_exposure".to_owned(),
                 "fail".to_owned(),
+                "bad_exposure".to_owned(),
                 "/device_0/sensor_1/Color_0/image/data".to_owned()
             ),
             (
-                "depth_holes".to_owned(),
                 "warn".to_owned(),
+                "depth_holes".to_owned(),
                 "/device_0/sensor_0/Depth_0/image/data".to_owned()
             ),
         ],

@@ -13,9 +13,8 @@ use std::path::{Path, PathBuf};
 use roboqc_formats::{FormatChoice, StoredFrames};
 use roboqc_model::{Episode, FrameImage, ReadOptions};
 use roboqc_pixels::{DecodeRequest, Decoded, EpisodeRequest, FramePlan};
-use serde_json::Value;
 
-use super::{check_json, episode, workspace};
+use super::{check_json, episode, pixel_findings, workspace};
 
 fn ros_fixture(name: &str) -> PathBuf {
     workspace()
@@ -53,29 +52,6 @@ fn budget(frames: usize) -> DecodeRequest {
         budget: frames,
         ..DecodeRequest::default()
     }
-}
-
-/// The `P` findings of a report's episode as `(severity, check, stream)`, sorted.
-fn pixel_findings(episode: &Value) -> Vec<(String, String, String)> {
-    let text = |finding: &Value, key: &str| finding[key].as_str().unwrap_or_default().to_owned();
-    let mut found: Vec<(String, String, String)> = episode["findings"]
-        .as_array()
-        .unwrap()
-        .iter()
-        // Info findings (a camera not judged, with the reason) are asserted on their own.
-        .filter(|finding| {
-            text(finding, "code").starts_with('P') && text(finding, "severity") != "info"
-        })
-        .map(|finding| {
-            (
-                text(finding, "severity"),
-                text(finding, "check"),
-                text(finding, "stream"),
-            )
-        })
-        .collect();
-    found.sort();
-    found
 }
 
 #[test]
