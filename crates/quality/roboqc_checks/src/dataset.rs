@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use crate::check::CheckOutput;
 use crate::score::Component;
+use crate::series::finite_columns;
 use crate::spec::Settings;
 
 /// Running moments of one column (mergeable, Chan et al.'s parallel variance).
@@ -72,38 +73,15 @@ impl ColumnMoments {
                 .map(|&column| Self::of(values.iter().skip(column).step_by(dims.max(1)).copied()))
                 .collect();
         }
-        let mut sums = vec![0.0; columns.len()];
-        let mut lows = vec![f64::INFINITY; columns.len()];
-        let mut highs = vec![f64::NEG_INFINITY; columns.len()];
-        let mut counts = vec![0_u64; columns.len()];
-        // No branch per value (a non-finite value adds 0 and counts as ±inf for the extremes),
-        // so the loop vectorises across the columns.
-        for row in values.chunks_exact(dims) {
-            for ((((sum, low), high), count), &column) in sums
-                .iter_mut()
-                .zip(lows.iter_mut())
-                .zip(highs.iter_mut())
-                .zip(counts.iter_mut())
-                .zip(columns)
-            {
-                let value = row[column];
-                let finite = value.is_finite();
-                *sum += if finite { value } else { 0.0 };
-                let for_low = if finite { value } else { f64::INFINITY };
-                let for_high = if finite { value } else { f64::NEG_INFINITY };
-                *low = if for_low < *low { for_low } else { *low };
-                *high = if for_high > *high { for_high } else { *high };
-                *count += u64::from(finite);
-            }
-        }
-        for (((moment, low), high), count) in moments.iter_mut().zip(lows).zip(highs).zip(counts) {
-            moment.min = low;
-            moment.max = high;
-            moment.count = count;
-        }
-        for (moment, sum) in moments.iter_mut().zip(&sums) {
-            if moment.count > 0 {
-                moment.mean = sum / moment.count as f64;
+        for (moment, column) in moments
+            .iter_mut()
+            .zip(finite_columns(values, dims, columns))
+        {
+            moment.count = column.count;
+            moment.min = column.min;
+            moment.max = column.max;
+            if column.count > 0 {
+                moment.mean = column.sum / column.count as f64;
             }
         }
         for row in values.chunks_exact(dims) {

@@ -86,6 +86,63 @@ pub fn percentile_pair(values: &[f64], q_low: f64, q_high: f64) -> Option<(f64, 
     Some((first, second))
 }
 
+/// The finite values of one column: how many, their sum (in row order), minimum and maximum.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FiniteColumn {
+    /// Number of finite values.
+    pub count: u64,
+    /// Their sum, added in row order.
+    pub sum: f64,
+    /// The smallest (+inf when there is none).
+    pub min: f64,
+    /// The largest (-inf when there is none).
+    pub max: f64,
+}
+
+/// [`FiniteColumn`] of each of `columns` (each below `dims`) of row-major `[rows, dims]`
+/// values, in one row-major pass. Each statistic sits in its own array and there is no branch
+/// per value (a non-finite value adds 0 and counts as ±inf for the extremes), so the loop
+/// vectorises across the columns: walking each column with a stride cost more than the sums.
+/// Columns at or above `dims` come back empty.
+pub fn finite_columns(values: &[f64], dims: usize, columns: &[usize]) -> Vec<FiniteColumn> {
+    let mut counts = vec![0_u64; columns.len()];
+    let mut sums = vec![0.0; columns.len()];
+    let mut lows = vec![f64::INFINITY; columns.len()];
+    let mut highs = vec![f64::NEG_INFINITY; columns.len()];
+    if dims > 0 && columns.iter().all(|&column| column < dims) {
+        for row in values.chunks_exact(dims) {
+            for ((((count, sum), low), high), &column) in counts
+                .iter_mut()
+                .zip(sums.iter_mut())
+                .zip(lows.iter_mut())
+                .zip(highs.iter_mut())
+                .zip(columns)
+            {
+                let value = row[column];
+                let finite = value.is_finite();
+                *count += u64::from(finite);
+                *sum += if finite { value } else { 0.0 };
+                let for_low = if finite { value } else { f64::INFINITY };
+                let for_high = if finite { value } else { f64::NEG_INFINITY };
+                *low = if for_low < *low { for_low } else { *low };
+                *high = if for_high > *high { for_high } else { *high };
+            }
+        }
+    }
+    counts
+        .into_iter()
+        .zip(sums)
+        .zip(lows)
+        .zip(highs)
+        .map(|(((count, sum), min), max)| FiniteColumn {
+            count,
+            sum,
+            min,
+            max,
+        })
+        .collect()
+}
+
 /// Consecutive differences of integer nanosecond timestamps.
 pub fn steps(nanos: &[i64]) -> Vec<i64> {
     nanos.windows(2).map(|pair| pair[1] - pair[0]).collect()

@@ -2,7 +2,7 @@ use roboqc_model::{NANOS_PER_SEC, StreamData};
 
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
-use crate::series::{median, steps};
+use crate::series::{finite_columns, median, steps};
 
 declare_check! {
     /// **What it checks.** What the dataset's metadata declares against what the episode holds:
@@ -92,12 +92,15 @@ impl Check for MetadataMismatch {
             };
             let mut worst: Option<(usize, &str, f64, f64)> = None;
             let mut count = 0;
-            let used = data.dims().min(mins.len()).min(maxs.len());
-            let extremes = finite_extremes(data.values(), data.dims(), used);
-            for (dim, &(low, high, finite)) in extremes.iter().enumerate() {
-                if finite == 0 {
+            let used: Vec<usize> = (0..data.dims().min(mins.len()).min(maxs.len())).collect();
+            for (dim, column) in finite_columns(data.values(), data.dims(), &used)
+                .into_iter()
+                .enumerate()
+            {
+                if column.count == 0 {
                     continue;
                 }
+                let (low, high) = (column.min, column.max);
                 let span = (maxs[dim] - mins[dim]).abs().max(1e-9);
                 for (which, actual, stated) in [("min", low, mins[dim]), ("max", high, maxs[dim])] {
                     if (actual - stated).abs() > thresholds.range_tolerance * span.max(stated.abs())
@@ -162,39 +165,4 @@ impl Check for MetadataMismatch {
             }
         }
     }
-}
-
-/// Per column (the first `used` of `dims`): the smallest and largest finite value and how many
-/// there are. One row-major pass over the `[rows, dims]` values, with each statistic in its own
-/// array and no branch per value (a non-finite value counts as +inf for the minimum and -inf for
-/// the maximum), so the compiler vectorises across the columns: walking each column with a
-/// stride, or one array of tuples, cost more than the comparisons.
-fn finite_extremes(values: &[f64], dims: usize, used: usize) -> Vec<(f64, f64, usize)> {
-    let mut lows = vec![f64::INFINITY; used];
-    let mut highs = vec![f64::NEG_INFINITY; used];
-    let mut counts = vec![0_usize; used];
-    if dims == 0 || used > dims {
-        return Vec::new();
-    }
-    for row in values.chunks_exact(dims) {
-        let row = &row[..used];
-        for (((low, high), count), &value) in lows
-            .iter_mut()
-            .zip(highs.iter_mut())
-            .zip(counts.iter_mut())
-            .zip(row)
-        {
-            let finite = value.is_finite();
-            let for_low = if finite { value } else { f64::INFINITY };
-            let for_high = if finite { value } else { f64::NEG_INFINITY };
-            *low = if for_low < *low { for_low } else { *low };
-            *high = if for_high > *high { for_high } else { *high };
-            *count += usize::from(finite);
-        }
-    }
-    lows.into_iter()
-        .zip(highs)
-        .zip(counts)
-        .map(|((low, high), count)| (low, high, count))
-        .collect()
 }
