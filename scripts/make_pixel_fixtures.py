@@ -15,7 +15,7 @@ Scenes (320x240, 30 fps, 2 s unless said):
   dark_h264.mp4        the clean scene at 12% brightness (under-exposed)
   frozen_h264.mp4      frames 15-59 repeat frame 15 (a stalled camera)
   shaking_h264.mp4     the clean scene shifted by 4-8 px per frame (a loose mount)
-  truncated_h264.mp4   the clean scene with its index first (faststart), cut to 60% of its bytes
+  truncated_h264.mp4   the clean scene with its index first (faststart), cut inside frame 36 of 60
   sync_{0,15,45,100}ms.mp4 + sync_trajectory.json   10 s, 160x120: the blob follows a 2-joint
                        trajectory, rendered as it was `offset` ms before each frame's time
   frame.jpg, frame.png, depth16.png (16-bit millimetres, 40% zero = invalid)
@@ -137,10 +137,18 @@ def main():
     encode(clean[:15] + [clean[15]] * 45, p("frozen_h264.mp4"), "h264")
     shifts = rng.integers(4, 9, (len(clean), 2)) * rng.choice([-1, 1], (len(clean), 2))
     encode([np.roll(clean[i], tuple(shifts[i] * (i % 2)), axis=(0, 1)) for i in range(len(clean))], p("shaking_h264.mp4"), "h264")
-    # The index first (faststart), then the frames cut off: the file opens, its last frames do not decode.
+    # The index first (faststart), then the frames cut off in the middle of frame 36 (60% of the
+    # frames; a cut at 60% of the bytes would fall inside the first frame, which holds most of
+    # them): the file opens, its first frames decode, its last frames do not.
     encode(clean, p("truncated_h264.mp4"), "h264", ["-movflags", "+faststart"])
+    packets = json.loads(subprocess.run(
+        ["ffprobe", "-v", "error", "-select_streams", "v", "-show_entries", "packet=pos,size", "-of", "json", p("truncated_h264.mp4")],
+        check=True, capture_output=True, text=True,
+    ).stdout)["packets"]
+    cut = packets[int(len(packets) * 0.6)]
+    pos, size = int(cut["pos"]), int(cut["size"])
     data = open(p("truncated_h264.mp4"), "rb").read()
-    open(p("truncated_h264.mp4"), "wb").write(data[: int(len(data) * 0.6)])
+    open(p("truncated_h264.mp4"), "wb").write(data[: pos + size // 2])
 
     times = np.arange(int(10.0 * FPS)) / FPS
     json.dump({"fps": FPS, "joint_positions": trajectory(times).round(6).tolist()}, open(p("sync_trajectory.json"), "w"))

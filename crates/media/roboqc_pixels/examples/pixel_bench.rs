@@ -15,6 +15,7 @@
 
 use std::time::Instant;
 
+use roboqc_checks::content_sync::motion_window;
 use roboqc_checks::{Runner, Selection, Settings};
 use roboqc_model::{Episode, FrameData, FrameSource, Stream, StreamData, StreamKind, Timestamps};
 use roboqc_pixels::{
@@ -124,11 +125,13 @@ fn as_roboqc_check(codec: &str, episode: &Episode) {
     );
     let folder = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let mut checked = episode.clone();
+    let (first, end) = window(episode);
     let started = Instant::now();
     let decoded = decode_episode(
         episode,
         &EpisodeRequest {
             frames: DecodeRequest::default(),
+            motion_energy_window: Some((first, end)),
             motion_energy_camera: motion_energy_camera(episode),
         },
     );
@@ -140,11 +143,32 @@ fn as_roboqc_check(codec: &str, episode: &Episode) {
     let (output, _) = runner.check_episode_with_pixels(&mut checked, Some(&decoded.pixels));
     let total = started.elapsed().as_secs_f64();
     println!(
-        "{codec}: as `roboqc check` with every check (content-based sync decodes every frame of one camera) and the thumbnail: {total:.3} s ({decode_secs:.3} s decoding, {} through the decoder; {thumbnail_secs:.3} s thumbnail; {:.3} s checking, {} findings)",
+        "{codec}: as `roboqc check` with every check (content-based sync decodes {} frames of one camera) and the thumbnail: {total:.3} s ({decode_secs:.3} s decoding, {} through the decoder; {thumbnail_secs:.3} s thumbnail; {:.3} s checking, {} findings)",
+        end - first,
         decoded.decoded_frames,
         total - decode_secs - thumbnail_secs,
         output.findings.len()
     );
+}
+
+/// The bench videos' frame rate (`bench/pixels.sh`).
+const FPS: f64 = 30.0;
+
+/// The frames content-based sync decodes with the spec's default window: `motion_window`'s
+/// choice needs the robot's speed, which this camera-only episode lacks, so a window of the
+/// same length in the middle of the episode (the cost is the same wherever it lies).
+fn window(episode: &Episode) -> (usize, usize) {
+    let secs = Settings::defaults().spec.pixels.content_sync_window_secs;
+    let camera = motion_energy_camera(episode).unwrap_or_default();
+    if let Some(window) = motion_window(episode, &camera, secs) {
+        return window;
+    }
+    let count = episode
+        .stream(&camera)
+        .map_or(0, |s| s.timestamps.nanos.len());
+    let frames = ((secs * FPS).round() as usize).min(count);
+    let first = (count - frames) / 2;
+    (first, first + frames)
 }
 
 /// Decoder threading with several cameras: the episode decode in `main` runs the cameras in

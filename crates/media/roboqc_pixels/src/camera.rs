@@ -16,10 +16,22 @@ pub struct DecodeRequest {
     pub budget: usize,
     /// Decode every frame (`--all-frames`).
     pub all_frames: bool,
-    /// Also measure motion energy on every frame, for content-based sync (decodes every frame).
+    /// Also measure motion energy, for content-based sync: on every frame of
+    /// `motion_window` (decoding each of them), or of the whole stream without one.
     pub motion_energy: bool,
+    /// The frames to measure motion energy on, `first..end` (clamped to the stream), when not
+    /// every frame: decoding a whole 30 s camera costs seconds, a window of it a fraction.
+    pub motion_window: Option<(usize, usize)>,
     /// Decoder threads per video.
     pub threads: usize,
+}
+
+impl DecodeRequest {
+    /// The frames to measure motion energy on, `first..end`, when motion energy is asked for.
+    pub(crate) fn motion_frames(&self) -> Option<(usize, usize)> {
+        self.motion_energy
+            .then(|| self.motion_window.unwrap_or((0, usize::MAX)))
+    }
 }
 
 impl Default for DecodeRequest {
@@ -28,6 +40,7 @@ impl Default for DecodeRequest {
             budget: 32,
             all_frames: false,
             motion_energy: false,
+            motion_window: None,
             threads: 2,
         }
     }
@@ -186,7 +199,7 @@ fn decode_video(
         budget: request.budget,
         frame_count: decoded.pixels.frame_count,
         every_frame: plan.every_frame,
-        motion_energy: request.motion_energy,
+        motion_frames: request.motion_frames(),
         threads: request.threads,
     };
     let out = crate::video::decode(&video_request);

@@ -16,8 +16,11 @@ use crate::thumbnail::{ThumbnailError, tile_thumbnails, write_png};
 pub struct EpisodeRequest {
     /// Per camera: budget, `--all-frames`, decoder threads.
     pub frames: DecodeRequest,
-    /// The camera to decode every frame of and measure motion energy on (content-based sync).
+    /// The camera to measure motion energy on (content-based sync), decoding every frame of
+    /// `motion_energy_window`.
     pub motion_energy_camera: Option<String>,
+    /// That camera's frames to measure, `first..end`; `None`: all of them.
+    pub motion_energy_window: Option<(usize, usize)>,
 }
 
 /// An episode's decoded cameras.
@@ -135,10 +138,10 @@ pub fn decode_episode_with(
     let cameras: Vec<_> = episode.cameras().collect();
     // Cameras decode in parallel, one decoder thread each: for sampled bursts the decoder's
     // frame threads gained nothing measurable once the cores decode cameras side by side
-    // (`bench/pixels.sh`, docs/pixels.md). The camera decoded in full for content-based sync,
-    // and a lone camera, get the decoder's threads: frame threading speeds up decoding every
-    // frame by 1.4-1.8x (AV1 7.7 -> 4.7 s for a 30 s camera), and that camera is most of the
-    // episode's decoding.
+    // (`bench/pixels.sh`, docs/pixels.md). A video's frames are also split into chunks with a
+    // decoder each (`video::split_runs`), which share the pool with the other cameras; a video
+    // left in one chunk, and a lone camera's stored frames, get the request's decoder threads
+    // when it is the lone camera or the motion-energy camera.
     let sampled_threads = if cameras.len() > 1 {
         1
     } else {
@@ -159,6 +162,9 @@ pub fn decode_episode_with(
             let mut camera_request = request.frames;
             camera_request.motion_energy =
                 request.motion_energy_camera.as_deref() == Some(stream.name.as_str());
+            camera_request.motion_window = request
+                .motion_energy_window
+                .filter(|_| camera_request.motion_energy);
             camera_request.threads = if camera_request.motion_energy {
                 request.frames.threads.max(1)
             } else {

@@ -5,7 +5,7 @@
 //! and may not depend on the format crates, while only they can find a frame inside a bag, a
 //! `tf.train.Example` or a parquet table. So the application passes the readers' implementation
 //! (`roboqc_formats::StoredFrames`) and this module does the rest, the same way for every
-//! container: which frames (the [`FramePlan`], all of them for motion energy), decoding each as
+//! container: which frames (the [`FramePlan`], plus the motion-energy frames when asked), decoding each as
 //! it arrives (JPEG/PNG or a raw `sensor_msgs/Image` encoding, [`crate::still`]), failures per
 //! frame, thumbnails and motion energy. Frames arrive one at a time and borrowed, so only the
 //! working image of each sampled frame (and the colour of the three thumbnail frames) is kept:
@@ -36,17 +36,17 @@ pub(crate) fn decode(
     decoded: &mut Decoded,
 ) {
     let count = decoded.pixels.frame_count;
-    let wanted: Vec<usize> = if request.motion_energy {
-        (0..count).collect()
-    } else {
-        plan.frames
-            .iter()
-            .chain(&plan.thumbnails)
-            .copied()
-            .collect::<BTreeSet<usize>>()
-            .into_iter()
-            .collect()
-    };
+    let motion = request
+        .motion_frames()
+        .map(|(first, end)| first.min(count)..end.min(count));
+    let mut wanted: BTreeSet<usize> = plan
+        .frames
+        .iter()
+        .chain(&plan.thumbnails)
+        .copied()
+        .collect();
+    wanted.extend(motion.clone().into_iter().flatten());
+    let wanted: Vec<usize> = wanted.into_iter().collect();
     let path = source_path(source);
     let mut seen: BTreeSet<usize> = BTreeSet::new();
     let mut thumbnails: BTreeMap<usize, RgbImage> = BTreeMap::new();
@@ -58,7 +58,9 @@ pub(crate) fn decode(
         decoded.decoded_frames += 1;
         match frame.and_then(|frame| decode_frame(frame, depth)) {
             Ok((image, rgb)) => {
-                if request.motion_energy
+                if motion
+                    .as_ref()
+                    .is_some_and(|motion| motion.contains(&index))
                     && let FrameImage::Luma(luma) = &image
                 {
                     grids.insert(index, motion_grid(luma));
@@ -98,8 +100,8 @@ pub(crate) fn decode(
             }
         }
     }
-    if request.motion_energy {
-        let mut energy = vec![0.0_f32; count];
+    if motion.is_some() {
+        let mut energy = vec![f32::NAN; count];
         for (&index, grid) in &grids {
             if let (Some(previous), Some(slot)) = (
                 index.checked_sub(1).and_then(|i| grids.get(&i)),
@@ -327,12 +329,30 @@ mod tests {
         let decoded = run(frames.clone(), request);
         let energy = decoded.pixels.motion_energy.unwrap();
         assert_eq!(energy.len(), 40);
-        assert!(energy[0].abs() < 1e-6);
+        assert!(energy[0].is_nan());
         assert!(
             energy[1..].iter().all(|&e| (e - 2.0).abs() < 1e-6),
             "{energy:?}"
         );
         assert_eq!(decoded.decoded_frames, 40);
+        // A window: only its frames (and the plan's) are read, energy only inside it.
+        let windowed = DecodeRequest {
+            motion_window: Some((10, 20)),
+            ..request
+        };
+        let decoded = run(frames.clone(), windowed);
+        let energy = decoded.pixels.motion_energy.unwrap();
+        let measured: Vec<usize> = (0..40).filter(|&i| energy[i].is_finite()).collect();
+        assert_eq!(measured, (11..20).collect::<Vec<_>>());
+        let plan = FramePlan::new(40, 8, false);
+        let wanted: BTreeSet<usize> = plan
+            .frames
+            .iter()
+            .chain(&plan.thumbnails)
+            .copied()
+            .chain(10..20)
+            .collect();
+        assert_eq!(decoded.decoded_frames, wanted.len());
         // A reader that no longer finds the last frames: each planned one is a failure.
         frames.truncate(30);
         let mut decoded = Decoded::default();

@@ -4,14 +4,17 @@
 //! video camera fails with the reason and the packages to install; the rest of a run is
 //! unaffected.
 //!
-//! Only the frames asked for are decoded. When sampling, the packet index is read first (demux
-//! only, no decoding): the keyframes of the episode's span, as frame indices. When the planned
-//! bursts would cost more than [`MAX_DECODE_FACTOR`] times their frame count to decode (long
-//! GOPs: each burst far from the keyframe before it), the bursts are moved to start on keyframes
+//! Only the frames asked for are decoded. The packet index is read first (demux only, no
+//! decoding): the keyframes of the episode's span, as frame indices. When the planned bursts
+//! would cost more than [`MAX_DECODE_FACTOR`] times their frame count to decode (long GOPs: each
+//! burst far from the keyframe before it), the bursts are moved to start on keyframes
 //! ([`FramePlan::keyframe_aligned`]), so that decoding costs the budget whatever the GOP length.
-//! Between two runs of wanted frames the decoder seeks when a keyframe lies between where it is
-//! and the next run's first frame, else it goes straight on. Without an index (every frame
-//! decoded) it seeks when the gap is longer than the longest pre-roll seen so far.
+//! The wanted frames are then shared out into chunks, each decoded by its own decoder on rayon's
+//! pool ([`split_runs`]): a camera's decoding spreads over both cores instead of one camera of
+//! three being left to finish alone on one. Within a chunk, between two runs of wanted frames the
+//! decoder seeks when a keyframe lies between where it is and the next run's first frame, else it
+//! goes straight on; without keyframes in the index it seeks when the gap is longer than the
+//! longest pre-roll seen so far.
 
 #[expect(
     unsafe_code,
@@ -26,6 +29,7 @@ use std::path::Path;
 use ffmpeg_runtime::{Decoder, Ffmpeg, Frame, Input, OpenError, Packet, Scaler};
 use ffmpeg_sys_next::AVPixelFormat;
 use image::RgbImage;
+use rayon::prelude::*;
 use roboqc_model::{DecodedFrame, FrameFailure, FrameImage, LumaImage};
 
 use crate::plan::{FramePlan, MAX_DECODE_FACTOR, runs};
@@ -52,8 +56,9 @@ pub(crate) struct VideoRequest<'a> {
     pub budget: usize,
     pub frame_count: usize,
     pub every_frame: bool,
-    /// Decode every frame and measure motion energy (content-based sync).
-    pub motion_energy: bool,
+    /// Decode frames `first..end` (clamped to the episode) and measure their motion energy
+    /// (content-based sync).
+    pub motion_frames: Option<(usize, usize)>,
     /// Decoder threads.
     pub threads: usize,
 }
@@ -145,36 +150,86 @@ pub(crate) fn decode(request: &VideoRequest<'_>) -> VideoOutput {
 /// [`decode`] with `FFmpeg` as loaded (or why it could not be).
 fn decode_with(ff: Result<&'static Ffmpeg, String>, request: &VideoRequest<'_>) -> VideoOutput {
     let mut out = VideoOutput::default();
-    let mut session = Session::new(request);
-    if let Err(message) = ff.and_then(|ff| session.run(ff, &mut out)) {
-        out.failures.push(FrameFailure {
-            index: None,
-            path: Some(request.path.to_path_buf()),
-            message,
-        });
+    let whole_failure = |message: String| FrameFailure {
+        index: None,
+        path: Some(request.path.to_path_buf()),
+        message,
+    };
+    let planned = match ff.and_then(|ff| Planned::new(ff, request).map(|planned| (ff, planned))) {
+        Ok(planned) => planned,
+        Err(message) => {
+            out.failures.push(whole_failure(message));
+            return out;
+        }
+    };
+    let (ff, planned) = planned;
+    // One decoder per chunk, the chunks on rayon's pool (shared with the other cameras): a lone
+    // chunk gets the request's decoder threads instead.
+    let threads = if planned.chunks.len() > 1 {
+        1
+    } else {
+        request.threads.max(1)
+    };
+    let chunks: Vec<ChunkOutput> = planned
+        .chunks
+        .par_iter()
+        .map(|runs| {
+            let mut chunk = Chunk::new(&planned, runs);
+            let result = chunk.run(ff, threads);
+            chunk.out.error = result.err();
+            chunk.out
+        })
+        .collect();
+    let mut energy: Vec<f32> = if request.motion_frames.is_some() {
+        vec![f32::NAN; request.frame_times_secs.len()]
+    } else {
+        Vec::new()
+    };
+    let (mut bad_packets, mut packet_error) = (0, None);
+    let mut errors: Vec<String> = Vec::new();
+    for chunk in chunks {
+        out.frames.extend(chunk.frames);
+        out.thumbnails.extend(chunk.thumbnails);
+        out.decoded += chunk.decoded;
+        for (index, value) in chunk.energy {
+            if let Some(slot) = energy.get_mut(index) {
+                *slot = value;
+            }
+        }
+        bad_packets += chunk.bad_packets;
+        packet_error = packet_error.or(chunk.packet_error);
+        if let Some(error) = chunk.error
+            && !errors.contains(&error)
+        {
+            errors.push(error);
+        }
     }
-    if let Some(error) = session.packet_error.take() {
-        out.failures.push(FrameFailure {
-            index: None,
-            path: Some(request.path.to_path_buf()),
-            message: format!(
-                "{} packet(s) were rejected by the decoder (first: {error})",
-                session.bad_packets
-            ),
-        });
+    // A frame where two chunks meet is decoded by both.
+    out.frames.sort_by_key(|frame| frame.index);
+    out.frames.dedup_by_key(|frame| frame.index);
+    out.thumbnails.sort_by_key(|(index, _)| *index);
+    out.thumbnails.dedup_by_key(|(index, _)| *index);
+    out.failures.extend(errors.into_iter().map(whole_failure));
+    if let Some(error) = packet_error {
+        out.failures.push(whole_failure(format!(
+            "{bad_packets} packet(s) were rejected by the decoder (first: {error})"
+        )));
     }
-    out.keyframes = session.keyframes.len();
-    if session.replanned {
+    if request.motion_frames.is_some() {
+        out.motion_energy = Some(energy);
+    }
+    out.keyframes = planned.keyframes.len();
+    if planned.replanned {
         out.replanned = Some(FramePlan {
-            frames: session.frames.clone(),
-            thumbnails: session.thumbnails.iter().copied().collect(),
+            frames: planned.frames.clone(),
+            thumbnails: planned.thumbnails.iter().copied().collect(),
             every_frame: false,
         });
     }
     let decoded: BTreeSet<usize> = out.frames.iter().map(|f| f.index).collect();
     let whole_source_failed = out.failures.iter().any(|f| f.index.is_none()) && decoded.is_empty();
     if !whole_source_failed {
-        for &index in &session.frames {
+        for &index in &planned.frames {
             if !decoded.contains(&index) {
                 out.failures.push(FrameFailure {
                     index: Some(index),
@@ -194,31 +249,97 @@ enum Place {
     After,
 }
 
-struct Session<'a> {
+/// Where the episode lies in the file, and which episode frame a timestamp is.
+struct Timeline<'a> {
     request: &'a VideoRequest<'a>,
-    /// The frames to decode into the working format (the request's, or keyframe-aligned).
-    frames: Vec<usize>,
-    replanned: bool,
-    /// The episode's keyframes, as frame indices (empty when the index was not read).
-    keyframes: Vec<usize>,
-    wanted: BTreeSet<usize>,
-    thumbnails: BTreeSet<usize>,
-    runs: Vec<(usize, usize)>,
+    time_base: ffmpeg_runtime::Rational,
+    /// The container's frame rate, for frames without timestamps in the request.
+    fps: f64,
+    /// How far a frame's time may be from its timestamp: 0.45 of the median frame period.
     tolerance_secs: f64,
-    bad_packets: usize,
-    packet_error: Option<String>,
-    grey_scaler: Option<Scaler>,
 }
 
-impl<'a> Session<'a> {
-    fn new(request: &'a VideoRequest<'a>) -> Self {
-        let mut wanted: BTreeSet<usize> = request.frames.iter().copied().collect();
-        wanted.extend(request.thumbnails);
-        if request.motion_energy {
-            wanted.extend(0..request.frame_times_secs.len());
+impl Timeline<'_> {
+    /// A timestamp in the stream's time base, as seconds.
+    fn seconds(&self, ts: i64) -> f64 {
+        ts as f64 * f64::from(self.time_base.numerator)
+            / f64::from(self.time_base.denominator.max(1))
+    }
+
+    /// The episode frame at a timestamp in the stream's time base.
+    fn place(&self, ts: i64) -> Place {
+        let request = self.request;
+        let secs = self.seconds(ts);
+        let relative = secs - request.from_secs;
+        if relative < -self.tolerance_secs {
+            return Place::Before;
         }
-        let sorted: Vec<usize> = wanted.iter().copied().collect();
-        let steps: Vec<f64> = request
+        if request.to_secs.is_some_and(|to| secs >= to - 1e-4) {
+            return Place::After;
+        }
+        let times = request.frame_times_secs;
+        if times.is_empty() {
+            return Place::At((relative * self.fps).round().max(0.0) as usize);
+        }
+        let at = times.partition_point(|&t| t < relative);
+        let candidates = [at.checked_sub(1), Some(at)];
+        let nearest = candidates
+            .iter()
+            .flatten()
+            .filter_map(|&i| times.get(i).map(|&t| (i, (t - relative).abs())))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match nearest {
+            Some((i, distance)) if distance <= self.tolerance_secs => Place::At(i),
+            Some((i, _)) if i + 1 >= times.len() && relative > 0.0 => Place::After,
+            _ => Place::Before,
+        }
+    }
+
+    /// The time of an episode frame in the file, seconds.
+    fn time_of(&self, index: usize) -> f64 {
+        let request = self.request;
+        request.from_secs
+            + request
+                .frame_times_secs
+                .get(index)
+                .copied()
+                .unwrap_or(index as f64 / self.fps)
+    }
+}
+
+/// What to decode, decided once per video before any decoding: the packet index read, the plan
+/// moved onto keyframes if that is much cheaper, and the wanted frames shared out into chunks.
+struct Planned<'a> {
+    timeline: Timeline<'a>,
+    /// The frames to decode into the working format (the request's, or keyframe-aligned).
+    frames: Vec<usize>,
+    thumbnails: BTreeSet<usize>,
+    replanned: bool,
+    /// The episode's keyframes, as frame indices.
+    keyframes: Vec<usize>,
+    /// Every frame to decode (working frames, thumbnails, the motion-energy frames).
+    wanted: BTreeSet<usize>,
+    /// The frames to measure motion energy on, `first..end`.
+    motion: Option<(usize, usize)>,
+    /// Runs of wanted frames per decoder.
+    chunks: Vec<Vec<(usize, usize)>>,
+}
+
+impl<'a> Planned<'a> {
+    fn new(ff: &'static Ffmpeg, request: &'a VideoRequest<'a>) -> Result<Self, String> {
+        let mut input = Input::open(ff, request.path)
+            .map_err(|error| format!("cannot open the video: {error}"))?;
+        let (stream_index, info) = input
+            .best_video_stream()
+            .and_then(|index| Some((index, input.stream_info(index)?)))
+            .ok_or_else(|| "the file has no video track".to_owned())?;
+        // Opened once here so that a missing decoder is one failure, not one per chunk.
+        open_decoder(&input, stream_index, 1)?;
+        let fps = match rate_hz(info.avg_frame_rate) {
+            Some(rate) if rate != 0.0 => rate,
+            _ => 30.0,
+        };
+        let mut steps: Vec<f64> = request
             .frame_times_secs
             .windows(2)
             .filter_map(|w| match w {
@@ -226,184 +347,247 @@ impl<'a> Session<'a> {
                 _ => None,
             })
             .collect();
-        let mut sorted_steps = steps;
-        sorted_steps.sort_by(f64::total_cmp);
-        let median_step = sorted_steps
-            .get(sorted_steps.len() / 2)
-            .copied()
-            .unwrap_or(1.0 / 30.0);
-        Self {
+        steps.sort_by(f64::total_cmp);
+        let median_step = steps.get(steps.len() / 2).copied().unwrap_or(1.0 / 30.0);
+        let timeline = Timeline {
             request,
-            frames: request.frames.to_vec(),
-            replanned: false,
-            keyframes: Vec::new(),
-            wanted,
-            thumbnails: request.thumbnails.iter().copied().collect(),
-            runs: runs(&sorted),
+            time_base: info.time_base,
+            fps,
             tolerance_secs: 0.45 * median_step,
-            bad_packets: 0,
-            packet_error: None,
-            grey_scaler: None,
-        }
-    }
-
-    /// Reads the packet index of the episode's span (demux only) and, when the planned bursts
-    /// would be expensive to decode from those keyframes, moves them onto keyframes.
-    fn plan_on_keyframes(
-        &mut self,
-        input: &mut Input,
-        packet: &mut Packet,
-        stream_index: usize,
-        place: impl Fn(i64) -> Place,
-    ) -> Result<(), String> {
-        let request = self.request;
-        if request.from_secs > 0.5 {
-            let micros = (request.from_secs * 1e6) as i64;
-            input
-                .seek(i64::MIN, micros, micros + 1)
-                .map_err(|error| format!("cannot seek to the episode's start: {error}"))?;
-        }
-        let mut keys: Vec<usize> = Vec::new();
-        loop {
-            match input.read(packet) {
-                Ok(()) => {}
-                Err(error) if error.is_invalid_data() => continue,
-                // The end of the file, or where it cannot be read further (the decoding pass
-                // reports that).
-                Err(_) => break,
-            }
-            if packet.stream() != stream_index {
-                continue;
-            }
-            if let Some(dts) = packet.dts()
-                && matches!(place(dts), Place::After)
-            {
-                break;
-            }
-            if packet.is_key()
-                && let Some(pts) = packet.pts()
-                && let Place::At(index) = place(pts)
-            {
-                keys.push(index);
-            }
-        }
-        keys.sort_unstable();
-        keys.dedup();
-        let planned = FramePlan {
-            frames: self.frames.clone(),
-            thumbnails: self.thumbnails.iter().copied().collect(),
-            every_frame: false,
         };
-        if planned.decode_cost(&keys) > MAX_DECODE_FACTOR * planned.frames.len().max(1)
-            && let Some(aligned) =
-                FramePlan::keyframe_aligned(request.frame_count, request.budget, &keys)
-        {
-            self.wanted = aligned.frames.iter().copied().collect();
-            self.wanted.extend(&aligned.thumbnails);
-            self.thumbnails = aligned.thumbnails.iter().copied().collect();
-            let sorted: Vec<usize> = self.wanted.iter().copied().collect();
-            self.runs = runs(&sorted);
-            self.frames = aligned.frames;
-            self.replanned = true;
+        let mut packet =
+            Packet::new(ff).map_err(|_| "out of memory for FFmpeg's packet or frame".to_owned())?;
+        let keyframes = scan_keyframes(&mut input, &mut packet, stream_index, &timeline)?;
+        let mut frames = request.frames.to_vec();
+        let mut thumbnails: BTreeSet<usize> = request.thumbnails.iter().copied().collect();
+        let mut replanned = false;
+        if !request.every_frame {
+            let planned = FramePlan {
+                frames: frames.clone(),
+                thumbnails: thumbnails.iter().copied().collect(),
+                every_frame: false,
+            };
+            if planned.decode_cost(&keyframes) > MAX_DECODE_FACTOR * planned.frames.len().max(1)
+                && let Some(aligned) =
+                    FramePlan::keyframe_aligned(request.frame_count, request.budget, &keyframes)
+            {
+                thumbnails = aligned.thumbnails.iter().copied().collect();
+                frames = aligned.frames;
+                replanned = true;
+            }
         }
-        self.keyframes = keys;
-        Ok(())
+        // Decoding the window starts at the keyframe at or before its first frame anyway, so
+        // the motion energy is measured from there: more of it for no more decoding.
+        let motion = request.motion_frames.map(|(first, end)| {
+            let keyframe = keyframes
+                .get(keyframes.partition_point(|&k| k <= first).wrapping_sub(1))
+                .copied()
+                .unwrap_or(first);
+            (keyframe.min(first), end.min(request.frame_times_secs.len()))
+        });
+        let mut wanted: BTreeSet<usize> = frames.iter().copied().collect();
+        wanted.extend(&thumbnails);
+        if let Some((first, end)) = motion {
+            wanted.extend(first..end);
+        }
+        let sorted: Vec<usize> = wanted.iter().copied().collect();
+        let chunks = split_runs(&runs(&sorted), &keyframes, 2 * rayon::current_num_threads());
+        Ok(Self {
+            timeline,
+            frames,
+            thumbnails,
+            replanned,
+            keyframes,
+            wanted,
+            motion,
+            chunks,
+        })
+    }
+}
+
+fn open_decoder(input: &Input, stream_index: usize, threads: usize) -> Result<Decoder, String> {
+    Decoder::open(input, stream_index, Some(threads.max(1))).map_err(|error| match error {
+        OpenError::Parameters(error) => format!("cannot read the codec parameters: {error}"),
+        OpenError::Decoder(error) => format!("no decoder for this video's codec: {error}"),
+    })
+}
+
+/// The keyframes of the episode's span, as frame indices, from the packet index (demux only:
+/// no decoding).
+fn scan_keyframes(
+    input: &mut Input,
+    packet: &mut Packet,
+    stream_index: usize,
+    timeline: &Timeline<'_>,
+) -> Result<Vec<usize>, String> {
+    let from_secs = timeline.request.from_secs;
+    if from_secs > 0.5 {
+        let micros = (from_secs * 1e6) as i64;
+        input
+            .seek(i64::MIN, micros, micros + 1)
+            .map_err(|error| format!("cannot seek to the episode's start: {error}"))?;
+    }
+    let mut keys: Vec<usize> = Vec::new();
+    loop {
+        match input.read(packet) {
+            Ok(()) => {}
+            Err(error) if error.is_invalid_data() => continue,
+            // The end of the file, or where it cannot be read further (the decoding pass
+            // reports that).
+            Err(_) => break,
+        }
+        if packet.stream() != stream_index {
+            continue;
+        }
+        if let Some(dts) = packet.dts()
+            && matches!(timeline.place(dts), Place::After)
+        {
+            break;
+        }
+        if packet.is_key()
+            && let Some(pts) = packet.pts()
+            && let Place::At(index) = timeline.place(pts)
+        {
+            keys.push(index);
+        }
+    }
+    keys.sort_unstable();
+    keys.dedup();
+    Ok(keys)
+}
+
+/// A chunk shorter than this many frames is not worth its own decoder (opening the file and
+/// the decoder, and the pre-roll after its first seek, cost about a frame each).
+const MIN_CHUNK_FRAMES: usize = 8;
+
+/// Shares runs of wanted frames (`(first, last)` inclusive, sorted) out between at most about
+/// `parts` decoders, in order, about the same number of frames each, so that the cores share a
+/// camera's decoding (`FFmpeg`'s frame threads gain 1.4–1.8× on two cores for a long run, less
+/// after every seek; separate decoders on separate stretches gain ~2×). A run longer than a
+/// share is cut on keyframes (`keyframes`: sorted frame indices), so that each later piece
+/// starts on a keyframe and needs no pre-roll; the piece before a cut ends on that keyframe,
+/// one frame more than it must, so that the keyframe's motion energy (its difference to the
+/// frame before) is still measured. A run without keyframes inside stays whole.
+fn split_runs(
+    runs: &[(usize, usize)],
+    keyframes: &[usize],
+    parts: usize,
+) -> Vec<Vec<(usize, usize)>> {
+    let total: usize = runs.iter().map(|&(first, last)| last + 1 - first).sum();
+    if total == 0 {
+        return Vec::new();
+    }
+    let share = total.div_ceil(parts.max(1)).max(MIN_CHUNK_FRAMES);
+    let mut pieces: Vec<(usize, usize)> = Vec::new();
+    for &(first, last) in runs {
+        let mut start = first;
+        while last + 1 - start > share + share / 2 {
+            let target = start + share;
+            let inside = keyframes.partition_point(|&k| k <= start)
+                ..keyframes.partition_point(|&k| k < last);
+            let Some(cut) = keyframes
+                .get(inside)
+                .and_then(|inside| inside.iter().copied().min_by_key(|k| k.abs_diff(target)))
+            else {
+                break;
+            };
+            pieces.push((start, cut));
+            start = cut;
+        }
+        pieces.push((start, last));
+    }
+    let mut chunks: Vec<Vec<(usize, usize)>> = Vec::new();
+    let mut size = 0;
+    for piece in pieces {
+        match chunks.last_mut() {
+            Some(chunk) if size < share => chunk.push(piece),
+            _ => {
+                chunks.push(vec![piece]);
+                size = 0;
+            }
+        }
+        size += piece.1 + 1 - piece.0;
+    }
+    chunks
+}
+
+/// What one chunk's decoder produced.
+#[derive(Default)]
+struct ChunkOutput {
+    frames: Vec<DecodedFrame>,
+    thumbnails: Vec<(usize, RgbImage)>,
+    /// Motion energy per frame index, where measured.
+    energy: Vec<(usize, f32)>,
+    decoded: usize,
+    bad_packets: usize,
+    packet_error: Option<String>,
+    /// Why the chunk stopped early (cannot seek, cannot read on).
+    error: Option<String>,
+}
+
+/// One decoder over one chunk's runs of wanted frames.
+struct Chunk<'a> {
+    planned: &'a Planned<'a>,
+    runs: &'a [(usize, usize)],
+    grey_scaler: Option<Scaler>,
+    out: ChunkOutput,
+}
+
+impl<'a> Chunk<'a> {
+    fn new(planned: &'a Planned<'a>, runs: &'a [(usize, usize)]) -> Self {
+        Self {
+            planned,
+            runs,
+            grey_scaler: None,
+            out: ChunkOutput::default(),
+        }
     }
 
+    /// Decodes the chunk's runs: between two runs it seeks when a keyframe lies between where
+    /// it is and the next run's first frame (without keyframes: when the gap is longer than the
+    /// longest pre-roll seen so far), else it goes straight on.
     #[expect(
         clippy::too_many_lines,
         reason = "one demux/decode loop with its seek decisions"
     )]
-    fn run(&mut self, ff: &'static Ffmpeg, out: &mut VideoOutput) -> Result<(), String> {
-        let request = self.request;
+    fn run(&mut self, ff: &'static Ffmpeg, threads: usize) -> Result<(), String> {
+        let planned = self.planned;
+        let timeline = &planned.timeline;
+        let request = timeline.request;
         let mut input = Input::open(ff, request.path)
             .map_err(|error| format!("cannot open the video: {error}"))?;
-        let (stream_index, info) = input
+        let stream_index = input
             .best_video_stream()
-            .and_then(|index| Some((index, input.stream_info(index)?)))
             .ok_or_else(|| "the file has no video track".to_owned())?;
-        let time_base = info.time_base;
-        let fps = match rate_hz(info.avg_frame_rate) {
-            Some(rate) if rate != 0.0 => rate,
-            _ => 30.0,
-        };
-        let mut decoder = Decoder::open(&input, stream_index, Some(request.threads.max(1)))
-            .map_err(|error| match error {
-                OpenError::Parameters(error) => {
-                    format!("cannot read the codec parameters: {error}")
-                }
-                OpenError::Decoder(error) => {
-                    format!("no decoder for this video's codec: {error}")
-                }
-            })?;
+        let mut decoder = open_decoder(&input, stream_index, threads)?;
         let no_memory = || "out of memory for FFmpeg's packet or frame".to_owned();
         let mut packet = Packet::new(ff).map_err(|_| no_memory())?;
         let mut frame = Frame::new(ff).ok_or_else(no_memory)?;
-        let seconds = |ts: i64| {
-            ts as f64 * f64::from(time_base.numerator) / f64::from(time_base.denominator.max(1))
-        };
-        let times = request.frame_times_secs;
-        let tolerance_secs = self.tolerance_secs;
-        let place = |secs: f64| -> Place {
-            let relative = secs - request.from_secs;
-            if relative < -tolerance_secs {
-                return Place::Before;
-            }
-            if request.to_secs.is_some_and(|to| secs >= to - 1e-4) {
-                return Place::After;
-            }
-            if times.is_empty() {
-                return Place::At((relative * fps).round().max(0.0) as usize);
-            }
-            let at = times.partition_point(|&t| t < relative);
-            let candidates = [at.checked_sub(1), Some(at)];
-            let nearest = candidates
-                .iter()
-                .flatten()
-                .filter_map(|&i| times.get(i).map(|&t| (i, (t - relative).abs())))
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            match nearest {
-                Some((i, distance)) if distance <= tolerance_secs => Place::At(i),
-                Some((i, _)) if i + 1 >= times.len() && relative > 0.0 => Place::After,
-                _ => Place::Before,
-            }
-        };
-        let time_of = |index: usize| {
-            request.from_secs + times.get(index).copied().unwrap_or(index as f64 / fps)
-        };
-
-        let scanned = !(request.every_frame || request.motion_energy);
-        if scanned {
-            self.plan_on_keyframes(&mut input, &mut packet, stream_index, |ts| {
-                place(seconds(ts))
-            })?;
-        }
-        let keyframes = std::mem::take(&mut self.keyframes);
+        let keyframes = &planned.keyframes;
         let keyframe_before = |index: usize| {
             keyframes
                 .get(keyframes.partition_point(|&k| k <= index).wrapping_sub(1))
                 .copied()
         };
+        let motion = planned.motion;
+        let runs = self.runs;
 
         let mut run = 0_usize;
         let mut preroll_max = 0_usize;
         let mut last_index: Option<usize> = None;
         let mut since_seek: Option<usize> = None; // frames decoded since the last seek, before the run start
-        let mut seek_to: Option<usize> = match self.runs.first() {
-            Some(&(start, _)) if scanned || time_of(start) > 0.5 => Some(start),
-            _ => None,
-        };
+        // From the file's start, decoding up to a first run within 0.5 s costs no more than the
+        // seek's pre-roll would.
+        let mut seek_to: Option<usize> = runs
+            .first()
+            .map(|&(start, _)| start)
+            .filter(|&start| timeline.time_of(start) > -1.0);
         let mut previous_grid: Option<(usize, Vec<u8>)> = None;
-        let mut energy: Vec<f32> = if request.motion_energy {
-            vec![0.0; times.len()]
-        } else {
-            Vec::new()
-        };
         let mut at_eof = false;
-        'decode: while run < self.runs.len() {
+        'decode: while run < runs.len() {
             if let Some(target) = seek_to.take() {
                 // The last keyframe at or before the frame (which may be the frame itself).
-                let micros = ((time_of(target) + tolerance_secs) * 1e6) as i64;
+                let micros = ((timeline.time_of(target) + timeline.tolerance_secs) * 1e6) as i64;
                 input
                     .seek(i64::MIN, micros.max(0), micros.max(0) + 1)
                     .map_err(|error| format!("cannot seek to frame {target}: {error}"))?;
@@ -418,8 +602,10 @@ impl<'a> Session<'a> {
                             continue;
                         }
                         if let Err(error) = decoder.send(&packet) {
-                            self.bad_packets += 1;
-                            self.packet_error.get_or_insert_with(|| error.to_string());
+                            self.out.bad_packets += 1;
+                            self.out
+                                .packet_error
+                                .get_or_insert_with(|| error.to_string());
                             continue;
                         }
                     }
@@ -428,8 +614,9 @@ impl<'a> Session<'a> {
                         let _ = decoder.send_eof();
                     }
                     Err(error) if error.is_invalid_data() => {
-                        self.bad_packets += 1;
-                        self.packet_error
+                        self.out.bad_packets += 1;
+                        self.out
+                            .packet_error
                             .get_or_insert_with(|| "invalid data".to_owned());
                         continue;
                     }
@@ -441,16 +628,16 @@ impl<'a> Session<'a> {
             let mut received_any = false;
             while decoder.receive(&mut frame).is_ok() {
                 received_any = true;
-                out.decoded += 1;
+                self.out.decoded += 1;
                 let Some(ts) = frame.best_effort_timestamp().or_else(|| frame.pts()) else {
                     continue;
                 };
-                let index = match place(seconds(ts)) {
+                let index = match timeline.place(ts) {
                     Place::Before => continue,
                     Place::After => break 'decode,
                     Place::At(index) => index,
                 };
-                let Some(&(start, end)) = self.runs.get(run) else {
+                let Some(&(start, end)) = runs.get(run) else {
                     break 'decode;
                 };
                 if let Some(count) = since_seek.as_mut() {
@@ -465,38 +652,38 @@ impl<'a> Session<'a> {
                     continue; // a repeated or out-of-order frame after a seek
                 }
                 last_index = Some(index);
-                let needs_grey = self.wanted.contains(&index);
-                if needs_grey {
+                if planned.wanted.contains(&index) {
                     if let Some(luma) = self.luma(ff, &frame) {
-                        if request.motion_energy {
+                        if motion.is_some_and(|(first, end)| (first..end).contains(&index)) {
                             let grid = motion_grid(&luma);
                             if let Some((previous, prev_grid)) = &previous_grid
                                 && previous + 1 == index
-                                && let Some(slot) = energy.get_mut(index)
                             {
-                                *slot = grid_difference(&grid, prev_grid);
+                                self.out
+                                    .energy
+                                    .push((index, grid_difference(&grid, prev_grid)));
                             }
                             previous_grid = Some((index, grid));
                         }
-                        if self.frames.binary_search(&index).is_ok() {
-                            out.frames.push(DecodedFrame {
+                        if planned.frames.binary_search(&index).is_ok() {
+                            self.out.frames.push(DecodedFrame {
                                 index,
                                 image: FrameImage::Luma(luma),
                             });
                         }
                     }
-                    if self.thumbnails.contains(&index)
+                    if planned.thumbnails.contains(&index)
                         && let Some(rgb) = rgb_of(ff, &frame)
                     {
-                        out.thumbnails.push((index, rgb));
+                        self.out.thumbnails.push((index, rgb));
                     }
                 }
                 if index >= end {
                     run += 1;
-                    while self.runs.get(run).is_some_and(|&(_, e)| e <= index) {
+                    while runs.get(run).is_some_and(|&(_, e)| e <= index) {
                         run += 1;
                     }
-                    let Some(&(next_start, _)) = self.runs.get(run) else {
+                    let Some(&(next_start, _)) = runs.get(run) else {
                         break 'decode;
                     };
                     let seek = if keyframes.is_empty() {
@@ -514,10 +701,6 @@ impl<'a> Session<'a> {
                 break;
             }
         }
-        if request.motion_energy {
-            out.motion_energy = Some(energy);
-        }
-        self.keyframes = keyframes;
         Ok(())
     }
 
@@ -581,6 +764,45 @@ mod tests {
     use super::*;
 
     #[test]
+    fn runs_are_shared_out_in_order_and_cut_on_keyframes() {
+        let frames = |chunks: &[Vec<(usize, usize)>]| -> usize {
+            chunks.iter().flatten().map(|&(a, b)| b + 1 - a).sum()
+        };
+        // Eight bursts of 4 over four decoders: two bursts each, in order.
+        let bursts: Vec<(usize, usize)> = (0..8).map(|b| (b * 100, b * 100 + 3)).collect();
+        let chunks = split_runs(&bursts, &[], 4);
+        assert_eq!(chunks.len(), 4);
+        assert!(chunks.iter().all(|chunk| chunk.len() == 2));
+        assert_eq!(chunks.concat(), bursts);
+        // One long run, keyframes every 50: cut on keyframes, each cut frame in both pieces.
+        let keys: Vec<usize> = (0..600).step_by(50).collect();
+        let chunks = split_runs(&[(0, 599)], &keys, 4);
+        assert_eq!(
+            chunks,
+            vec![
+                vec![(0, 150)],
+                vec![(150, 300)],
+                vec![(300, 450)],
+                vec![(450, 599)]
+            ]
+        );
+        assert_eq!(frames(&chunks), 600 + 3);
+        // Without a keyframe inside, a run stays whole; tiny plans stay in one decoder.
+        assert_eq!(split_runs(&[(10, 599)], &[0], 4), vec![vec![(10, 599)]]);
+        assert_eq!(split_runs(&[(0, 3), (9, 12)], &keys, 4).len(), 1);
+        assert!(split_runs(&[], &keys, 4).is_empty());
+        // Never more than about `parts` decoders, whatever the keyframes.
+        let every: Vec<usize> = (0..900).step_by(2).collect();
+        let chunks = split_runs(&[(0, 899)], &every, 4);
+        assert!((4..=5).contains(&chunks.len()), "{chunks:?}");
+        assert!(
+            chunks
+                .windows(2)
+                .all(|w| w[0].last().map(|r| r.1) == w[1].first().map(|r| r.0))
+        );
+    }
+
+    #[test]
     fn without_ffmpeg_each_video_fails_once_with_the_reason() {
         let frames = [0, 1, 2, 3, 10, 11];
         let request = VideoRequest {
@@ -593,7 +815,7 @@ mod tests {
             budget: 8,
             frame_count: 12,
             every_frame: false,
-            motion_energy: true,
+            motion_frames: Some((0, 12)),
             threads: 1,
         };
         let reason = "video decoding needs FFmpeg 5's libavcodec.so.59 (…)".to_owned();

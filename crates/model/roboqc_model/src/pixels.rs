@@ -45,8 +45,9 @@ pub struct CameraPixels {
     /// Whether every frame of the stream was requested (`--all-frames`).
     pub every_frame: bool,
     /// Motion energy per frame for content-based sync: entry `i` is the mean absolute luma
-    /// difference (0–255) between frame `i` and frame `i - 1` on a coarse grid (entry 0 is 0).
-    /// Present only when every frame of this camera was decoded for it.
+    /// difference (0–255) between frame `i` and frame `i - 1` on a coarse grid, NaN where it was
+    /// not measured (frame 0, frames outside the window decoded for it, frames next to one that
+    /// failed). Present only when motion energy was asked for this camera.
     pub motion_energy: Option<Vec<f32>>,
 }
 

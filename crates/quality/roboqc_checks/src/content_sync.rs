@@ -10,7 +10,7 @@
 
 use roboqc_model::{CameraPixels, Episode, NANOS_PER_SEC, StreamData};
 
-use crate::series::median;
+use crate::series::{median, percentile};
 
 /// Shifts searched, seconds either side.
 pub const MAX_LAG_SECS: f64 = 0.25;
@@ -148,11 +148,21 @@ pub fn estimate(episode: &Episode, camera: &CameraPixels) -> Option<ContentLag> 
             else {
                 return None;
             };
-            Some((f64::midpoint(t0, t1), f64::from(e)))
+            e.is_finite().then(|| (f64::midpoint(t0, t1), f64::from(e)))
         })
         .collect();
-    let typical = median(&speed)?;
-    let peak = speed.iter().copied().fold(0.0, f64::max);
+    // The robot's motion while the camera was measured (all of the episode, or the window).
+    let (&(first, _), &(last, _)) = (samples.first()?, samples.last()?);
+    let measured: Vec<f64> = speed_times
+        .iter()
+        .zip(&speed)
+        .filter(|&(&t, _)| (first..=last).contains(&t))
+        .map(|(_, &s)| s)
+        .collect();
+    let typical = median(&measured)?;
+    // The 95th percentile, not the maximum: one glitch (a joint jumping for a row) must not
+    // make the rest of the motion look like standing still.
+    let peak = percentile(&measured, 0.95)?;
     let period = median(
         &samples
             .windows(2)
@@ -163,7 +173,7 @@ pub fn estimate(episode: &Episode, camera: &CameraPixels) -> Option<ContentLag> 
             .collect::<Vec<f64>>(),
     )
     .unwrap_or(1.0 / 30.0);
-    let moving_secs = speed
+    let moving_secs = measured
         .iter()
         .filter(|&&s| s > 0.2 * peak.max(typical))
         .count() as f64
@@ -246,6 +256,94 @@ pub fn estimate(episode: &Episode, camera: &CameraPixels) -> Option<ContentLag> 
         correlation: r,
         confidence,
     })
+}
+
+/// Speed is smoothed over this long before [`motion_window`] measures how much it changes, so
+/// that sensor noise, amplified by differencing positions, does not count as change.
+const WINDOW_SMOOTHING_SECS: f64 = 0.2;
+
+/// The frames of `camera` content-based sync should decode when it may decode only
+/// `window_secs` of it, as `first..end` frame indices: the stretch where the robot's speed
+/// changes most (the largest total variation of its smoothed speed). The lag is read off the
+/// rises and falls of the speed; a robot standing still or sweeping steadily shows none, so
+/// decoding those stretches costs time and tells nothing. `None` (decode every frame) when
+/// `window_secs` is 0, the episode is not longer than the window, or there is no speed to
+/// choose by.
+pub fn motion_window(episode: &Episode, camera: &str, window_secs: f64) -> Option<(usize, usize)> {
+    if window_secs.is_nan() || window_secs <= 0.0 {
+        return None;
+    }
+    let nanos = &episode.stream(camera)?.timestamps.nanos;
+    let frame_secs: Vec<f64> = nanos.iter().map(|&n| n as f64 / NANOS_PER_SEC).collect();
+    let (&start, &end) = (frame_secs.first()?, frame_secs.last()?);
+    if end - start <= window_secs {
+        return None;
+    }
+    let (_, times, mut speed) = robot_speed(episode)?;
+    // Capped at the 95th percentile: a glitch's spike is a large change of speed that says
+    // nothing about the lag, and must not draw the window to itself.
+    let cap = percentile(&speed, 0.95)?;
+    for v in &mut speed {
+        *v = v.min(cap);
+    }
+    let step = median(
+        &times
+            .windows(2)
+            .map(|w| match w {
+                [a, b] => b - a,
+                _ => 0.0,
+            })
+            .collect::<Vec<f64>>(),
+    )?;
+    let half = if step > 0.0 {
+        ((WINDOW_SMOOTHING_SECS / step / 2.0).round() as usize).max(1)
+    } else {
+        1
+    };
+    // Moving average over 2 * half + 1 samples (fewer at the ends), by prefix sums.
+    let mut prefix = Vec::with_capacity(speed.len() + 1);
+    prefix.push(0.0);
+    for &v in &speed {
+        prefix.push(prefix.last().copied().unwrap_or(0.0) + v);
+    }
+    let smoothed: Vec<f64> = (0..speed.len())
+        .map(|i| {
+            let (lo, hi) = (i.saturating_sub(half), (i + half + 1).min(speed.len()));
+            let sum =
+                prefix.get(hi).copied().unwrap_or(0.0) - prefix.get(lo).copied().unwrap_or(0.0);
+            sum / (hi - lo).max(1) as f64
+        })
+        .collect();
+    // change[i]: total variation from sample 0 to sample i.
+    let mut change = Vec::with_capacity(smoothed.len());
+    let mut total = 0.0;
+    change.push(total);
+    for pair in smoothed.windows(2) {
+        if let [a, b] = pair {
+            total += (b - a).abs();
+        }
+        change.push(total);
+    }
+    let mut best: Option<(f64, f64)> = None; // (change within the window, its start in seconds)
+    let mut stop = 0;
+    for (i, &t) in times.iter().enumerate() {
+        if times.last().is_some_and(|&last| last < t + window_secs) {
+            break;
+        }
+        while times.get(stop + 1).is_some_and(|&u| u <= t + window_secs) {
+            stop += 1;
+        }
+        let (Some(&from), Some(&to)) = (change.get(i), change.get(stop)) else {
+            continue;
+        };
+        if best.is_none_or(|(most, _)| to - from > most) {
+            best = Some((to - from, t));
+        }
+    }
+    let (_, from) = best?;
+    let first = frame_secs.partition_point(|&t| t < from);
+    let end = frame_secs.partition_point(|&t| t <= from + window_secs);
+    (end > first + 1).then_some((first, end))
 }
 
 /// The accuracy measured on generated episodes (offsets 0, 15, 45 and 100 ms; see

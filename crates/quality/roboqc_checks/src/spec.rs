@@ -93,9 +93,13 @@ pub struct PixelsSpec {
     /// Frames decoded per camera and episode, as bursts of 4 consecutive frames spread over the
     /// episode (`roboqc check --all-frames` decodes every frame). 0 turns pixel decoding off.
     pub frames_per_camera: usize,
-    /// Estimate the camera-to-action lag from the pixels (decodes every frame of one camera)
-    /// when the timestamps cannot show it (nominal, as in LeRobot).
+    /// Estimate the camera-to-action lag from the pixels (decodes every frame of one camera
+    /// over `content_sync_window_secs`) when the timestamps cannot show it (nominal, as in
+    /// LeRobot).
     pub content_sync: bool,
+    /// Seconds of the episode content-based sync decodes: the stretch where the robot's speed
+    /// varies most. 0 decodes the whole episode (slower, for offline runs).
+    pub content_sync_window_secs: f64,
     /// Lowest confidence (0–1) at which `camera_action_desync` reports the content-based lag.
     pub content_sync_min_confidence: f64,
 }
@@ -105,6 +109,7 @@ impl Default for PixelsSpec {
         Self {
             frames_per_camera: 32,
             content_sync: true,
+            content_sync_window_secs: 6.0,
             content_sync_min_confidence: 0.5,
         }
     }

@@ -115,6 +115,9 @@ pub(crate) fn check_episode(
     {
         return runner.check_episode(episode);
     }
+    let motion_camera = content_sync
+        .then(|| roboqc_pixels::motion_energy_camera(episode))
+        .flatten();
     let request = EpisodeRequest {
         frames: DecodeRequest {
             budget: if pixel_checks {
@@ -125,9 +128,14 @@ pub(crate) fn check_episode(
             all_frames: run.all_frames && pixel_checks,
             ..DecodeRequest::default()
         },
-        motion_energy_camera: content_sync
-            .then(|| roboqc_pixels::motion_energy_camera(episode))
-            .flatten(),
+        motion_energy_window: motion_camera.as_deref().and_then(|camera| {
+            roboqc_checks::content_sync::motion_window(
+                episode,
+                camera,
+                settings.spec.pixels.content_sync_window_secs,
+            )
+        }),
+        motion_energy_camera: motion_camera,
     };
     let reader = roboqc_formats::StoredFrames::for_episode(episode.meta.episode_index);
     let decoded = roboqc_pixels::decode_episode_with(episode, &request, &reader);

@@ -154,6 +154,7 @@ fn rlds_records_give_sampled_frames_and_motion_energy() {
     let request = EpisodeRequest {
         frames: budget(8),
         motion_energy_camera: Some("observation/image_0".to_owned()),
+        motion_energy_window: None,
     };
     let reader = StoredFrames::for_episode(clean.meta.episode_index);
     let out = roboqc_pixels::decode_episode_with(clean, &request, &reader);

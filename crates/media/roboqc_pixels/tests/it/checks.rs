@@ -17,6 +17,7 @@ fn check(video: &str, budget: usize) -> CheckOutput {
             ..DecodeRequest::default()
         },
         motion_energy_camera: None,
+        motion_energy_window: None,
     };
     let decoded = decode_episode(&episode, &request);
     let runner = Runner::new(

@@ -212,14 +212,67 @@ fn long_gop_video_samples_keyframe_aligned_bursts_at_a_bounded_cost() {
         },
     )
     .unwrap();
-    assert_eq!(all.decoded_frames, 600);
+    // Every frame once, but the keyframe where two decoders' chunks meet, decoded by both.
     assert_eq!(all.pixels.frames.len(), 600);
+    assert!(
+        (600..=600 + 2 * rayon::current_num_threads()).contains(&all.decoded_frames),
+        "{} frames through the decoder",
+        all.decoded_frames
+    );
     for frame in &sampled.pixels.frames {
         assert_eq!(
             Some(frame),
             all.pixels.frames.get(frame.index),
             "frame {} differs",
             frame.index
+        );
+    }
+}
+
+#[test]
+fn motion_energy_covers_its_window_from_the_keyframe_before_it() {
+    // Keyframes every 50 frames: the window 130..260 is decoded from keyframe 100, so its
+    // energy is measured from frame 101 (the difference to frame 100) to 259, and nowhere else.
+    let stream = camera("cam", fixture("longgop_h264.mp4"), 600);
+    let request = DecodeRequest {
+        budget: 8,
+        motion_energy: true,
+        motion_window: Some((130, 260)),
+        ..DecodeRequest::default()
+    };
+    let decoded = decode_camera(&stream, &request).unwrap();
+    assert!(
+        decoded.pixels.failures.is_empty(),
+        "{:?}",
+        decoded.pixels.failures
+    );
+    let energy = decoded.pixels.motion_energy.as_ref().unwrap();
+    assert_eq!(energy.len(), 600);
+    let measured: Vec<usize> = (0..600).filter(|&i| energy[i].is_finite()).collect();
+    assert_eq!(measured, (101..260).collect::<Vec<_>>());
+    // The window and the 8 sampled frames (bursts on keyframes, some of them inside the window),
+    // the chunks' shared keyframes, and B-frame delay: far from the 600 of every frame.
+    assert!(
+        decoded.decoded_frames < 160 + 8 + 16,
+        "{} frames through the decoder",
+        decoded.decoded_frames
+    );
+    // The same energy as measuring every frame, where both measured.
+    let all = decode_camera(
+        &stream,
+        &DecodeRequest {
+            motion_window: None,
+            ..request
+        },
+    )
+    .unwrap();
+    let full = all.pixels.motion_energy.as_ref().unwrap();
+    assert_eq!((0..600).filter(|&i| full[i].is_finite()).count(), 599);
+    for &index in &measured {
+        assert_eq!(
+            energy[index].to_bits(),
+            full[index].to_bits(),
+            "frame {index}"
         );
     }
 }

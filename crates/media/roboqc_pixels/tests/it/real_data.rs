@@ -3,10 +3,11 @@
 
 use std::path::PathBuf;
 
+use roboqc_checks::content_sync::{estimate, motion_window};
 use roboqc_checks::{Runner, Selection, Settings};
 use roboqc_lerobot::LeRobotDataset;
 use roboqc_model::ReadOptions;
-use roboqc_pixels::{DecodeRequest, EpisodeRequest, decode_episode};
+use roboqc_pixels::{DecodeRequest, EpisodeRequest, decode_episode, motion_energy_camera};
 
 fn real_dir() -> Option<PathBuf> {
     if let Some(dir) = std::env::var_os("ROBOQC_REAL_DATA_DIR") {
@@ -37,6 +38,7 @@ fn check_videos(name: &str, episodes: &[u64]) -> Vec<(u64, Vec<String>)> {
             &EpisodeRequest {
                 frames: DecodeRequest::default(),
                 motion_energy_camera: None,
+                motion_energy_window: None,
             },
         );
         assert_eq!(decoded.pixels.cameras.len(), 1, "{name} {}", entry.id);
@@ -79,5 +81,57 @@ fn open50_mpeg4_videos_decode_and_are_checked() {
     assert_eq!(results.len(), 3);
     for (episode, findings) in &results {
         eprintln!("open50 episode {episode}: {findings:#?}");
+    }
+}
+
+/// Content-based sync on the real g1 head camera (AV1, a keyframe every 2 frames), decoding only
+/// the spec's default window, as `roboqc check` does: the window's frames are measured and
+/// nothing else, and the estimate is made from them.
+#[test]
+fn g1_content_sync_measures_its_window() {
+    let Some(root) = real_dir().map(|dir| dir.join("g1_lerobot_v21")) else {
+        return;
+    };
+    let dataset = LeRobotDataset::open(&root, &ReadOptions::default()).unwrap();
+    let secs = Settings::defaults().spec.pixels.content_sync_window_secs;
+    for entry in dataset
+        .entries()
+        .iter()
+        .filter(|e| [1, 2, 4].contains(&e.index))
+    {
+        let episode = dataset.read_episode(entry).unwrap();
+        let camera = motion_energy_camera(&episode).unwrap();
+        let window = motion_window(&episode, &camera, secs);
+        let decoded = decode_episode(
+            &episode,
+            &EpisodeRequest {
+                frames: DecodeRequest::default(),
+                motion_energy_camera: Some(camera.clone()),
+                motion_energy_window: window,
+            },
+        );
+        let pixels = decoded.pixels.camera(&camera).unwrap();
+        let energy = pixels.motion_energy.as_ref().unwrap();
+        let measured = energy.iter().filter(|e| e.is_finite()).count();
+        let lag = estimate(&episode, pixels);
+        eprintln!(
+            "g1 episode {}: window {window:?} of {} frames, {measured} measured, {} through the decoder, estimate {lag:?}",
+            entry.index,
+            energy.len(),
+            decoded.decoded_frames
+        );
+        let (first, end) = window.unwrap();
+        assert_eq!(end - first, (secs * 30.0) as usize);
+        // From the keyframe at or before the window's first frame: at most 1 frame earlier.
+        assert!(
+            (end - first - 1..=end - first).contains(&measured),
+            "{measured}"
+        );
+        assert!(
+            decoded.decoded_frames < energy.len(),
+            "{}",
+            decoded.decoded_frames
+        );
+        assert!(lag.is_some());
     }
 }
