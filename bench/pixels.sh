@@ -2,7 +2,7 @@
 # Pixel-path benchmark: per codec, frames/s decoded by roboqc_pixels (every frame, 1 and 2
 # threads) beside `ffmpeg -f null` on the same file, and the wall-clock of the pixel checks of a
 # 30 s, 3-camera episode sampled as `roboqc check` samples it (`--select P`; then with every
-# check, where content-based sync decodes one camera in full, and the thumbnail).
+# check, where content-based sync decodes a 6 s window of one camera, and the thumbnail).
 # Videos: target/bench-data/pixels/*.mp4, 640x480 30 fps 30 s of noisy testsrc2 (camera-like
 # entropy), made on first use with ffmpeg. Delete the folder to regenerate.
 set -euo pipefail

@@ -8,8 +8,9 @@
 //! role overrides and the episode summary; the episode copy it works on is made before the
 //! clock starts). With every check selected, `roboqc check` does more for an episode with
 //! nominal timestamps (every LeRobot episode, and this one): content-based sync decodes every
-//! frame of one camera for T006, and with `-o`/`--thumbnails` it writes the thumbnail; the
-//! "as `roboqc check`" line measures that too.
+//! frame of one camera over the spec's window (`[pixels] content_sync_window_secs`) for T006,
+//! and with `-o`/`--thumbnails` it writes the thumbnail; the "as `roboqc check`" line measures
+//! that too.
 //!
 //! `cargo run --release -p roboqc_pixels --example pixel_bench -- VIDEO [CAMERAS]`
 
@@ -116,8 +117,8 @@ fn main() {
 }
 
 /// The same episode as `roboqc check -o report.json` (every check selected) handles it: the
-/// sampled frames plus every frame of one camera for content-based sync (the timestamps are
-/// nominal), all the checks, and the thumbnail written.
+/// sampled frames plus every frame of one camera's window for content-based sync (the
+/// timestamps are nominal), all the checks, and the thumbnail written.
 fn as_roboqc_check(codec: &str, episode: &Episode) {
     let runner = Runner::new(
         Settings::defaults(),
