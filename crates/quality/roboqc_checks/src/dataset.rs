@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use crate::check::CheckOutput;
 use crate::score::Component;
-use crate::series::finite_columns;
+use crate::series::{column_blocks, finite_columns};
 use crate::spec::Settings;
 
 /// Running moments of one column (mergeable, Chan et al.'s parallel variance).
@@ -84,6 +84,19 @@ impl ColumnMoments {
                 moment.mean = column.sum / column.count as f64;
             }
         }
+        if let Some(blocks) = column_blocks(dims, columns) {
+            let mut moments_left = moments.as_mut_slice();
+            for (first, width) in blocks {
+                let (block, rest) = moments_left.split_at_mut(width);
+                match width {
+                    4 => add_m2::<4>(values, dims, first, block),
+                    2 => add_m2::<2>(values, dims, first, block),
+                    _ => add_m2::<1>(values, dims, first, block),
+                }
+                moments_left = rest;
+            }
+            return moments;
+        }
         for row in values.chunks_exact(dims) {
             for (moment, &column) in moments.iter_mut().zip(columns) {
                 let value = row[column];
@@ -121,6 +134,36 @@ impl ColumnMoments {
         } else {
             (self.m2 / self.count as f64).sqrt()
         }
+    }
+}
+
+/// Adds each finite value's squared distance to its column's mean to `m2`, for columns
+/// `first..first + W`, in row order like the general loop of [`ColumnMoments::of_columns`]
+/// (adding `0.0` for a non-finite value leaves `m2`, a sum of squares from `0.0`, unchanged).
+fn add_m2<const W: usize>(
+    values: &[f64],
+    dims: usize,
+    first: usize,
+    moments: &mut [ColumnMoments],
+) {
+    let mut means = [0.0; W];
+    let mut m2 = [0.0; W];
+    for ((mean, m2), moment) in means.iter_mut().zip(&mut m2).zip(moments.iter()) {
+        *mean = moment.mean;
+        *m2 = moment.m2;
+    }
+    for row in values.chunks_exact(dims) {
+        let Some(block) = row.get(first..first + W) else {
+            continue;
+        };
+        for j in 0..W {
+            let value = block[j];
+            let square = (value - means[j]).powi(2);
+            m2[j] += if value.is_finite() { square } else { 0.0 };
+        }
+    }
+    for (moment, m2) in moments.iter_mut().zip(m2) {
+        moment.m2 = m2;
     }
 }
 
@@ -238,6 +281,28 @@ mod tests {
             assert_eq!(*moments, alone, "column {column}");
         }
         assert_eq!(by_rows[1].count, 14, "15 rows, one NaN in column 1");
+    }
+
+    #[test]
+    fn consecutive_column_moments_equal_one_column_moments() {
+        let values: Vec<f64> = (0..7 * 40)
+            .map(|i| match i {
+                13 => f64::NAN,
+                40 => f64::INFINITY,
+                41 => -0.0,
+                _ => (f64::from(i) * 0.37).sin() * 1e3 + 7.0,
+            })
+            .collect();
+        for first in 0..7 {
+            for end in first + 1..=7 {
+                let columns: Vec<usize> = (first..end).collect();
+                let by_rows = ColumnMoments::of_columns(&values, 7, &columns);
+                for (moments, &column) in by_rows.iter().zip(&columns) {
+                    let alone = ColumnMoments::of(values.iter().skip(column).step_by(7).copied());
+                    assert_eq!(*moments, alone, "columns {columns:?}, column {column}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -21,13 +21,18 @@ pub fn median(values: &[f64]) -> Option<f64> {
 
 /// The `q`-quantile (0..=1) of finite values, by linear interpolation.
 pub fn percentile(values: &[f64], q: f64) -> Option<f64> {
-    let mut finite = finite_copy(values);
-    if finite.is_empty() {
+    let finite = finite_count(values);
+    if finite == 0 {
         return None;
     }
-    // Two selections (O(n)) instead of a sort: medians run per column per episode.
-    let position = q.clamp(0.0, 1.0) * (finite.len() - 1) as f64;
+    let position = q.clamp(0.0, 1.0) * (finite - 1) as f64;
     let low = position.floor() as usize;
+    if let Some((a, next)) = near_end_ranks(values, finite, low) {
+        let b = if position > low as f64 { next } else { a };
+        return Some(a + (b - a) * (position - low as f64));
+    }
+    let mut finite = finite_copy(values);
+    // Two selections (O(n)) instead of a sort: medians run per column per episode.
     let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
     let a = *a;
     let b = if position > low as f64 {
@@ -41,11 +46,11 @@ pub fn percentile(values: &[f64], q: f64) -> Option<f64> {
 /// The `q_low`- and `q_high`-quantiles (`q_low <= q_high`) of finite values, each exactly as
 /// [`percentile`] computes it, from one copy of the values and two selections.
 pub fn percentile_pair(values: &[f64], q_low: f64, q_high: f64) -> Option<(f64, f64)> {
-    let mut finite = finite_copy(values);
-    if finite.is_empty() {
+    let count = finite_count(values);
+    if count == 0 {
         return None;
     }
-    let last = (finite.len() - 1) as f64;
+    let last = (count - 1) as f64;
     let position_low = q_low.clamp(0.0, 1.0) * last;
     let position_high = q_high.clamp(0.0, 1.0) * last;
     let low = position_low.floor() as usize;
@@ -55,6 +60,25 @@ pub fn percentile_pair(values: &[f64], q_low: f64, q_high: f64) -> Option<(f64, 
     }
     let interpolate =
         |a: f64, b: f64, position: f64, index: usize| a + (b - a) * (position - index as f64);
+    // The 1st and 99th percentiles (a joint's range of motion) are a few ranks from either end:
+    // keeping the few smallest and largest values in one pass costs a tenth of two selections.
+    if low + 2 <= NEAR_END_RANKS && count - high <= NEAR_END_RANKS {
+        let mut bottom = NearEnd::new(low + 2);
+        let mut top = NearEnd::new(count - high);
+        for &value in values {
+            if value.is_finite() {
+                bottom.offer(value);
+                top.offer(-value);
+            }
+        }
+        let (a, next) = bottom.rank_pair(low);
+        let b = if position_low > low as f64 { next } else { a };
+        let first = interpolate(a, b, position_low, low);
+        let (a, next) = top.rank_pair_from_top(count - 1 - high);
+        let b = if position_high > high as f64 { next } else { a };
+        return Some((first, interpolate(a, b, position_high, high)));
+    }
+    let mut finite = finite_copy(values);
     let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
     let a = *a;
     let minimum = |part: &[f64]| part.iter().copied().fold(f64::INFINITY, f64::min);
@@ -86,6 +110,90 @@ pub fn percentile_pair(values: &[f64], q_low: f64, q_high: f64) -> Option<(f64, 
     Some((first, second))
 }
 
+/// Number of finite values (a branch-free count the compiler vectorises).
+fn finite_count(values: &[f64]) -> usize {
+    values.iter().map(|v| usize::from(v.is_finite())).sum()
+}
+
+/// How many ranks from either end [`NearEnd`] keeps at most.
+const NEAR_END_RANKS: usize = 24;
+
+/// The finite values at ranks `rank` and `rank + 1` (by `total_cmp`; the second is `NaN` when
+/// there is none) of `values`, which hold `count` finite values, when `rank` lies within
+/// [`NEAR_END_RANKS`] of either end; `None` otherwise.
+fn near_end_ranks(values: &[f64], count: usize, rank: usize) -> Option<(f64, f64)> {
+    let finite = values.iter().copied().filter(|v| v.is_finite());
+    if rank + 2 <= NEAR_END_RANKS {
+        let mut bottom = NearEnd::new(rank + 2);
+        finite.for_each(|value| bottom.offer(value));
+        Some(bottom.rank_pair(rank))
+    } else if count - rank <= NEAR_END_RANKS {
+        let mut top = NearEnd::new(count - rank);
+        finite.for_each(|value| top.offer(-value));
+        Some(top.rank_pair_from_top(count - 1 - rank))
+    } else {
+        None
+    }
+}
+
+/// The `keep` smallest values offered (by `total_cmp`), sorted: one comparison per value once
+/// full. Offering negated values keeps the largest ones instead (negation reverses the total
+/// order of non-NaN values, bit for bit).
+///
+/// Selected this way, a rank's value is the one `select_nth_unstable_by(.., f64::total_cmp)`
+/// puts there, and the next rank's value is the minimum of the rest: `f64::min` over the rest
+/// may pick `0.0` where this picks `-0.0`, but the interpolation `a + (b - a) * t` comes out
+/// the same for either (`b - a` is the same number whatever the sign of a zero `b`).
+struct NearEnd {
+    keep: usize,
+    len: usize,
+    values: [f64; NEAR_END_RANKS],
+}
+
+impl NearEnd {
+    fn new(keep: usize) -> Self {
+        Self {
+            keep: keep.min(NEAR_END_RANKS),
+            len: 0,
+            values: [f64::NAN; NEAR_END_RANKS],
+        }
+    }
+
+    fn offer(&mut self, value: f64) {
+        let kept = &mut self.values[..self.keep];
+        if self.len == self.keep {
+            match kept.last() {
+                Some(largest) if value.total_cmp(largest).is_lt() => {}
+                _ => return,
+            }
+        } else {
+            self.len += 1;
+        }
+        // Insert in order, dropping the largest when full.
+        let mut at = self.len - 1;
+        while at > 0 && value.total_cmp(&kept[at - 1]).is_lt() {
+            kept[at] = kept[at - 1];
+            at -= 1;
+        }
+        kept[at] = value;
+    }
+
+    /// Ranks `rank` and `rank + 1` from the bottom (`NaN` for a rank not kept).
+    fn rank_pair(&self, rank: usize) -> (f64, f64) {
+        let kept = &self.values[..self.len];
+        let at = |rank: usize| kept.get(rank).copied().unwrap_or(f64::NAN);
+        (at(rank), at(rank + 1))
+    }
+
+    /// For negated values: the values at `from_top` ranks below the largest and the rank above
+    /// it (`NaN` for a rank not kept), negated back.
+    fn rank_pair_from_top(&self, from_top: usize) -> (f64, f64) {
+        let kept = &self.values[..self.len];
+        let at = |index: Option<usize>| index.and_then(|i| kept.get(i)).map_or(f64::NAN, |v| -v);
+        (at(Some(from_top)), at(from_top.checked_sub(1)))
+    }
+}
+
 /// The finite values of one column: how many, their sum (in row order), minimum and maximum.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FiniteColumn {
@@ -105,6 +213,22 @@ pub struct FiniteColumn {
 /// vectorises across the columns: walking each column with a stride cost more than the sums.
 /// Columns at or above `dims` come back empty.
 pub fn finite_columns(values: &[f64], dims: usize, columns: &[usize]) -> Vec<FiniteColumn> {
+    if let Some(blocks) = column_blocks(dims, columns) {
+        let mut out = Vec::with_capacity(columns.len());
+        for (first, width) in blocks {
+            match width {
+                4 => out.extend(finite_block::<4>(values, dims, first)),
+                2 => out.extend(finite_block::<2>(values, dims, first)),
+                _ => out.extend(finite_block::<1>(values, dims, first)),
+            }
+        }
+        return out;
+    }
+    finite_columns_any(values, dims, columns)
+}
+
+/// [`finite_columns`] for any list of columns.
+fn finite_columns_any(values: &[f64], dims: usize, columns: &[usize]) -> Vec<FiniteColumn> {
     let mut counts = vec![0_u64; columns.len()];
     let mut sums = vec![0.0; columns.len()];
     let mut lows = vec![f64::INFINITY; columns.len()];
@@ -141,6 +265,70 @@ pub fn finite_columns(values: &[f64], dims: usize, columns: &[usize]) -> Vec<Fin
             max,
         })
         .collect()
+}
+
+/// Consecutive `columns` (`c, c + 1, …`, all below `dims`, the usual case: a whole vector or a
+/// slice of it) as blocks of 4, 2 and 1 columns, `(first column, width)`; `None` otherwise.
+///
+/// A block of a width known at compile time turns the per-row work into fixed-size array
+/// operations the compiler unrolls and vectorises, where a loop over a run-time list of
+/// columns loads each value through a bounds-checked index. One pass over the rows per block.
+pub(crate) fn column_blocks(dims: usize, columns: &[usize]) -> Option<Vec<(usize, usize)>> {
+    let first = *columns.first()?;
+    let consecutive = columns
+        .iter()
+        .enumerate()
+        .all(|(i, &column)| column == first + i);
+    if !consecutive || first + columns.len() > dims {
+        return None;
+    }
+    let mut blocks = Vec::new();
+    let mut column = first;
+    let end = first + columns.len();
+    while column < end {
+        let width = match end - column {
+            4.. => 4,
+            2..=3 => 2,
+            _ => 1,
+        };
+        blocks.push((column, width));
+        column += width;
+    }
+    Some(blocks)
+}
+
+/// [`FiniteColumn`] of columns `first..first + W` of row-major `[rows, dims]` values, with the
+/// same operations in the same order as the general loop of [`finite_columns`].
+fn finite_block<const W: usize>(values: &[f64], dims: usize, first: usize) -> [FiniteColumn; W] {
+    let mut counts = [0_u64; W];
+    let mut sums = [0.0; W];
+    let mut lows = [f64::INFINITY; W];
+    let mut highs = [f64::NEG_INFINITY; W];
+    for row in values.chunks_exact(dims) {
+        let Some(block) = row.get(first..first + W) else {
+            continue;
+        };
+        for j in 0..W {
+            let value = block[j];
+            let finite = value.is_finite();
+            counts[j] += u64::from(finite);
+            sums[j] += if finite { value } else { 0.0 };
+            let for_low = if finite { value } else { f64::INFINITY };
+            let for_high = if finite { value } else { f64::NEG_INFINITY };
+            lows[j] = if for_low < lows[j] { for_low } else { lows[j] };
+            highs[j] = if for_high > highs[j] {
+                for_high
+            } else {
+                highs[j]
+            };
+        }
+    }
+    std::array::from_fn(|j| FiniteColumn {
+        count: counts[j],
+        sum: sums[j],
+        min: lows[j],
+        max: highs[j],
+    })
 }
 
 /// Consecutive differences of integer nanosecond timestamps.
@@ -289,6 +477,118 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `percentile` as it was before the near-end path: one copy, one selection.
+    fn percentile_by_selection(values: &[f64], q: f64) -> Option<f64> {
+        let mut finite = finite_copy(values);
+        if finite.is_empty() {
+            return None;
+        }
+        let position = q.clamp(0.0, 1.0) * (finite.len() - 1) as f64;
+        let low = position.floor() as usize;
+        let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
+        let a = *a;
+        let b = if position > low as f64 {
+            upper.iter().copied().fold(f64::INFINITY, f64::min)
+        } else {
+            a
+        };
+        Some(a + (b - a) * (position - low as f64))
+    }
+
+    fn awkward_values(len: usize, seed: u64) -> Vec<f64> {
+        let mut state = seed;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 33) as f64 / f64::from(1_u32 << 31)
+        };
+        let mut values: Vec<f64> = (0..len).map(|_| (next() * 6.0).round() - 3.0).collect();
+        for (i, special) in [
+            f64::NAN,
+            -0.0,
+            0.0,
+            f64::INFINITY,
+            -0.0,
+            f64::NEG_INFINITY,
+            -f64::NAN,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if let Some(value) = values.get_mut(i * 5 + 1) {
+                *value = special;
+            }
+        }
+        values
+    }
+
+    #[test]
+    fn near_end_percentiles_equal_selection() {
+        let qs = [0.0, 0.01, 0.02, 0.05, 0.5, 0.9, 0.95, 0.99, 1.0, 0.3];
+        for seed in [3_u64, 11, 12_345] {
+            for len in [0_usize, 1, 2, 3, 5, 23, 24, 25, 26, 50, 100, 321, 400, 2000] {
+                let mut values = awkward_values(len, seed);
+                for order in 0..3 {
+                    // Random, ascending and descending: the near-end buffers see every
+                    // insertion pattern.
+                    if order == 1 {
+                        values.sort_by(f64::total_cmp);
+                    } else if order == 2 {
+                        values.reverse();
+                    }
+                    for q in qs {
+                        let bits = |v: Option<f64>| v.map(f64::to_bits);
+                        assert_eq!(
+                            bits(percentile(&values, q)),
+                            bits(percentile_by_selection(&values, q)),
+                            "{seed} {len} {order} {q}"
+                        );
+                        for q_high in qs {
+                            let pair = percentile_pair(&values, q, q_high);
+                            let apart = percentile_by_selection(&values, q)
+                                .zip(percentile_by_selection(&values, q_high));
+                            assert_eq!(
+                                pair.map(|(a, b)| (a.to_bits(), b.to_bits())),
+                                apart.map(|(a, b)| (a.to_bits(), b.to_bits())),
+                                "{seed} {len} {order} {q} {q_high}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn column_blocks_equal_the_general_loop() {
+        let values = awkward_values(7 * 50, 5);
+        let bits = |columns: Vec<FiniteColumn>| {
+            columns
+                .iter()
+                .map(|c| (c.count, c.sum.to_bits(), c.min.to_bits(), c.max.to_bits()))
+                .collect::<Vec<_>>()
+        };
+        for dims in 1..=7 {
+            for first in 0..dims {
+                for end in first + 1..=dims {
+                    let columns: Vec<usize> = (first..end).collect();
+                    assert_eq!(
+                        bits(finite_columns(&values, dims, &columns)),
+                        bits(finite_columns_any(&values, dims, &columns)),
+                        "{dims} {columns:?}"
+                    );
+                }
+            }
+        }
+        assert_eq!(column_blocks(7, &[0, 2]), None);
+        assert_eq!(column_blocks(7, &[5, 6, 7]), None);
+        assert_eq!(
+            column_blocks(9, &[1, 2, 3, 4, 5, 6, 7]),
+            Some(vec![(1, 4), (5, 2), (7, 1)])
+        );
     }
 
     #[test]

@@ -233,15 +233,28 @@ impl ExcessiveJerk {
             // largest step. When that bound is under `glitch_fraction * range` (a smooth joint,
             // the common case) no glitch is possible and the rolling median is not needed. The
             // margin covers rounding (the bound is a sum of rounded steps).
-            let largest_step = column
-                .windows(2)
-                .map(|pair| (pair[1] - pair[0]).abs())
-                .fold(0.0, f64::max);
-            if largest_step.is_finite()
-                && column.iter().all(|value| value.is_finite())
-                && half as f64 * largest_step * (1.0 + 1e-9) < thresholds.glitch_fraction * range
-            {
-                continue;
+            // All finite first (a branch-free count): then no step is NaN, and a plain
+            // comparison finds the same largest step as `f64::max` (steps are `abs()`, so no
+            // signed zeros either), without `max`'s NaN handling per step.
+            let all_finite = column
+                .iter()
+                .map(|value| usize::from(!value.is_finite()))
+                .sum::<usize>()
+                == 0;
+            if all_finite {
+                let largest_step = column
+                    .windows(2)
+                    .map(|pair| (pair[1] - pair[0]).abs())
+                    .fold(
+                        0.0,
+                        |largest, step| if step > largest { step } else { largest },
+                    );
+                if largest_step.is_finite()
+                    && half as f64 * largest_step * (1.0 + 1e-9)
+                        < thresholds.glitch_fraction * range
+                {
+                    continue;
+                }
             }
             let deviations = rolling_median_deviation(column, half);
             // The floors below only raise the limit above `glitch_fraction * range`: when no

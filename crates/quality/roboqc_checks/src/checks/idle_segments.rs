@@ -54,11 +54,15 @@ impl Check for IdleSegments {
         if rows < 3 {
             return;
         }
-        let raw: Vec<f64> = (1..rows)
-            .map(|t| {
-                let (Some(a), Some(b)) = (data.row(t - 1), data.row(t)) else {
-                    return 0.0;
-                };
+        // Consecutive rows as pairs of slices (no per-row `Option` or offset arithmetic); the
+        // sum is the same expression, in the same order, on the same values.
+        let width = data.dims();
+        let pairs = data
+            .values()
+            .chunks_exact(width)
+            .zip(data.values().chunks_exact(width).skip(1));
+        let raw: Vec<f64> = pairs
+            .map(|(a, b)| {
                 let norm: f64 = dims
                     .iter()
                     .map(|d| (b[*d] - a[*d]).powi(2))

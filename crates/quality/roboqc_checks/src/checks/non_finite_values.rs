@@ -28,6 +28,16 @@ impl Check for NonFiniteValues {
 
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
         for (stream, data) in cx.episode.numeric_streams() {
+            // One branch-free pass over the whole stream first: nearly every stream is all
+            // finite, and then the per-column walks below are not needed.
+            let non_finite: usize = data
+                .values()
+                .iter()
+                .map(|value| usize::from(!value.is_finite()))
+                .sum();
+            if non_finite == 0 {
+                continue;
+            }
             let dims = data.dims();
             for (dim, name) in data.names().iter().enumerate() {
                 let mut count = 0usize;
