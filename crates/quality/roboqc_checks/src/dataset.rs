@@ -85,13 +85,19 @@ impl ColumnMoments {
             }
         }
         if let Some(blocks) = column_blocks(dims, columns) {
+            let dense = moments
+                .iter()
+                .all(|moment| moment.count as usize == values.len() / dims);
             let mut moments_left = moments.as_mut_slice();
             for (first, width) in blocks {
                 let (block, rest) = moments_left.split_at_mut(width);
-                match width {
-                    4 => add_m2::<4>(values, dims, first, block),
-                    2 => add_m2::<2>(values, dims, first, block),
-                    _ => add_m2::<1>(values, dims, first, block),
+                match (width, dense) {
+                    (4, true) => add_m2::<4, true>(values, dims, first, block),
+                    (4, false) => add_m2::<4, false>(values, dims, first, block),
+                    (2, true) => add_m2::<2, true>(values, dims, first, block),
+                    (2, false) => add_m2::<2, false>(values, dims, first, block),
+                    (_, true) => add_m2::<1, true>(values, dims, first, block),
+                    (_, false) => add_m2::<1, false>(values, dims, first, block),
                 }
                 moments_left = rest;
             }
@@ -140,7 +146,9 @@ impl ColumnMoments {
 /// Adds each finite value's squared distance to its column's mean to `m2`, for columns
 /// `first..first + W`, in row order like the general loop of [`ColumnMoments::of_columns`]
 /// (adding `0.0` for a non-finite value leaves `m2`, a sum of squares from `0.0`, unchanged).
-fn add_m2<const W: usize>(
+/// `DENSE`: every value of these columns is finite (each column counted all its rows), so no
+/// value needs the test.
+fn add_m2<const W: usize, const DENSE: bool>(
     values: &[f64],
     dims: usize,
     first: usize,
@@ -153,13 +161,20 @@ fn add_m2<const W: usize>(
         *m2 = moment.m2;
     }
     for row in values.chunks_exact(dims) {
-        let Some(block) = row.get(first..first + W) else {
+        let Some(block) = row
+            .get(first..first + W)
+            .and_then(|block| <&[f64; W]>::try_from(block).ok())
+        else {
             continue;
         };
         for j in 0..W {
             let value = block[j];
             let square = (value - means[j]).powi(2);
-            m2[j] += if value.is_finite() { square } else { 0.0 };
+            m2[j] += if DENSE || value.is_finite() {
+                square
+            } else {
+                0.0
+            };
         }
     }
     for (moment, m2) in moments.iter_mut().zip(m2) {
@@ -285,7 +300,7 @@ mod tests {
 
     #[test]
     fn consecutive_column_moments_equal_one_column_moments() {
-        let values: Vec<f64> = (0..7 * 40)
+        let values: Vec<f64> = (0..11 * 40)
             .map(|i| match i {
                 13 => f64::NAN,
                 40 => f64::INFINITY,
@@ -293,12 +308,12 @@ mod tests {
                 _ => (f64::from(i) * 0.37).sin() * 1e3 + 7.0,
             })
             .collect();
-        for first in 0..7 {
-            for end in first + 1..=7 {
+        for first in 0..11 {
+            for end in first + 1..=11 {
                 let columns: Vec<usize> = (first..end).collect();
-                let by_rows = ColumnMoments::of_columns(&values, 7, &columns);
+                let by_rows = ColumnMoments::of_columns(&values, 11, &columns);
                 for (moments, &column) in by_rows.iter().zip(&columns) {
-                    let alone = ColumnMoments::of(values.iter().skip(column).step_by(7).copied());
+                    let alone = ColumnMoments::of(values.iter().skip(column).step_by(11).copied());
                     assert_eq!(*moments, alone, "columns {columns:?}, column {column}");
                 }
             }

@@ -67,8 +67,9 @@ pub fn percentile_pair(values: &[f64], q_low: f64, q_high: f64) -> Option<(f64, 
         let mut top = NearEnd::new(count - high);
         for &value in values {
             if value.is_finite() {
-                bottom.offer(value);
-                top.offer(-value);
+                let key = order_key(value);
+                bottom.offer(key);
+                top.offer(!key);
             }
         }
         let (a, next) = bottom.rank_pair(low);
@@ -122,23 +123,37 @@ const NEAR_END_RANKS: usize = 24;
 /// there is none) of `values`, which hold `count` finite values, when `rank` lies within
 /// [`NEAR_END_RANKS`] of either end; `None` otherwise.
 fn near_end_ranks(values: &[f64], count: usize, rank: usize) -> Option<(f64, f64)> {
-    let finite = values.iter().copied().filter(|v| v.is_finite());
+    let keys = values
+        .iter()
+        .filter(|v| v.is_finite())
+        .map(|&value| order_key(value));
     if rank + 2 <= NEAR_END_RANKS {
         let mut bottom = NearEnd::new(rank + 2);
-        finite.for_each(|value| bottom.offer(value));
+        keys.for_each(|key| bottom.offer(key));
         Some(bottom.rank_pair(rank))
     } else if count - rank <= NEAR_END_RANKS {
         let mut top = NearEnd::new(count - rank);
-        finite.for_each(|value| top.offer(-value));
+        keys.for_each(|key| top.offer(!key));
         Some(top.rank_pair_from_top(count - 1 - rank))
     } else {
         None
     }
 }
 
-/// The `keep` smallest values offered (by `total_cmp`), sorted: one comparison per value once
-/// full. Offering negated values keeps the largest ones instead (negation reverses the total
-/// order of non-NaN values, bit for bit).
+/// An integer whose order is `f64::total_cmp`'s order (the same key for the same bits).
+fn order_key(value: f64) -> i64 {
+    let bits = value.to_bits().cast_signed();
+    bits ^ ((bits >> 63).cast_unsigned() >> 1).cast_signed()
+}
+
+/// The value whose [`order_key`] is `key`.
+fn from_order_key(key: i64) -> f64 {
+    f64::from_bits((key ^ ((key >> 63).cast_unsigned() >> 1).cast_signed()).cast_unsigned())
+}
+
+/// The `keep` smallest [`order_key`]s offered, sorted ascending: once full, one integer
+/// comparison per value, and an insertion only for a value that belongs. Offering `!key`
+/// (which reverses the order of every `i64`) keeps the largest values instead.
 ///
 /// Selected this way, a rank's value is the one `select_nth_unstable_by(.., f64::total_cmp)`
 /// puts there, and the next rank's value is the minimum of the rest: `f64::min` over the rest
@@ -146,50 +161,61 @@ fn near_end_ranks(values: &[f64], count: usize, rank: usize) -> Option<(f64, f64
 /// the same for either (`b - a` is the same number whatever the sign of a zero `b`).
 struct NearEnd {
     keep: usize,
-    len: usize,
-    values: [f64; NEAR_END_RANKS],
+    /// The largest key kept once full (`i64::MAX` before: every key is taken).
+    limit: i64,
+    /// Ascending; slots not filled yet hold `i64::MAX`.
+    keys: [i64; NEAR_END_RANKS],
 }
 
 impl NearEnd {
     fn new(keep: usize) -> Self {
+        let keep = keep.min(NEAR_END_RANKS);
         Self {
-            keep: keep.min(NEAR_END_RANKS),
-            len: 0,
-            values: [f64::NAN; NEAR_END_RANKS],
+            keep,
+            limit: if keep == 0 { i64::MIN } else { i64::MAX },
+            keys: [i64::MAX; NEAR_END_RANKS],
         }
     }
 
-    fn offer(&mut self, value: f64) {
-        let kept = &mut self.values[..self.keep];
-        if self.len == self.keep {
-            match kept.last() {
-                Some(largest) if value.total_cmp(largest).is_lt() => {}
-                _ => return,
-            }
-        } else {
-            self.len += 1;
+    #[inline]
+    fn offer(&mut self, key: i64) {
+        if key < self.limit {
+            self.insert(key);
         }
-        // Insert in order, dropping the largest when full.
-        let mut at = self.len - 1;
-        while at > 0 && value.total_cmp(&kept[at - 1]).is_lt() {
+    }
+
+    /// Inserts in order, dropping the largest key kept.
+    fn insert(&mut self, key: i64) {
+        let kept = &mut self.keys[..self.keep];
+        let Some(mut at) = kept.len().checked_sub(1) else {
+            return;
+        };
+        while at > 0 && key < kept[at - 1] {
             kept[at] = kept[at - 1];
             at -= 1;
         }
-        kept[at] = value;
+        kept[at] = key;
+        if let Some(&largest) = kept.last() {
+            self.limit = largest;
+        }
     }
 
-    /// Ranks `rank` and `rank + 1` from the bottom (`NaN` for a rank not kept).
+    /// The values at ranks `rank` and `rank + 1` from the bottom (`NaN` for a rank not kept).
     fn rank_pair(&self, rank: usize) -> (f64, f64) {
-        let kept = &self.values[..self.len];
-        let at = |rank: usize| kept.get(rank).copied().unwrap_or(f64::NAN);
+        let kept = &self.keys[..self.keep];
+        let at = |rank: usize| kept.get(rank).map_or(f64::NAN, |&key| from_order_key(key));
         (at(rank), at(rank + 1))
     }
 
-    /// For negated values: the values at `from_top` ranks below the largest and the rank above
-    /// it (`NaN` for a rank not kept), negated back.
+    /// For `!key`s: the values `from_top` ranks below the largest and one rank above that
+    /// (`NaN` for a rank not kept).
     fn rank_pair_from_top(&self, from_top: usize) -> (f64, f64) {
-        let kept = &self.values[..self.len];
-        let at = |index: Option<usize>| index.and_then(|i| kept.get(i)).map_or(f64::NAN, |v| -v);
+        let kept = &self.keys[..self.keep];
+        let at = |index: Option<usize>| {
+            index
+                .and_then(|i| kept.get(i))
+                .map_or(f64::NAN, |&key| from_order_key(!key))
+        };
         (at(Some(from_top)), at(from_top.checked_sub(1)))
     }
 }
@@ -214,12 +240,18 @@ pub struct FiniteColumn {
 /// Columns at or above `dims` come back empty.
 pub fn finite_columns(values: &[f64], dims: usize, columns: &[usize]) -> Vec<FiniteColumn> {
     if let Some(blocks) = column_blocks(dims, columns) {
+        // Nearly always every value is finite (one branch-free count says so): then the
+        // statistics need no per-value masking.
+        let dense = finite_count(values) == values.len();
         let mut out = Vec::with_capacity(columns.len());
         for (first, width) in blocks {
-            match width {
-                4 => out.extend(finite_block::<4>(values, dims, first)),
-                2 => out.extend(finite_block::<2>(values, dims, first)),
-                _ => out.extend(finite_block::<1>(values, dims, first)),
+            match (width, dense) {
+                (4, true) => out.extend(dense_block::<4>(values, dims, first)),
+                (4, false) => out.extend(finite_block::<4>(values, dims, first)),
+                (2, true) => out.extend(dense_block::<2>(values, dims, first)),
+                (2, false) => out.extend(finite_block::<2>(values, dims, first)),
+                (_, true) => out.extend(dense_block::<1>(values, dims, first)),
+                (_, false) => out.extend(finite_block::<1>(values, dims, first)),
             }
         }
         return out;
@@ -271,8 +303,9 @@ fn finite_columns_any(values: &[f64], dims: usize, columns: &[usize]) -> Vec<Fin
 /// slice of it) as blocks of 4, 2 and 1 columns, `(first column, width)`; `None` otherwise.
 ///
 /// A block of a width known at compile time turns the per-row work into fixed-size array
-/// operations the compiler unrolls and vectorises, where a loop over a run-time list of
-/// columns loads each value through a bounds-checked index. One pass over the rows per block.
+/// operations the compiler unrolls, where a loop over a run-time list of columns loads each
+/// value through a bounds-checked index. One pass over the rows per block. (One block as wide
+/// as a 7-joint vector, one pass, measured a third slower than 4 + 2 + 1.)
 pub(crate) fn column_blocks(dims: usize, columns: &[usize]) -> Option<Vec<(usize, usize)>> {
     let first = *columns.first()?;
     let consecutive = columns
@@ -305,7 +338,10 @@ fn finite_block<const W: usize>(values: &[f64], dims: usize, first: usize) -> [F
     let mut lows = [f64::INFINITY; W];
     let mut highs = [f64::NEG_INFINITY; W];
     for row in values.chunks_exact(dims) {
-        let Some(block) = row.get(first..first + W) else {
+        let Some(block) = row
+            .get(first..first + W)
+            .and_then(|block| <&[f64; W]>::try_from(block).ok())
+        else {
             continue;
         };
         for j in 0..W {
@@ -325,6 +361,36 @@ fn finite_block<const W: usize>(values: &[f64], dims: usize, first: usize) -> [F
     }
     std::array::from_fn(|j| FiniteColumn {
         count: counts[j],
+        sum: sums[j],
+        min: lows[j],
+        max: highs[j],
+    })
+}
+
+/// [`finite_block`] when every value is finite: the same sums, minima and maxima (each value
+/// is what the masks would have let through), and every row counted.
+fn dense_block<const W: usize>(values: &[f64], dims: usize, first: usize) -> [FiniteColumn; W] {
+    let mut rows = 0_u64;
+    let mut sums = [0.0; W];
+    let mut lows = [f64::INFINITY; W];
+    let mut highs = [f64::NEG_INFINITY; W];
+    for row in values.chunks_exact(dims) {
+        let Some(block) = row
+            .get(first..first + W)
+            .and_then(|block| <&[f64; W]>::try_from(block).ok())
+        else {
+            continue;
+        };
+        rows += 1;
+        for j in 0..W {
+            let value = block[j];
+            sums[j] += value;
+            lows[j] = if value < lows[j] { value } else { lows[j] };
+            highs[j] = if value > highs[j] { value } else { highs[j] };
+        }
+    }
+    std::array::from_fn(|j| FiniteColumn {
+        count: rows,
         sum: sums[j],
         min: lows[j],
         max: highs[j],
@@ -564,14 +630,14 @@ mod tests {
 
     #[test]
     fn column_blocks_equal_the_general_loop() {
-        let values = awkward_values(7 * 50, 5);
+        let values = awkward_values(11 * 50, 5);
         let bits = |columns: Vec<FiniteColumn>| {
             columns
                 .iter()
                 .map(|c| (c.count, c.sum.to_bits(), c.min.to_bits(), c.max.to_bits()))
                 .collect::<Vec<_>>()
         };
-        for dims in 1..=7 {
+        for dims in [1, 2, 3, 5, 7, 8, 9, 11] {
             for first in 0..dims {
                 for end in first + 1..=dims {
                     let columns: Vec<usize> = (first..end).collect();
@@ -586,8 +652,8 @@ mod tests {
         assert_eq!(column_blocks(7, &[0, 2]), None);
         assert_eq!(column_blocks(7, &[5, 6, 7]), None);
         assert_eq!(
-            column_blocks(9, &[1, 2, 3, 4, 5, 6, 7]),
-            Some(vec![(1, 4), (5, 2), (7, 1)])
+            column_blocks(12, &[1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]),
+            Some(vec![(1, 4), (5, 4), (9, 2), (11, 1)])
         );
     }
 

@@ -47,6 +47,11 @@ impl EpisodeDurationOutOfRange {
                     .push(duration);
             }
         }
+        // One median per task, not one per episode.
+        let medians: BTreeMap<Option<&str>, Option<f64>> = by_task
+            .iter()
+            .map(|(task, durations)| (*task, median(durations)))
+            .collect();
         for (summary, out) in summaries.iter().zip(outputs.iter_mut()) {
             let Some(duration) = summary.duration_secs else {
                 out.unavailable(Component::Duration, "the episode has no duration");
@@ -64,7 +69,7 @@ impl EpisodeDurationOutOfRange {
                     out.unavailable(Component::Duration, "too few episodes of this task for a median, and no expected duration in roboqc.toml");
                     continue;
                 }
-                let Some(median) = median(durations) else {
+                let Some(median) = medians.get(&task).copied().flatten() else {
                     continue;
                 };
                 (

@@ -61,16 +61,36 @@ impl Check for IdleSegments {
             .values()
             .chunks_exact(width)
             .zip(data.values().chunks_exact(width).skip(1));
-        let raw: Vec<f64> = pairs
-            .map(|(a, b)| {
-                let norm: f64 = dims
-                    .iter()
-                    .map(|d| (b[*d] - a[*d]).powi(2))
-                    .filter(|v| v.is_finite())
-                    .sum();
-                norm.sqrt() * rate
-            })
-            .collect();
+        let consecutive = dims.first().and_then(|&first| {
+            let end = first + dims.len();
+            let all = dims.iter().enumerate().all(|(i, &d)| d == first + i);
+            (all && end <= width).then_some(first..end)
+        });
+        let raw: Vec<f64> = if let Some(range) = consecutive {
+            // The usual case (a whole vector or a slice of it): sub-slices, no index per value.
+            pairs
+                .map(|(a, b)| {
+                    let norm: f64 = b[range.clone()]
+                        .iter()
+                        .zip(&a[range.clone()])
+                        .map(|(b, a)| (b - a).powi(2))
+                        .filter(|v| v.is_finite())
+                        .sum();
+                    norm.sqrt() * rate
+                })
+                .collect()
+        } else {
+            pairs
+                .map(|(a, b)| {
+                    let norm: f64 = dims
+                        .iter()
+                        .map(|d| (b[*d] - a[*d]).powi(2))
+                        .filter(|v| v.is_finite())
+                        .sum();
+                    norm.sqrt() * rate
+                })
+                .collect()
+        };
         let half = ((0.1 * rate).round() as usize).max(1);
         let speed: Vec<f64> = (0..raw.len())
             .map(|i| {

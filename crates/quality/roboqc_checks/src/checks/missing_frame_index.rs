@@ -1,4 +1,4 @@
-use std::collections::BTreeSet;
+use std::borrow::Cow;
 
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
@@ -31,7 +31,17 @@ impl Check for MissingFrameIndex {
             let Some(indices) = &timeline.stream.frame_index else {
                 continue;
             };
-            let unique: BTreeSet<i64> = indices.iter().copied().collect();
+            // The distinct indices, ascending. A recorder writes them ascending already
+            // (checked in one pass); only otherwise are they sorted. A sorted `Vec` instead of
+            // a `BTreeSet`: one allocation instead of a node per few indices.
+            let unique: Cow<'_, [i64]> = if indices.windows(2).all(|pair| pair[0] < pair[1]) {
+                Cow::Borrowed(indices.as_slice())
+            } else {
+                let mut sorted = indices.clone();
+                sorted.sort_unstable();
+                sorted.dedup();
+                Cow::Owned(sorted)
+            };
             let (Some(&first), Some(&last)) = (unique.first(), unique.last()) else {
                 continue;
             };

@@ -72,6 +72,11 @@ impl Check for SaturatedSignal {
                             v >= edge - tolerance
                         }
                     };
+                    // Most columns never touch their limits: one test per value, and no run
+                    // bookkeeping, finds that.
+                    if !(0..column.len()).any(at_edge) {
+                        continue;
+                    }
                     for (start, end) in runs(column.len(), at_edge) {
                         let (Some(t0), Some(t1)) = (nanos.get(start), nanos.get(end)) else {
                             continue;
