@@ -20,6 +20,7 @@
 mod episode;
 mod image_rows;
 mod info;
+mod leaf_columns;
 mod meta;
 mod stats;
 mod table;

@@ -3,6 +3,7 @@
 use std::fs::File;
 use std::io::Read as _;
 use std::path::Path;
+use std::sync::{Arc, Mutex};
 
 use arrow_array::cast::AsArray;
 use arrow_array::types::{
@@ -13,8 +14,11 @@ use arrow_array::{Array, RecordBatch};
 use arrow_schema::DataType;
 use bytes::{Buf as _, Bytes};
 use parquet::arrow::ProjectionMask;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::arrow_reader::{
+    ArrowReaderMetadata, ArrowReaderOptions, ParquetRecordBatchReaderBuilder,
+};
 use parquet::errors::ParquetError;
+use parquet::file::metadata::ParquetMetaDataReader;
 use parquet::file::reader::{ChunkReader, Length};
 use parquet::file::statistics::Statistics;
 
@@ -97,16 +101,124 @@ pub(crate) fn read_table(
         let mut bytes = Vec::new();
         file.read_to_end(&mut bytes)
             .map_err(|error| format!("not a readable parquet file: {error}"))?;
-        read_table_from(InMemory(Bytes::from(bytes)), requests, selection)
+        let memory = InMemory(Bytes::from(bytes));
+        let metadata = load_whole_file_metadata(&memory)?;
+        // Plain numeric columns go straight from the column readers into `f64`; anything
+        // else (or anything unusual about them) is read through Arrow.
+        if let Some(table) =
+            crate::leaf_columns::read(&Arc::new(memory.clone()), &metadata, requests)
+        {
+            return Ok(table);
+        }
+        read_table_with(memory, metadata, requests, selection)
     } else {
-        read_table_from(file, requests, selection)
+        let metadata = load_metadata(&file, ArrowReaderOptions::default())?;
+        read_table_with(file, metadata, requests, selection)
     }
+}
+
+/// The file's footer and Arrow schema, as [`ParquetRecordBatchReaderBuilder::try_new`] reads
+/// them (with [`ArrowReaderOptions::default`]).
+fn load_metadata<R: ChunkReader>(
+    reader: &R,
+    options: ArrowReaderOptions,
+) -> Result<ArrowReaderMetadata, String> {
+    ArrowReaderMetadata::load(reader, options)
+        .map_err(|error| format!("not a readable parquet file: {error}"))
+}
+
+/// [`load_metadata`] with [`ArrowReaderOptions::default`], except that the Arrow schema embedded in the
+/// footer (`ARROW:schema`, base64 of an Arrow IPC message) is decoded only when it differs from
+/// the last file's: every file of a dataset carries the same one, and decoding it (base64,
+/// flatbuffer verification, IPC to Arrow types) cost as much as the rest of the footer.
+///
+/// The schema decoded from the same parquet schema and the same `ARROW:schema` text is the same
+/// schema, so it is handed back as the supplied schema (which the parquet crate checks against
+/// the file, type by type). Only the schema-level key-value metadata may then be another file's;
+/// nothing here reads it.
+fn load_whole_file_metadata(memory: &InMemory) -> Result<ArrowReaderMetadata, String> {
+    let options = ArrowReaderOptions::default();
+    // The footer as `ArrowReaderMetadata::load` decodes it.
+    let footer = ParquetMetaDataReader::new()
+        .with_column_index_policy(options.column_index_policy())
+        .with_offset_index_policy(options.offset_index_policy())
+        .with_column_index_mask(options.column_index_mask().clone())
+        .with_offset_index_mask(options.offset_index_mask().clone())
+        .with_metadata_options(Some(options.metadata_options().clone()))
+        .parse_and_finish(memory)
+        .map(Arc::new)
+        .map_err(|error| format!("not a readable parquet file: {error}"))?;
+    let file = footer.file_metadata();
+    let embedded = file
+        .key_value_metadata()
+        .and_then(|pairs| pairs.iter().find(|pair| pair.key == ARROW_SCHEMA_KEY))
+        .and_then(|pair| pair.value.clone());
+    let Some(embedded) = embedded else {
+        return ArrowReaderMetadata::try_new(footer, options)
+            .map_err(|error| format!("not a readable parquet file: {error}"));
+    };
+    let parquet_schema = file.schema_descr().root_schema_ptr();
+    let last = LAST_ARROW_SCHEMA
+        .lock()
+        .ok()
+        .and_then(|last| last.clone())
+        .filter(|last| last.embedded == embedded && *last.parquet_schema == *parquet_schema);
+    if let Some(last) = last
+        && let Ok(metadata) = ArrowReaderMetadata::try_new(
+            Arc::clone(&footer),
+            options.clone().with_schema(Arc::clone(&last.schema)),
+        )
+    {
+        return Ok(metadata);
+    }
+    let metadata = ArrowReaderMetadata::try_new(footer, options)
+        .map_err(|error| format!("not a readable parquet file: {error}"))?;
+    if let Ok(mut last) = LAST_ARROW_SCHEMA.lock() {
+        *last = Some(Arc::new(DecodedArrowSchema {
+            embedded,
+            parquet_schema,
+            schema: Arc::clone(metadata.schema()),
+        }));
+    }
+    Ok(metadata)
+}
+
+/// The footer key under which parquet writers embed the Arrow schema.
+const ARROW_SCHEMA_KEY: &str = "ARROW:schema";
+
+/// An Arrow schema decoded from a footer, with what it was decoded from.
+struct DecodedArrowSchema {
+    /// The `ARROW:schema` text.
+    embedded: String,
+    parquet_schema: parquet::schema::types::TypePtr,
+    schema: arrow_schema::SchemaRef,
+}
+
+/// The last [`DecodedArrowSchema`] (one entry: a run reads one dataset, whose files share it).
+static LAST_ARROW_SCHEMA: Mutex<Option<Arc<DecodedArrowSchema>>> = Mutex::new(None);
+
+/// A file's bytes read through [`crate::leaf_columns`] only (`None`: it declines), for tests
+/// that compare it with [`arrow_table`].
+#[cfg(test)]
+pub(crate) fn leaf_table(bytes: Bytes, requests: &[Request<'_>]) -> Option<Table> {
+    let memory = InMemory(bytes);
+    let metadata = load_whole_file_metadata(&memory).ok()?;
+    crate::leaf_columns::read(&Arc::new(memory), &metadata, requests)
+}
+
+/// A file's bytes read through Arrow only.
+#[cfg(test)]
+pub(crate) fn arrow_table(bytes: Bytes, requests: &[Request<'_>]) -> Result<Table, String> {
+    let memory = InMemory(bytes);
+    let metadata = load_whole_file_metadata(&memory)?;
+    read_table_with(memory, metadata, requests, None)
 }
 
 /// Files up to this size are read into memory whole (a v2 episode without images is ~30 kB).
 const IN_MEMORY_MAX_BYTES: u64 = 16 << 20;
 
 /// A file's bytes, read as [`File`] reads them: same lengths, same end-of-file errors.
+#[derive(Clone)]
 struct InMemory(Bytes);
 
 impl Length for InMemory {
@@ -136,13 +248,13 @@ impl ChunkReader for InMemory {
     }
 }
 
-fn read_table_from<R: ChunkReader + 'static>(
+fn read_table_with<R: ChunkReader + 'static>(
     reader: R,
+    metadata: ArrowReaderMetadata,
     requests: &[Request<'_>],
     selection: Option<Selection>,
 ) -> Result<Table, String> {
-    let builder = ParquetRecordBatchReaderBuilder::try_new(reader)
-        .map_err(|error| format!("not a readable parquet file: {error}"))?;
+    let builder = ParquetRecordBatchReaderBuilder::new_with_metadata(reader, metadata);
     let schema = builder.schema().clone();
     let present: Vec<String> = schema.fields().iter().map(|f| f.name().clone()).collect();
 
@@ -608,6 +720,37 @@ mod tests {
         };
         let error = append_rows(&ragged, &[0, 1], &mut column).unwrap_err();
         assert!(error.contains("1 values where 2"), "{error}");
+    }
+
+    #[test]
+    fn a_reused_arrow_schema_equals_a_fresh_decode() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+        let files = [
+            "v21/data/chunk-000/episode_000000.parquet",
+            "v21/data/chunk-000/episode_000001.parquet",
+            "v21/data/chunk-000/episode_000002.parquet",
+            "v30/data/chunk-000/file-000.parquet",
+        ];
+        // Twice through: the second pass and repeated files hit the cache, the schema that
+        // differs (episode 1 stores `observation.effort` as strings) does not.
+        for file in files.iter().chain(&files).chain(&files[2..]) {
+            let memory = InMemory(Bytes::from(std::fs::read(root.join(file)).unwrap()));
+            let fresh = ArrowReaderMetadata::load(&memory, ArrowReaderOptions::default()).unwrap();
+            let cached = load_whole_file_metadata(&memory).unwrap();
+            assert_eq!(cached.schema().fields(), fresh.schema().fields(), "{file}");
+            assert_eq!(
+                cached
+                    .metadata()
+                    .file_metadata()
+                    .schema_descr()
+                    .root_schema(),
+                fresh
+                    .metadata()
+                    .file_metadata()
+                    .schema_descr()
+                    .root_schema()
+            );
+        }
     }
 
     #[test]
