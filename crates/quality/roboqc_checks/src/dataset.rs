@@ -160,13 +160,7 @@ fn add_m2<const W: usize, const DENSE: bool>(
         *mean = moment.mean;
         *m2 = moment.m2;
     }
-    for row in values.chunks_exact(dims) {
-        let Some(block) = row
-            .get(first..first + W)
-            .and_then(|block| <&[f64; W]>::try_from(block).ok())
-        else {
-            continue;
-        };
+    for block in crate::series::row_blocks::<W>(values, dims, first) {
         for j in 0..W {
             let value = block[j];
             let square = (value - means[j]).powi(2);

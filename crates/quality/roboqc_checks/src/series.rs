@@ -330,6 +330,19 @@ pub(crate) fn column_blocks(dims: usize, columns: &[usize]) -> Option<Vec<(usize
     Some(blocks)
 }
 
+/// Columns `first..first + W` of each row of row-major `[rows, dims]` values, as an array (so
+/// that loops over `W` unroll and vectorise); rows too short to hold them are skipped.
+pub(crate) fn row_blocks<const W: usize>(
+    values: &[f64],
+    dims: usize,
+    first: usize,
+) -> impl Iterator<Item = &[f64; W]> {
+    values.chunks_exact(dims).filter_map(move |row| {
+        row.get(first..first + W)
+            .and_then(|block| <&[f64; W]>::try_from(block).ok())
+    })
+}
+
 /// [`FiniteColumn`] of columns `first..first + W` of row-major `[rows, dims]` values, with the
 /// same operations in the same order as the general loop of [`finite_columns`].
 fn finite_block<const W: usize>(values: &[f64], dims: usize, first: usize) -> [FiniteColumn; W] {
@@ -337,13 +350,7 @@ fn finite_block<const W: usize>(values: &[f64], dims: usize, first: usize) -> [F
     let mut sums = [0.0; W];
     let mut lows = [f64::INFINITY; W];
     let mut highs = [f64::NEG_INFINITY; W];
-    for row in values.chunks_exact(dims) {
-        let Some(block) = row
-            .get(first..first + W)
-            .and_then(|block| <&[f64; W]>::try_from(block).ok())
-        else {
-            continue;
-        };
+    for block in row_blocks::<W>(values, dims, first) {
         for j in 0..W {
             let value = block[j];
             let finite = value.is_finite();
@@ -374,13 +381,7 @@ fn dense_block<const W: usize>(values: &[f64], dims: usize, first: usize) -> [Fi
     let mut sums = [0.0; W];
     let mut lows = [f64::INFINITY; W];
     let mut highs = [f64::NEG_INFINITY; W];
-    for row in values.chunks_exact(dims) {
-        let Some(block) = row
-            .get(first..first + W)
-            .and_then(|block| <&[f64; W]>::try_from(block).ok())
-        else {
-            continue;
-        };
+    for block in row_blocks::<W>(values, dims, first) {
         rows += 1;
         for j in 0..W {
             let value = block[j];
