@@ -762,6 +762,14 @@ fn validate(spec: &Spec) -> Result<(), SpecError> {
             "must be a positive number",
         ));
     }
+    let window = spec.pixels.content_sync_window_secs;
+    if !(window.is_finite() && window >= 0.0) {
+        return Err(invalid(
+            "pixels.content_sync_window_secs",
+            window.to_string(),
+            "must be 0 (the whole episode) or a positive number of seconds",
+        ));
+    }
     for (stream, hz) in &spec.rates {
         if !(hz.is_finite() && *hz > 0.0) {
             return Err(invalid(

@@ -118,4 +118,17 @@ fn spec_rejects_unknown_keys_and_bad_values() {
     assert!(Settings::resolve(spec, Path::new("."), None, None).is_err());
     let spec = Spec::from_toml("[score.weights]\nsync = -1.0\n", Path::new("x")).unwrap();
     assert!(Settings::resolve(spec, Path::new("."), None, None).is_err());
+    let window = |secs: &str| {
+        let toml = format!("[pixels]\ncontent_sync_window_secs = {secs}\n");
+        Settings::resolve(
+            Spec::from_toml(&toml, Path::new("x")).unwrap(),
+            Path::new("."),
+            None,
+            None,
+        )
+    };
+    let error = window("-6.0").unwrap_err().to_string();
+    assert!(error.contains("content_sync_window_secs"), "{error}");
+    assert!(window("nan").is_err());
+    assert!(window("0.0").is_ok() && window("10.0").is_ok());
 }
