@@ -87,6 +87,20 @@ pub(crate) fn robot_speed(episode: &Episode) -> Option<(String, Vec<f64>, Vec<f6
     Some((stream.name.clone(), times, speed))
 }
 
+/// The median gap between consecutive times (seconds); `None` for fewer than two.
+fn median_step(times: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let mut times = times.into_iter();
+    let mut previous = times.next()?;
+    let steps: Vec<f64> = times
+        .map(|t| {
+            let step = t - previous;
+            previous = t;
+            step
+        })
+        .collect();
+    median(&steps)
+}
+
 fn interpolate(times: &[f64], values: &[f64], at: f64) -> Option<f64> {
     let after = times.partition_point(|&t| t < at);
     let (i0, i1) = (after.checked_sub(1)?, after);
@@ -163,30 +177,12 @@ pub fn estimate(episode: &Episode, camera: &CameraPixels) -> Option<ContentLag> 
     // The 95th percentile, not the maximum: one glitch (a joint jumping for a row) must not
     // make the rest of the motion look like standing still.
     let peak = percentile(&measured, 0.95)?;
-    let period = median(
-        &samples
-            .windows(2)
-            .map(|w| match w {
-                [a, b] => b.0 - a.0,
-                _ => 0.0,
-            })
-            .collect::<Vec<f64>>(),
-    )
-    .unwrap_or(1.0 / 30.0);
+    let period = median_step(samples.iter().map(|&(t, _)| t)).unwrap_or(1.0 / 30.0);
     let moving_secs = measured
         .iter()
         .filter(|&&s| s > 0.2 * peak.max(typical))
         .count() as f64
-        * median(
-            &speed_times
-                .windows(2)
-                .map(|w| match w {
-                    [a, b] => b - a,
-                    _ => 0.0,
-                })
-                .collect::<Vec<f64>>(),
-        )
-        .unwrap_or(period);
+        * median_step(speed_times.iter().copied()).unwrap_or(period);
     if peak <= 0.0 || moving_secs < MIN_MOVING_SECS {
         return None;
     }
@@ -286,15 +282,7 @@ pub fn motion_window(episode: &Episode, camera: &str, window_secs: f64) -> Optio
     for v in &mut speed {
         *v = v.min(cap);
     }
-    let step = median(
-        &times
-            .windows(2)
-            .map(|w| match w {
-                [a, b] => b - a,
-                _ => 0.0,
-            })
-            .collect::<Vec<f64>>(),
-    )?;
+    let step = median_step(times.iter().copied())?;
     let half = if step > 0.0 {
         ((WINDOW_SMOOTHING_SECS / step / 2.0).round() as usize).max(1)
     } else {
