@@ -27,6 +27,7 @@ use parquet::file::properties::ReaderProperties;
 use parquet::file::reader::{ChunkReader, RowGroupReader as _};
 use parquet::file::serialized_reader::SerializedRowGroupReader;
 
+use crate::pages::{Layout, Levels};
 use crate::table::{Column, Request, Table};
 
 /// How a column's values sit in the file.
@@ -38,7 +39,7 @@ enum Shape {
     List {
         items: usize,
         /// Definition level of a present but empty list: lower is a null row.
-        present: i16,
+        present: u8,
     },
 }
 
@@ -48,7 +49,21 @@ struct Plan {
     /// Index of its leaf among the file's leaf columns.
     leaf: usize,
     shape: Shape,
-    max_def: i16,
+    physical: PhysicalType,
+    /// Levels are at most 3 in the shapes read here: a byte holds them.
+    max_def: u8,
+    max_rep: u8,
+}
+
+impl Plan {
+    /// How [`crate::pages`] decodes the column.
+    fn layout(self) -> Layout {
+        Layout {
+            physical: self.physical,
+            max_def: self.max_def,
+            max_rep: self.max_rep,
+        }
+    }
 }
 
 /// Reads every request from a whole file, or `None` when some requested column is not a
@@ -101,6 +116,7 @@ pub(crate) fn read<R: ChunkReader + 'static>(
         .collect();
 
     let properties = Arc::new(ReaderProperties::builder().build());
+    let mut levels = Levels::default();
     for group in 0..file.num_row_groups() {
         let group_rows = usize::try_from(file.row_group(group).num_rows()).ok()?;
         let group_reader = SerializedRowGroupReader::new(
@@ -114,23 +130,23 @@ pub(crate) fn read<R: ChunkReader + 'static>(
             let (Some(plan), Ok(column)) = (plan, column) else {
                 continue;
             };
-            let reader = group_reader.get_column_reader(plan.leaf).ok()?;
             let values = &mut column.values;
-            match reader {
-                ColumnReader::FloatColumnReader(reader) => {
-                    append(reader, *plan, group_rows, values, f64::from)?;
-                }
-                ColumnReader::DoubleColumnReader(reader) => {
-                    append(reader, *plan, group_rows, values, |v| v)?;
-                }
-                ColumnReader::Int32ColumnReader(reader) => {
-                    append(reader, *plan, group_rows, values, f64::from)?;
-                }
-                ColumnReader::Int64ColumnReader(reader) => {
-                    append(reader, *plan, group_rows, values, |v| v as f64)?;
-                }
-                _ => return None,
+            let kept = values.len();
+            // The pages decoded here first, straight into the column; the crate's column
+            // reader for what they decline.
+            let decoded = group_reader
+                .get_column_page_reader(plan.leaf)
+                .ok()
+                .and_then(|pages| {
+                    crate::pages::decode_chunk(pages, plan.layout(), &mut levels, values)
+                })
+                .and_then(|()| assemble(*plan, group_rows, &levels, values, kept));
+            if decoded.is_some() {
+                continue;
             }
+            values.truncate(kept);
+            read_with_column_reader(&group_reader, *plan, group_rows, &mut levels, values)?;
+            assemble(*plan, group_rows, &levels, values, kept)?;
         }
     }
     Some(Table {
@@ -190,7 +206,9 @@ fn plan(
         return scalar.then_some(Plan {
             leaf,
             shape: Shape::Scalar,
-            max_def,
+            physical,
+            max_def: u8::try_from(max_def).ok()?,
+            max_rep: 0,
         });
     }
     let child_type = match arrow_type {
@@ -213,32 +231,56 @@ fn plan(
         && root_repetition != Repetition::REPEATED
         && descriptor.path().parts().len() == 3
         && descriptor.max_rep_level() == 1;
-    let present = i16::from(root_repetition == Repetition::OPTIONAL);
-    let element_def = i16::from(element.get_basic_info().repetition() == Repetition::OPTIONAL);
+    let present = u8::from(root_repetition == Repetition::OPTIONAL);
+    let element_def = u8::from(element.get_basic_info().repetition() == Repetition::OPTIONAL);
+    let max_def = u8::try_from(max_def).ok()?;
     let items = request.dims?;
     (standard && same_type(child_type) && items > 0 && max_def == present + 1 + element_def)
         .then_some(Plan {
             leaf,
             shape: Shape::List { items, present },
+            physical,
             max_def,
+            max_rep: 1,
         })
 }
 
-/// Reads one column chunk of `rows` records and appends its rows to `out`; `None` when it does
-/// not decode or a row does not hold the planned number of values.
-fn append<T: ParquetType>(
+/// Reads one column chunk of `rows` records with the parquet crate's column reader: its
+/// levels into `levels`, its values appended to `values`. The path for pages that
+/// [`crate::pages`] declines.
+fn read_with_column_reader(
+    group: &SerializedRowGroupReader<'_, impl ChunkReader + 'static>,
+    plan: Plan,
+    rows: usize,
+    levels: &mut Levels,
+    values: &mut Vec<f64>,
+) -> Option<()> {
+    let out = (levels, values);
+    match group.get_column_reader(plan.leaf).ok()? {
+        ColumnReader::FloatColumnReader(reader) => read_records(reader, plan, rows, out, f64::from),
+        ColumnReader::DoubleColumnReader(reader) => read_records(reader, plan, rows, out, |v| v),
+        ColumnReader::Int32ColumnReader(reader) => read_records(reader, plan, rows, out, f64::from),
+        ColumnReader::Int64ColumnReader(reader) => {
+            read_records(reader, plan, rows, out, |v| v as f64)
+        }
+        _ => None,
+    }
+}
+
+/// [`read_with_column_reader`] for one physical type.
+fn read_records<T: ParquetType>(
     mut reader: ColumnReaderImpl<T>,
     plan: Plan,
     rows: usize,
-    out: &mut Vec<f64>,
+    (levels, out): (&mut Levels, &mut Vec<f64>),
     convert: impl Fn(T::T) -> f64,
 ) -> Option<()>
 where
     T::T: Copy,
 {
     let mut values: Vec<T::T> = Vec::new();
-    let mut def = (plan.max_def > 0).then(Vec::new);
-    let mut rep = matches!(plan.shape, Shape::List { .. }).then(Vec::new);
+    let mut def: Option<Vec<i16>> = (plan.max_def > 0).then(Vec::new);
+    let mut rep: Option<Vec<i16>> = (plan.max_rep > 0).then(Vec::new);
     let mut read = 0;
     while read < rows {
         let (records, _, _) = reader
@@ -252,90 +294,86 @@ where
     if read != rows {
         return None;
     }
-    let def = def.unwrap_or_default();
-    let rep = rep.unwrap_or_default();
+    out.extend(values.iter().map(|&value| convert(value)));
+    let bytes = |levels: Option<Vec<i16>>| -> Option<Vec<u8>> {
+        levels
+            .unwrap_or_default()
+            .into_iter()
+            .map(|level| u8::try_from(level).ok())
+            .collect()
+    };
+    levels.def = bytes(def)?;
+    levels.rep = bytes(rep)?;
+    Some(())
+}
+
+/// Turns the values of one decoded column chunk, `out[start..]` (non-null values only), into
+/// its `rows` rows: nothing to do without nulls, else null rows and items become NaN. `None`
+/// when a row does not hold the planned number of values or levels and values disagree.
+fn assemble(
+    plan: Plan,
+    rows: usize,
+    levels: &Levels,
+    out: &mut Vec<f64>,
+    start: usize,
+) -> Option<()> {
+    let Levels { def, rep, .. } = levels;
+    let values = out.len() - start;
     match plan.shape {
         Shape::Scalar => {
-            if values.len() == rows {
-                // No nulls: every level is a value.
-                out.extend(values.iter().map(|&value| convert(value)));
-                return Some(());
+            if values == rows && (def.is_empty() || def.len() == rows) {
+                return Some(()); // no nulls: every level is a value
             }
             if def.len() != rows {
                 return None;
             }
-            let mut next = values.iter();
-            for &level in &def {
+            let present = out.split_off(start);
+            let mut next = present.iter();
+            for &level in def {
                 if level == plan.max_def {
-                    out.push(convert(*next.next()?));
+                    out.push(*next.next()?);
                 } else {
                     out.push(f64::NAN);
                 }
             }
             next.next().is_none().then_some(())
         }
-        Shape::List { items, present } => append_lists(
-            &values,
-            &def,
-            &rep,
-            plan.max_def,
-            items,
-            present,
-            rows,
-            out,
-            convert,
-        ),
+        Shape::List { items, present } => {
+            let entries = rep.len();
+            let dense = entries == rows * items
+                && (def.len() == entries || plan.max_def == 0)
+                && values == entries
+                && whole_rows(rep, items);
+            if dense {
+                return Some(()); // no nulls and `items` values in every row
+            }
+            let values = out.split_off(start);
+            append_lists(&values, levels, plan.max_def, items, present, out)
+        }
     }
 }
 
-/// The rows of a list column from its levels: a row starts at repetition level 0; a definition
-/// level below `present` is a null row (`items` NaN), `present` an empty list, and every other
-/// level one item: a value at `max_def`, else a null item (NaN).
-#[expect(
-    clippy::too_many_arguments,
-    reason = "the decoded levels and values of one column chunk and its shape"
-)]
-fn append_lists<V: Copy>(
-    values: &[V],
-    def: &[i16],
-    rep: &[i16],
-    max_def: i16,
-    items: usize,
-    present: i16,
-    rows: usize,
-    out: &mut Vec<f64>,
-    convert: impl Fn(V) -> f64,
-) -> Option<()> {
-    let levels = rep.len();
-    if levels != rows * items || def.len() != levels && max_def > 0 {
-        return append_lists_slowly(values, def, rep, max_def, items, present, out, convert);
-    }
-    // The common case, no nulls and `items` values in every row: one copy.
-    let whole_rows = rep
-        .chunks_exact(items)
-        .all(|row| row.first() == Some(&0) && row.iter().skip(1).all(|&level| level != 0));
-    if whole_rows && values.len() == levels {
-        out.extend(values.iter().map(|&value| convert(value)));
-        return Some(());
-    }
-    append_lists_slowly(values, def, rep, max_def, items, present, out, convert)
+/// Whether repetition levels `rep` (0 or 1: a list's maximum is 1) are rows of exactly
+/// `items` entries each: 0, 1, 1, ... over and over.
+fn whole_rows(rep: &[u8], items: usize) -> bool {
+    let mut row = vec![1u8; items];
+    row[0] = 0;
+    rep.len().is_multiple_of(items) && rep.chunks_exact(items).all(|levels| levels == row)
 }
 
-/// [`append_lists`] level by level.
-#[expect(
-    clippy::too_many_arguments,
-    reason = "the decoded levels and values of one column chunk and its shape"
-)]
-fn append_lists_slowly<V: Copy>(
-    values: &[V],
-    def: &[i16],
-    rep: &[i16],
-    max_def: i16,
+/// The rows of a list column from its levels and its non-null `values`, appended to `out`: a
+/// row starts at repetition level 0; a definition level below `present` is a null row
+/// (`items` NaN), `present` an empty list, and every other level one item: a value at
+/// `max_def`, else a null item (NaN).
+fn append_lists(
+    values: &[f64],
+    levels: &Levels,
+    max_def: u8,
     items: usize,
-    present: i16,
+    present: u8,
     out: &mut Vec<f64>,
-    convert: impl Fn(V) -> f64,
 ) -> Option<()> {
+    let Levels { def, rep, .. } = levels;
     if def.len() != rep.len() {
         return None;
     }
@@ -360,7 +398,7 @@ fn append_lists_slowly<V: Copy>(
         }
         in_row = in_row.map(|count| count + 1);
         if definition == max_def {
-            out.push(convert(*next.next()?));
+            out.push(*next.next()?);
         } else {
             out.push(f64::NAN);
         }
@@ -511,6 +549,71 @@ mod tests {
         },
     ];
 
+    /// Every planned column chunk of `bytes` decoded both ways: by [`crate::pages`] and by the
+    /// parquet crate's column reader. Asserts that they agree (values bit for bit, levels)
+    /// wherever the pages decode, and answers how many chunks decoded and how many declined.
+    fn chunks_both_ways(bytes: &Bytes, requests: &[Request<'_>]) -> (usize, usize) {
+        use parquet::arrow::arrow_reader::{ArrowReaderMetadata, ArrowReaderOptions};
+        use parquet::file::properties::ReaderProperties;
+        use parquet::file::reader::RowGroupReader as _;
+        use parquet::file::serialized_reader::SerializedRowGroupReader;
+
+        use super::{Levels, plan, read_with_column_reader};
+
+        let reader = Arc::new(bytes.clone());
+        let metadata = ArrowReaderMetadata::load(&*reader, ArrowReaderOptions::default()).unwrap();
+        let file = metadata.metadata();
+        let schema = metadata.schema();
+        let properties = Arc::new(ReaderProperties::builder().build());
+        let (mut decoded, mut declined) = (0, 0);
+        for request in requests {
+            let Ok(root) = schema.index_of(request.name) else {
+                continue;
+            };
+            let Some(plan) = plan(file, root, schema.field(root).data_type(), request) else {
+                continue;
+            };
+            for group in 0..file.num_row_groups() {
+                let rows = file.row_group(group).num_rows() as usize;
+                let group_reader = SerializedRowGroupReader::new(
+                    Arc::clone(&reader),
+                    file.row_group(group),
+                    file.page_index_for_row_group(group),
+                    Arc::clone(&properties),
+                )
+                .unwrap();
+                let layout = plan.layout();
+                let (mut pages, mut pages_values) = (Levels::default(), Vec::new());
+                let ok = crate::pages::decode_chunk(
+                    group_reader.get_column_page_reader(plan.leaf).unwrap(),
+                    layout,
+                    &mut pages,
+                    &mut pages_values,
+                );
+                let (mut crate_reader, mut crate_values) = (Levels::default(), Vec::new());
+                read_with_column_reader(
+                    &group_reader,
+                    plan,
+                    rows,
+                    &mut crate_reader,
+                    &mut crate_values,
+                )
+                .unwrap();
+                if ok.is_none() {
+                    declined += 1;
+                    continue;
+                }
+                decoded += 1;
+                let bits = |v: &[f64]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                let at = format!("{} row group {group}", request.name);
+                assert_eq!(bits(&pages_values), bits(&crate_values), "values of {at}");
+                assert_eq!(pages.def, crate_reader.def, "definition levels of {at}");
+                assert_eq!(pages.rep, crate_reader.rep, "repetition levels of {at}");
+            }
+        }
+        (decoded, declined)
+    }
+
     #[test]
     fn column_readers_equal_arrow_with_nulls_nan_lists_and_row_groups() {
         let batch = batch();
@@ -526,6 +629,20 @@ mod tests {
                         .build();
                     let bytes = write(&batch, properties);
                     let table = assert_same(&bytes, &REQUESTS);
+                    let (decoded, declined) = chunks_both_ways(&bytes, &REQUESTS);
+                    // arrow-rs writes DELTA_BINARY_PACKED integers in v2 files without a
+                    // dictionary: those chunks go to the crate's reader.
+                    let expected_declined = if !dictionary && version == WriterVersion::PARQUET_2_0
+                    {
+                        2 * 23_usize.div_ceil(row_group)
+                    } else {
+                        0
+                    };
+                    assert_eq!(
+                        declined, expected_declined,
+                        "{row_group} {dictionary} {version:?}"
+                    );
+                    assert_eq!(decoded + declined, 6 * 23_usize.div_ceil(row_group));
                     assert_eq!(table.rows, 23);
                     let state = table.column("observation.state").unwrap().as_ref().unwrap();
                     assert_eq!(state.values.len(), 23 * 3);
@@ -651,6 +768,8 @@ mod tests {
                 .collect();
             if leaf_table(bytes.clone(), &requests).is_some() {
                 assert_same(&bytes, &requests);
+                let (_, declined) = chunks_both_ways(&bytes, &requests);
+                assert_eq!(declined, 0, "{file}: pyarrow's pages decode here");
                 read += 1;
             }
         }
@@ -658,5 +777,65 @@ mod tests {
             read >= 3,
             "the fixtures' numeric columns are plain: {read} read"
         );
+    }
+
+    #[test]
+    fn pyarrow_page_layouts_decode_as_the_crate_reads_them() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/pages");
+        let requests = [
+            Request {
+                name: "observation.state",
+                dims: Some(3),
+            },
+            Request {
+                name: "action",
+                dims: Some(2),
+            },
+            Request {
+                name: "timestamp",
+                dims: Some(1),
+            },
+            Request {
+                name: "frame_index",
+                dims: None,
+            },
+            Request {
+                name: "task_index",
+                dims: Some(1),
+            },
+        ];
+        // Row groups of 17 rows: 3 row groups × 5 columns.
+        for (file, declined) in [
+            ("v1_dictionary_snappy", 0),
+            ("v2_dictionary_zstd", 0),
+            ("v2_plain_uncompressed", 0),
+            ("v1_dictionary_overflow", 0),
+            // Byte-stream-split floats (state, timestamp) are the crate reader's.
+            ("v1_byte_stream_split", 6),
+        ] {
+            let bytes = Bytes::from(std::fs::read(root.join(format!("{file}.parquet"))).unwrap());
+            let table = assert_same(&bytes, &requests);
+            assert_eq!(table.rows, 41, "{file}");
+            assert_eq!(
+                chunks_both_ways(&bytes, &requests),
+                (15 - declined, declined),
+                "{file}"
+            );
+            let state = table.column("observation.state").unwrap().as_ref().unwrap();
+            assert!(
+                state.values[4 * 3..5 * 3].iter().all(|v| v.is_nan()),
+                "{file}: null row"
+            );
+            assert!(state.values[7 * 3 + 1].is_nan(), "{file}: null item");
+            assert_eq!(
+                state.values[8 * 3 + 2].to_bits(),
+                3.5f64.to_bits(),
+                "{file}"
+            );
+            let timestamp = table.column("timestamp").unwrap().as_ref().unwrap();
+            assert!(timestamp.values[11].is_nan(), "{file}");
+            let expected = f64::from(12.0f32 / 30.0);
+            assert_eq!(timestamp.values[12].to_bits(), expected.to_bits(), "{file}");
+        }
     }
 }

@@ -22,6 +22,7 @@ mod image_rows;
 mod info;
 mod leaf_columns;
 mod meta;
+mod pages;
 mod stats;
 mod table;
 mod video;

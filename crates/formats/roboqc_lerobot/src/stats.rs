@@ -6,8 +6,10 @@
 //! same JSON with the same `serde_json` parser and the same rules (a line that is not valid JSON
 //! makes the whole file unusable; duplicate keys: the last one counts; numbers are read as
 //! `Value::as_f64` reads them) but allocate only for the ranges they keep. Everything else
-//! (means, stds, counts, image stats, other features) is still parsed, so that exactly the
-//! files `serde_json::Value` accepts are accepted, but not stored.
+//! (means, stds, counts, image stats, other features) is skipped with `serde_json`'s
+//! `deserialize_ignored_any`, which checks its syntax but does not convert its numbers, so the
+//! files accepted are those `serde_json::Value` accepts except that a skipped field may hold a
+//! number beyond `f64` or a lone UTF-16 surrogate escape: neither is anything roboqc reads.
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -86,7 +88,9 @@ struct Skip;
 impl<'de> DeserializeSeed<'de> for Skip {
     type Value = ();
     fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> Result<(), D::Error> {
-        deserializer.deserialize_any(self)
+        // serde_json checks the skipped value's syntax without converting its numbers (most
+        // of a stats line is means and stds) and calls `visit_unit`.
+        deserializer.deserialize_ignored_any(self)
     }
 }
 
@@ -397,17 +401,25 @@ mod tests {
         }
         for broken in [
             r#"{"episode_index": 1, "stats": {"action": {"min": [1e400], "max": [1]}}}"#,
-            r#"{"episode_index": 1, "stats": {"other": {"mean": [1e400]}}}"#,
             r#"{"episode_index": 1} trailing"#,
-            r#"{"episode_index": 1, "stats": {"a": "\ud800"}}"#,
             r#"{"episode_index": 1, "stats": {"a": NaN}}"#,
+            r#"{"episode_index": 1, "stats": {"a": [1, 2}}"#,
+            r#"{"episode_index": 1, "stats": {"a": "\x"}}"#,
             r#"{"episode_index": 1,}"#,
         ] {
-            assert_eq!(
-                parse_line(broken, &wanted).is_err(),
-                by_value(broken, &wanted).is_none(),
-                "{broken}"
-            );
+            assert!(parse_line(broken, &wanted).is_err(), "{broken}");
+            assert!(by_value(broken, &wanted).is_none(), "{broken}");
+        }
+        // Values in skipped fields are checked for syntax only: a number beyond f64 or a lone
+        // surrogate there (which `Value` rejects) leaves the line usable.
+        for skipped in [
+            r#"{"episode_index": 1, "stats": {"other": {"mean": [1e400]}}}"#,
+            r#"{"episode_index": 1, "stats": {"a": "\ud800"}}"#,
+        ] {
+            assert!(by_value(skipped, &wanted).is_none(), "{skipped}");
+            let line = parse_line(skipped, &wanted).unwrap();
+            assert_eq!(line.index, Some(1), "{skipped}");
+            assert_eq!(line.ranges, Some(BTreeMap::new()), "{skipped}");
         }
     }
 }

@@ -18,7 +18,7 @@ use parquet::arrow::arrow_reader::{
     ArrowReaderMetadata, ArrowReaderOptions, ParquetRecordBatchReaderBuilder,
 };
 use parquet::errors::ParquetError;
-use parquet::file::metadata::ParquetMetaDataReader;
+use parquet::file::metadata::{ParquetMetaDataReader, ParquetStatisticsPolicy};
 use parquet::file::reader::{ChunkReader, Length};
 use parquet::file::statistics::Statistics;
 
@@ -127,7 +127,8 @@ fn load_metadata<R: ChunkReader>(
         .map_err(|error| format!("not a readable parquet file: {error}"))
 }
 
-/// [`load_metadata`] with [`ArrowReaderOptions::default`], except that the Arrow schema embedded in the
+/// [`load_metadata`] with [`ArrowReaderOptions::default`], without column chunk statistics
+/// (whole files need none), and except that the Arrow schema embedded in the
 /// footer (`ARROW:schema`, base64 of an Arrow IPC message) is decoded only when it differs from
 /// the last file's: every file of a dataset carries the same one, and decoding it (base64,
 /// flatbuffer verification, IPC to Arrow types) cost as much as the rest of the footer.
@@ -144,7 +145,15 @@ fn load_whole_file_metadata(memory: &InMemory) -> Result<ArrowReaderMetadata, St
         .with_offset_index_policy(options.offset_index_policy())
         .with_column_index_mask(options.column_index_mask().clone())
         .with_offset_index_mask(options.offset_index_mask().clone())
-        .with_metadata_options(Some(options.metadata_options().clone()))
+        .with_metadata_options(Some(
+            options
+                .metadata_options()
+                .clone()
+                // Whole files are read without row selection: nothing looks at a chunk's
+                // min/max or size statistics, and decoding them was a tenth of the footer.
+                .with_column_stats_policy(ParquetStatisticsPolicy::SkipAll)
+                .with_size_stats_policy(ParquetStatisticsPolicy::SkipAll),
+        ))
         .parse_and_finish(memory)
         .map(Arc::new)
         .map_err(|error| format!("not a readable parquet file: {error}"))?;
