@@ -37,14 +37,6 @@ pub(crate) fn read(
             message,
             hint: "fix `data_path` in meta/info.json".to_owned(),
         })?;
-    if !data_path.is_file() {
-        return Err(EpisodeReadError {
-            path: data_path,
-            stream: None,
-            message: format!("the data file of episode {} is missing", record.index),
-            hint: "the dataset is incomplete: download it again (data files are often in Git LFS: `git lfs pull`)".to_owned(),
-        });
-    }
 
     let numeric: Vec<&Feature> = info
         .features
@@ -68,14 +60,26 @@ pub(crate) fn read(
         episode: record.index as i64,
         index_range: location.from_index.zip(location.to_index),
     });
-    let mut table =
-        read_table(&data_path, &requests, selection).map_err(|message| EpisodeReadError {
-            path: data_path.clone(),
-            stream: None,
-            message,
-            hint: "the file is truncated or is not parquet: download or export this episode again"
-                .to_owned(),
-        })?;
+    // A missing file is told apart only once opening it failed: a `stat` first would cost a
+    // path lookup per episode for the rare dataset with a file missing.
+    let mut table = read_table(&data_path, &requests, selection).map_err(|message| {
+        if data_path.is_file() {
+            EpisodeReadError {
+                path: data_path.clone(),
+                stream: None,
+                message,
+                hint: "the file is truncated or is not parquet: download or export this episode again"
+                    .to_owned(),
+            }
+        } else {
+            EpisodeReadError {
+                path: data_path.clone(),
+                stream: None,
+                message: format!("the data file of episode {} is missing", record.index),
+                hint: "the dataset is incomplete: download it again (data files are often in Git LFS: `git lfs pull`)".to_owned(),
+            }
+        }
+    })?;
 
     let mut issues = Vec::new();
     let (timestamps, frame_index) = table_timestamps(&table, dataset.fps);

@@ -354,11 +354,17 @@ fn assemble(
 }
 
 /// Whether repetition levels `rep` (0 or 1: a list's maximum is 1) are rows of exactly
-/// `items` entries each: 0, 1, 1, ... over and over.
+/// `items` entries each: 0, 1, 1, ... over and over. That is: a 0 at every `items`-th entry,
+/// and no other 0 (counted as a sum, which vectorises; a compare per row did not).
 fn whole_rows(rep: &[u8], items: usize) -> bool {
-    let mut row = vec![1u8; items];
-    row[0] = 0;
-    rep.len().is_multiple_of(items) && rep.chunks_exact(items).all(|levels| levels == row)
+    let rows = rep.len() / items;
+    rows * items == rep.len()
+        && rep.iter().step_by(items).all(|&level| level == 0)
+        && rep
+            .iter()
+            .map(|&level| usize::from(level == 0))
+            .sum::<usize>()
+            == rows
 }
 
 /// The rows of a list column from its levels and its non-null `values`, appended to `out`: a
@@ -612,6 +618,21 @@ mod tests {
             }
         }
         (decoded, declined)
+    }
+
+    #[test]
+    fn whole_rows_are_exactly_items_entries_each() {
+        use super::whole_rows;
+        assert!(whole_rows(&[0, 1, 1, 0, 1, 1], 3));
+        assert!(whole_rows(&[0, 0, 0], 1));
+        assert!(whole_rows(&[], 3));
+        assert!(!whole_rows(&[0, 1, 0, 1, 1, 1], 3), "rows of 2 and 4");
+        assert!(!whole_rows(&[0, 1, 1, 0, 1], 3), "a short last row");
+        assert!(
+            !whole_rows(&[1, 1, 0, 1, 1, 0], 3),
+            "a row continuing nothing"
+        );
+        assert!(!whole_rows(&[0, 1, 1, 1], 1));
     }
 
     #[test]

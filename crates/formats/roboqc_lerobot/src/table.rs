@@ -93,13 +93,13 @@ pub(crate) fn read_table(
     selection: Option<Selection>,
 ) -> Result<Table, String> {
     let mut file = File::open(path).map_err(|error| format!("cannot open: {error}"))?;
-    let small = selection.is_none()
-        && file
-            .metadata()
-            .is_ok_and(|metadata| metadata.len() <= IN_MEMORY_MAX_BYTES);
-    if small {
-        let mut bytes = Vec::new();
-        file.read_to_end(&mut bytes)
+    let length = file.metadata().map_or(u64::MAX, |metadata| metadata.len());
+    if selection.is_none() && length <= IN_MEMORY_MAX_BYTES {
+        // Exactly the length just read, in one `read`: `read_to_end` would ask the size again
+        // and read in growing pieces (three reads for a 37 kB file). A file that changed
+        // meanwhile fails to read or to decode.
+        let mut bytes = vec![0; usize::try_from(length).unwrap_or(0)];
+        file.read_exact(&mut bytes)
             .map_err(|error| format!("not a readable parquet file: {error}"))?;
         let memory = InMemory(Bytes::from(bytes));
         let metadata = load_whole_file_metadata(&memory)?;
