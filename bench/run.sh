@@ -7,13 +7,19 @@
 #   1. generates target/bench-data/lerobot_N if absent
 #      (scripts/make_sample_dataset.py --episodes N --no-videos --no-defects --length-secs 10)
 #   2. warms the page cache, then times, one line each:
-#        cat       all parquet files > /dev/null
-#        baseline  bench/baseline_numpy.py --warm
+#        cat       all parquet files > /dev/null                    (median of RUNS runs)
+#        baseline  bench/baseline_numpy.py --warm                   (one run: seconds long)
 #        roboqc    "${ROBOQC_BIN:-target/release/roboqc}" check DIR --format json --no-progress --no-db
+#                                                                   (median of RUNS runs)
 #        roboqc+db the same, also writing every result to a fresh SQLite quality database
-#   3. prints roboqc/numpy and roboqc/cat speed ratios (of the --no-db run)
+#                                                                   (median of RUNS runs)
+#   3. prints roboqc/numpy and roboqc/cat speed ratios (of the --no-db medians)
 #
-# Env: PYTHON (default /root/.cache/roboqc-venv/bin/python, else python3), ROBOQC_BIN.
+# The runs of cat and roboqc alternate, so that a burst of load elsewhere on the machine hits
+# both; every run's time is printed on stderr.
+#
+# Env: PYTHON (default /root/.cache/roboqc-venv/bin/python, else python3), ROBOQC_BIN,
+#      RUNS (default 5).
 set -euo pipefail
 
 N="${1:-1000}"
@@ -48,35 +54,46 @@ line() {
 
 echo "dataset: $DIR ($NEP episodes, $MB MB parquet)"
 
-# cat: warm the cache once, then time
-cat "${FILES[@]}" > /dev/null
-t0=$(now); cat "${FILES[@]}" > /dev/null; t1=$(now)
-CAT_T=$(awk -v a="$t0" -v b="$t1" 'BEGIN{print b-a}')
-line cat "$CAT_T"
+RUNS="${RUNS:-5}"
+# seconds COMMAND...: wall time of one run (stdout to /dev/null; a failing exit is reported).
+seconds() {
+    local t0 t1
+    t0=$(now)
+    "$@" > /dev/null 2>&1 || echo "($1 exited with $?)" >&2
+    t1=$(now)
+    awk -v a="$t0" -v b="$t1" 'BEGIN{print b-a}'
+}
+median() { sort -g | awk '{v[NR]=$1} END{print (NR%2 ? v[(NR+1)/2] : (v[NR/2]+v[NR/2+1])/2)}'; }
+
+cat "${FILES[@]}" > /dev/null # warm the page cache
 
 # NumPy baseline (its own timer, after a warm-up read)
 BASE_LINE=$("$PY" bench/baseline_numpy.py "$DIR" --warm | tail -n 1)
-echo "$BASE_LINE"
 BASE_T=$(echo "$BASE_LINE" | awk -F', ' '{for(i=1;i<=NF;i++) if ($i ~ / s$/ && $i !~ /\//) {sub(/ s$/,"",$i); print $i}}')
 
-# roboqc
-if [ -x "$BIN" ]; then
-    t0=$(now)
-    "$BIN" check "$DIR" --format json --no-progress --no-db > /dev/null || echo "(roboqc exited with $?)" >&2
-    t1=$(now)
-    RQ_T=$(awk -v a="$t0" -v b="$t1" 'BEGIN{print b-a}')
-    line roboqc "$RQ_T"
-    # The same with the quality database (a fresh SQLite file: every episode is written).
-    DB_DIR=$(mktemp -d)
-    t0=$(now)
-    "$BIN" check "$DIR" --format json --no-progress --db "$DB_DIR/bench.db" > /dev/null 2>&1 || echo "(roboqc exited with $?)" >&2
-    t1=$(now)
-    rm -rf "$DB_DIR"
-    DB_T=$(awk -v a="$t0" -v b="$t1" 'BEGIN{print b-a}')
-    line roboqc+db "$DB_T"
-    awk -v r="$RQ_T" -v b="$BASE_T" -v c="$CAT_T" 'BEGIN{
-        printf "roboqc speed / numpy speed: %.1fx\n", b/r
-        printf "roboqc speed / cat speed:   %.2fx\n", c/r}'
-else
+if [ ! -x "$BIN" ]; then
+    line cat "$(for _ in $(seq "$RUNS"); do seconds cat "${FILES[@]}"; done | median)"
+    echo "$BASE_LINE"
     echo "roboqc: not built (cargo build --release)"
+    exit 0
 fi
+DB_DIR=$(mktemp -d)
+trap 'rm -rf "$DB_DIR"' EXIT
+CAT_RUNS=() RQ_RUNS=() DB_RUNS=()
+for run in $(seq "$RUNS"); do
+    CAT_RUNS+=("$(seconds cat "${FILES[@]}")")
+    RQ_RUNS+=("$(seconds "$BIN" check "$DIR" --format json --no-progress --no-db)")
+    # The same with the quality database (a fresh SQLite file: every episode is written).
+    DB_RUNS+=("$(seconds "$BIN" check "$DIR" --format json --no-progress --db "$DB_DIR/bench$run.db")")
+done
+echo "runs (s): cat ${CAT_RUNS[*]}; roboqc ${RQ_RUNS[*]}; roboqc+db ${DB_RUNS[*]}" >&2
+CAT_T=$(printf '%s\n' "${CAT_RUNS[@]}" | median)
+RQ_T=$(printf '%s\n' "${RQ_RUNS[@]}" | median)
+DB_T=$(printf '%s\n' "${DB_RUNS[@]}" | median)
+line cat "$CAT_T"
+echo "$BASE_LINE"
+line roboqc "$RQ_T"
+line roboqc+db "$DB_T"
+awk -v r="$RQ_T" -v b="$BASE_T" -v c="$CAT_T" -v n="$RUNS" 'BEGIN{
+    printf "roboqc speed / numpy speed: %.1fx\n", b/r
+    printf "roboqc speed / cat speed:   %.2fx  (medians of %d runs)\n", c/r, n}'

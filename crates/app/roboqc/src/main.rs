@@ -17,7 +17,9 @@ use crate::cli::{Cli, Command, ConfigCommand, SpecCommand};
 
 /// mimalloc instead of glibc's allocator: the checks allocate many short-lived column vectors
 /// on both worker threads, and glibc's malloc/free (with its arena locking and consolidation)
-/// took about an eighth of a numeric run's time (`bench/run.sh`).
+/// took about an eighth of a numeric run's time (`bench/run.sh`). Built with `no_thp` (no
+/// `madvise(MADV_HUGEPAGE)` on its arenas): the kernel then zeroed a 2 MiB page at the first
+/// touch of each arena region, which cost `roboqc --version` 2.3 ms of its 10 ms.
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
