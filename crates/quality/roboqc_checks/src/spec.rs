@@ -714,13 +714,44 @@ impl Settings {
     /// The limits for a column, looked up by `stream[i]`, then the column name, then the column
     /// name without a `.pos`/`_pos`/`.position` suffix (LeRobot writes `shoulder_pan.pos` for the
     /// URDF joint `shoulder_pan`).
+    ///
+    /// Checks ask this for every column of every episode, so the `stream[i]` key is found
+    /// without formatting it (a `format!` per column was a tenth of some checks' cost).
     pub fn limit_for(&self, stream: &str, dim: usize, name: &str) -> Option<(f64, f64)> {
-        let reference = format!("{stream}[{dim}]");
-        self.limits
-            .get(&reference)
-            .copied()
+        limit_by_reference(&self.limits, stream, dim)
             .or_else(|| limit_by_joint_name(&self.limits, name))
     }
+}
+
+/// The limits under the key `format!("{stream}[{dim}]")`, found without building it: keys that
+/// start with `stream` are contiguous in the map's order, and at most one of them is that key.
+fn limit_by_reference(
+    limits: &BTreeMap<String, (f64, f64)>,
+    stream: &str,
+    dim: usize,
+) -> Option<(f64, f64)> {
+    limits
+        .range::<str, _>((
+            std::ops::Bound::Included(stream),
+            std::ops::Bound::Unbounded,
+        ))
+        .take_while(|(key, _)| key.starts_with(stream))
+        .find(|(key, _)| is_reference(key, stream, dim))
+        .map(|(_, limit)| *limit)
+}
+
+/// Whether `key` is exactly `format!("{stream}[{dim}]")`: `dim` in decimal, with no sign and
+/// no leading zero (which `str::parse` alone would accept).
+fn is_reference(key: &str, stream: &str, dim: usize) -> bool {
+    key.strip_prefix(stream)
+        .and_then(|rest| rest.strip_prefix('['))
+        .and_then(|rest| rest.strip_suffix(']'))
+        .is_some_and(|digits| {
+            !digits.is_empty()
+                && digits.bytes().all(|b| b.is_ascii_digit())
+                && (digits == "0" || !digits.starts_with('0'))
+                && digits.parse::<usize>() == Ok(dim)
+        })
 }
 
 /// A joint's limits by column name, also without a `.pos`/`_pos`/`.position` suffix (LeRobot
@@ -854,6 +885,44 @@ mod tests {
             Some((0.0, 100.0))
         );
         assert_eq!(settings.limit_for("observation.state", 1, "elbow"), None);
+    }
+
+    #[test]
+    fn references_are_found_exactly_as_formatted() {
+        let mut limits: BTreeMap<String, (f64, f64)> = BTreeMap::new();
+        for (i, key) in [
+            "a[1]",
+            "a[01]",
+            "a[+2]",
+            "a[]",
+            "a[3",
+            "a3]",
+            "ab[3]",
+            "a[10]",
+            "a[0]",
+            "a.b[4]",
+            "a",
+            "[5]",
+            "a[ 6]",
+            "a[18446744073709551615]",
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            limits.insert(key.to_owned(), (i as f64, 100.0));
+        }
+        for stream in ["a", "ab", "a.b", "", "b", "a["] {
+            for dim in [0, 1, 2, 3, 4, 5, 6, 10, 100, usize::MAX] {
+                assert_eq!(
+                    limit_by_reference(&limits, stream, dim),
+                    limits.get(&format!("{stream}[{dim}]")).copied(),
+                    "{stream} {dim}"
+                );
+            }
+        }
+        assert_eq!(limit_by_reference(&limits, "a", 1), Some((0.0, 100.0)));
+        assert_eq!(limit_by_reference(&limits, "a", 2), None);
+        assert_eq!(limit_by_reference(&BTreeMap::new(), "a", 1), None);
     }
 
     #[test]
