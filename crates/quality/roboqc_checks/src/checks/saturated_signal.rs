@@ -43,6 +43,9 @@ impl Check for SaturatedSignal {
             let nanos = &stream.timestamps.nanos;
             for (dim, name) in data.names().iter().enumerate() {
                 let limits = cx.settings.limit_for(&stream.name, dim, name);
+                if limits.is_none() && !self_limited {
+                    continue; // nothing to be flat at: no copy of the column needed
+                }
                 let column = data.column(dim);
                 let (low, high, source) = match limits {
                     Some((low, high)) => (low, high, "limit"),
