@@ -50,13 +50,9 @@ impl Check for GripperNeverActuated {
                 continue; // unreadable_episode / metadata_mismatch report absent streams
             };
             for dim in dims {
-                let column = data.column(dim);
-                let finite: Vec<f64> = column.into_iter().filter(|v| v.is_finite()).collect();
-                if finite.is_empty() {
+                let Some((low, high)) = finite_extremes(data.values(), data.dims(), dim) else {
                     continue;
-                }
-                let low = finite.iter().copied().fold(f64::INFINITY, f64::min);
-                let high = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                };
                 let travel = high - low;
                 let name = data.names().get(dim).map_or("?", String::as_str);
                 let (required, basis) = match cx.settings.limit_for(&stream.name, dim, name) {
@@ -88,5 +84,49 @@ impl Check for GripperNeverActuated {
                 );
             }
         }
+    }
+}
+
+/// The smallest and largest finite value of column `dim` of row-major `[rows, dims]` values
+/// (`None` when it has none), folded with `f64::min`/`f64::max` in row order, straight from
+/// the rows: no copy of the column, no vector of its finite values.
+fn finite_extremes(values: &[f64], dims: usize, dim: usize) -> Option<(f64, f64)> {
+    if dim >= dims {
+        return None;
+    }
+    let finite = values
+        .chunks_exact(dims)
+        .map(|row| row[dim])
+        .filter(|v| v.is_finite());
+    let (count, low, high) = finite.fold(
+        (0_usize, f64::INFINITY, f64::NEG_INFINITY),
+        |(count, low, high), v| (count + 1, low.min(v), high.max(v)),
+    );
+    (count > 0).then_some((low, high))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finite_extremes_skip_non_finite_values() {
+        let values = [
+            1.0,
+            f64::NAN,
+            -2.0,
+            f64::INFINITY,
+            0.5,
+            3.0,
+            f64::NEG_INFINITY,
+            -7.0,
+        ];
+        assert_eq!(finite_extremes(&values, 2, 0), Some((-2.0, 1.0)));
+        assert_eq!(finite_extremes(&values, 2, 1), Some((3.0, 3.0)));
+        assert_eq!(finite_extremes(&values, 1, 0), Some((-7.0, 3.0)));
+        assert_eq!(finite_extremes(&[f64::NAN, f64::INFINITY], 1, 0), None);
+        assert_eq!(finite_extremes(&[], 3, 1), None);
+        assert_eq!(finite_extremes(&[4.0], 1, 0), Some((4.0, 4.0)));
+        assert_eq!(finite_extremes(&values, 2, 2), None);
     }
 }
