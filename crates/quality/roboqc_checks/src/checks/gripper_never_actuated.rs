@@ -122,7 +122,7 @@ mod tests {
             -7.0,
         ];
         assert_eq!(finite_extremes(&values, 2, 0), Some((-2.0, 1.0)));
-        assert_eq!(finite_extremes(&values, 2, 1), Some((3.0, 3.0)));
+        assert_eq!(finite_extremes(&values, 2, 1), Some((-7.0, 3.0)));
         assert_eq!(finite_extremes(&values, 1, 0), Some((-7.0, 3.0)));
         assert_eq!(finite_extremes(&[f64::NAN, f64::INFINITY], 1, 0), None);
         assert_eq!(finite_extremes(&[], 3, 1), None);
