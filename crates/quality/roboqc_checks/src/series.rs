@@ -240,23 +240,34 @@ pub struct FiniteColumn {
 /// Columns at or above `dims` come back empty.
 pub fn finite_columns(values: &[f64], dims: usize, columns: &[usize]) -> Vec<FiniteColumn> {
     if let Some(blocks) = column_blocks(dims, columns) {
-        // Nearly always every value is finite (one branch-free count says so): then the
-        // statistics need no per-value masking.
-        let dense = finite_count(values) == values.len();
         let mut out = Vec::with_capacity(columns.len());
         for (first, width) in blocks {
-            match (width, dense) {
-                (4, true) => out.extend(dense_block::<4>(values, dims, first)),
-                (4, false) => out.extend(finite_block::<4>(values, dims, first)),
-                (2, true) => out.extend(dense_block::<2>(values, dims, first)),
-                (2, false) => out.extend(finite_block::<2>(values, dims, first)),
-                (_, true) => out.extend(dense_block::<1>(values, dims, first)),
-                (_, false) => out.extend(finite_block::<1>(values, dims, first)),
+            match width {
+                4 => out.extend(block_columns::<4>(values, dims, first)),
+                2 => out.extend(block_columns::<2>(values, dims, first)),
+                _ => out.extend(block_columns::<1>(values, dims, first)),
             }
         }
         return out;
     }
     finite_columns_any(values, dims, columns)
+}
+
+/// [`finite_block`] of columns `first..first + W`, by [`dense_block`] when that is exact.
+///
+/// Nearly always every value is finite, and then the statistics need no per-value masking.
+/// Rather than count the finite values first (a pass over the values that cost as much as the
+/// statistics), the unmasked pass itself tells: a sum in which a NaN or an infinity took part
+/// is NaN or infinite and stays so, so a finite sum means every value of its column was
+/// finite. A column whose sum is not finite (a non-finite value, or finite values whose sum
+/// overflows) is measured again with the masks.
+fn block_columns<const W: usize>(values: &[f64], dims: usize, first: usize) -> [FiniteColumn; W] {
+    let dense = dense_block::<W>(values, dims, first);
+    if dense.iter().all(|column| column.sum.is_finite()) {
+        dense
+    } else {
+        finite_block::<W>(values, dims, first)
+    }
 }
 
 /// [`finite_columns`] for any list of columns.
@@ -650,6 +661,28 @@ mod tests {
                 }
             }
         }
+        // A non-finite value in only some columns, and finite values whose sum overflows:
+        // those columns take the masked path, the others keep the unmasked one.
+        let mut values: Vec<f64> = (0..7 * 40).map(|i| f64::from(i % 13) - 6.0).collect();
+        values[7 * 3 + 2] = f64::NAN;
+        values[7 * 9 + 5] = f64::NEG_INFINITY;
+        values[7 * 4 + 6] = f64::MAX;
+        values[7 * 5 + 6] = f64::MAX;
+        let columns: Vec<usize> = (0..7).collect();
+        let measured = finite_columns(&values, 7, &columns);
+        assert_eq!(
+            bits(measured.clone()),
+            bits(finite_columns_any(&values, 7, &columns))
+        );
+        assert_eq!(measured[2].count, 39);
+        assert_eq!(measured[5].min.to_bits(), (-6.0_f64).to_bits());
+        assert_eq!(measured[6].sum.to_bits(), f64::INFINITY.to_bits());
+        assert_eq!(measured[6].count, 40);
+        assert!(
+            finite_columns(&[], 7, &columns)
+                .iter()
+                .all(|c| c.count == 0)
+        );
         assert_eq!(column_blocks(7, &[0, 2]), None);
         assert_eq!(column_blocks(7, &[5, 6, 7]), None);
         assert_eq!(
