@@ -71,6 +71,10 @@ pub struct EpisodeContext<'a> {
     /// Measurements of `pixels` that several pixel checks share (each frame's exposure),
     /// measured once on first use; `Some` whenever `pixels` is.
     pub pixel_measures: Option<&'a crate::pixel_stats::PixelMeasures<'a>>,
+    /// Measurements of the episode's numeric streams that several checks and the episode
+    /// summary share (each column's finite count, sum and extremes), measured once on first
+    /// use.
+    pub numeric: &'a crate::measures::NumericMeasures<'a>,
 }
 
 /// What running the checks on one episode produced.

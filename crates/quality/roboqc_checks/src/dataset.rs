@@ -5,8 +5,9 @@ use roboqc_model::Episode;
 use serde::Serialize;
 
 use crate::check::CheckOutput;
+use crate::measures::NumericMeasures;
 use crate::score::Component;
-use crate::series::{column_blocks, finite_columns};
+use crate::series::{FiniteColumn, column_blocks, finite_columns};
 use crate::spec::Settings;
 
 /// Running moments of one column (mergeable, Chan et al.'s parallel variance).
@@ -66,6 +67,20 @@ impl ColumnMoments {
     /// values, each exactly as [`ColumnMoments::of`] computes it from that column in row order,
     /// in two row-major passes (walking each column with a stride cost more than the sums).
     pub fn of_columns(values: &[f64], dims: usize, columns: &[usize]) -> Vec<Self> {
+        Self::of_measured_columns(values, dims, columns, |columns| {
+            finite_columns(values, dims, columns)
+        })
+    }
+
+    /// [`ColumnMoments::of_columns`] given the columns' [`FiniteColumn`]s (`finite(columns)`
+    /// returns them for `columns`, which are then all below `dims`), as measured once per
+    /// episode for several users.
+    fn of_measured_columns(
+        values: &[f64],
+        dims: usize,
+        columns: &[usize],
+        finite: impl FnOnce(&[usize]) -> Vec<FiniteColumn>,
+    ) -> Vec<Self> {
         let mut moments = vec![Self::default(); columns.len()];
         if dims == 0 || columns.iter().any(|&column| column >= dims) {
             return columns
@@ -73,10 +88,7 @@ impl ColumnMoments {
                 .map(|&column| Self::of(values.iter().skip(column).step_by(dims.max(1)).copied()))
                 .collect();
         }
-        for (moment, column) in moments
-            .iter_mut()
-            .zip(finite_columns(values, dims, columns))
-        {
+        for (moment, column) in moments.iter_mut().zip(finite(columns)) {
             moment.count = column.count;
             moment.min = column.min;
             moment.max = column.max;
@@ -190,12 +202,22 @@ pub struct EpisodeSummary {
 impl EpisodeSummary {
     /// Summarises an episode.
     pub fn of(episode: &Episode) -> Self {
+        Self::measured(episode, &NumericMeasures::new(episode))
+    }
+
+    /// [`EpisodeSummary::of`], with the column measurements the checks already made.
+    pub fn measured(episode: &Episode, numeric: &NumericMeasures<'_>) -> Self {
         let action = episode
             .roles
             .action
             .as_ref()
             .and_then(|a| episode.resolve(a))
-            .map(|(_, data, dims)| ColumnMoments::of_columns(data.values(), data.dims(), &dims))
+            .map(|(_, data, dims)| {
+                ColumnMoments::of_measured_columns(data.values(), data.dims(), &dims, |columns| {
+                    let measured = numeric.finite_columns(data);
+                    columns.iter().map(|&column| measured[column]).collect()
+                })
+            })
             .unwrap_or_default();
         let duration_secs = episode
             .roles

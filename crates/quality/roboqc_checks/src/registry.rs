@@ -12,6 +12,7 @@ use crate::checks::{
 };
 use crate::dataset::{EpisodeSummary, action_normality};
 use crate::finding::{Finding, Severity};
+use crate::measures::NumericMeasures;
 use crate::score::Component;
 use crate::spec::Settings;
 
@@ -213,11 +214,13 @@ impl Runner {
     ) -> (CheckOutput, EpisodeSummary) {
         self.apply_overrides(episode);
         let measures = pixels.map(crate::pixel_stats::PixelMeasures::new);
+        let numeric = NumericMeasures::new(episode);
         let cx = EpisodeContext {
             episode,
             settings: &self.settings,
             pixels,
             pixel_measures: measures.as_ref(),
+            numeric: &numeric,
         };
         let mut out = CheckOutput::default();
         for check in &self.checks {
@@ -231,7 +234,8 @@ impl Runner {
                 "no camera frame of this episode could be judged"
             },
         );
-        (out, EpisodeSummary::of(episode))
+        let summary = EpisodeSummary::measured(episode, &numeric);
+        (out, summary)
     }
 
     /// The output for an episode that could not be read at all.

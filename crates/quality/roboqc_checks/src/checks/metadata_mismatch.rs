@@ -2,7 +2,7 @@ use roboqc_model::{NANOS_PER_SEC, StreamData};
 
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
-use crate::series::{finite_columns, median, steps};
+use crate::series::{median, steps};
 
 declare_check! {
     /// **What it checks.** What the dataset's metadata declares against what the episode holds:
@@ -92,11 +92,8 @@ impl Check for MetadataMismatch {
             };
             let mut worst: Option<(usize, &str, f64, f64)> = None;
             let mut count = 0;
-            let used: Vec<usize> = (0..data.dims().min(mins.len()).min(maxs.len())).collect();
-            for (dim, column) in finite_columns(data.values(), data.dims(), &used)
-                .into_iter()
-                .enumerate()
-            {
+            let used = data.dims().min(mins.len()).min(maxs.len());
+            for (dim, column) in cx.numeric.finite_columns(data)[..used].iter().enumerate() {
                 if column.count == 0 {
                     continue;
                 }

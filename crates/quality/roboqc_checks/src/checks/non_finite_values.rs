@@ -28,14 +28,16 @@ impl Check for NonFiniteValues {
 
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
         for (stream, data) in cx.episode.numeric_streams() {
-            // One branch-free pass over the whole stream first: nearly every stream is all
-            // finite, and then the per-column walks below are not needed.
-            let non_finite: usize = data
-                .values()
+            // Nearly every stream is all finite, and then the per-column walks below are not
+            // needed. The shared column measurements (made once per episode, see
+            // `NumericMeasures`) say so: every column counts all its rows as finite.
+            let rows = data.rows() as u64;
+            if cx
+                .numeric
+                .finite_columns(data)
                 .iter()
-                .map(|value| usize::from(!value.is_finite()))
-                .sum();
-            if non_finite == 0 {
+                .all(|column| column.count == rows)
+            {
                 continue;
             }
             let dims = data.dims();
