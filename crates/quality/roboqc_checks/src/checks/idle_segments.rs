@@ -92,12 +92,7 @@ impl Check for IdleSegments {
                 .collect()
         };
         let half = ((0.1 * rate).round() as usize).max(1);
-        let speed: Vec<f64> = (0..raw.len())
-            .map(|i| {
-                let window = &raw[i.saturating_sub(half)..(i + half + 1).min(raw.len())];
-                window.iter().sum::<f64>() / window.len() as f64
-            })
-            .collect();
+        let speed = centred_means(&raw, half);
         let nanos = &stream.timestamps.nanos;
         let p95 = percentile(&speed, 0.95).unwrap_or(0.0);
         if p95 <= 0.0 {
@@ -177,5 +172,63 @@ impl Check for IdleSegments {
                 .hint("mostly idle: discard the episode or trim it to the part where the task happens"),
             );
         }
+    }
+}
+
+/// The mean of each value's window `i - half..=i + half` (cut at the ends), each summed in
+/// order. The interior windows come from `windows`, without the per-row clamping of the edge
+/// windows (which made the smoothing cost as much as the speeds themselves).
+fn centred_means(values: &[f64], half: usize) -> Vec<f64> {
+    let len = values.len();
+    let mean = |window: &[f64]| window.iter().sum::<f64>() / window.len() as f64;
+    let clamped = |i: usize| mean(&values[i.saturating_sub(half)..(i + half + 1).min(len)]);
+    let width = 2 * half + 1;
+    if len < width {
+        return (0..len).map(clamped).collect();
+    }
+    let mut means = Vec::with_capacity(len);
+    means.extend((0..half).map(clamped));
+    means.extend(values.windows(width).map(mean));
+    means.extend((len - half..len).map(clamped));
+    means
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each window clamped and averaged on its own, as the speed smoothing was written first.
+    fn clamped_means(values: &[f64], half: usize) -> Vec<f64> {
+        (0..values.len())
+            .map(|i| {
+                let window = &values[i.saturating_sub(half)..(i + half + 1).min(values.len())];
+                window.iter().sum::<f64>() / window.len() as f64
+            })
+            .collect()
+    }
+
+    #[test]
+    fn centred_means_equal_clamped_windows() {
+        let values: Vec<f64> = (0..40)
+            .map(|i| match i {
+                5 => f64::NAN,
+                9 => -0.0,
+                13 => f64::INFINITY,
+                _ => f64::from(i * 7 % 11) * 0.1 - 0.3,
+            })
+            .collect();
+        let bits = |means: Vec<f64>| means.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+        for half in [1, 2, 3, 5, 19, 20, 40] {
+            for len in [0, 1, 2, 3, 2 * half, 2 * half + 1, 2 * half + 2, 40] {
+                let slice = &values[..len.min(values.len())];
+                assert_eq!(
+                    bits(centred_means(slice, half)),
+                    bits(clamped_means(slice, half)),
+                    "half {half}, len {len}"
+                );
+            }
+        }
+        assert_eq!(centred_means(&[-0.0], 1)[0].to_bits(), (-0.0_f64).to_bits());
+        assert!(centred_means(&[], 2).is_empty());
     }
 }
