@@ -3,7 +3,7 @@ use roboqc_model::{NANOS_PER_SEC, Stream};
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
 use crate::score::{Component, zone_score};
-use crate::series::{frame_range, median, percentile_pair, runs, savgol_jerk};
+use crate::series::{FiniteColumn, frame_range, median, percentile_pair, runs, savgol_jerk};
 
 declare_check! {
     /// **What it checks.** The jerk (third derivative of position) of the end-effector
@@ -82,7 +82,8 @@ impl Check for ExcessiveJerk {
             .filter(|d| !gripper_dims.contains(d))
             .map(|d| (*d, data.column(*d)))
             .collect();
-        Self::joints(cx, stream, data.names(), &columns, out);
+        let finite = cx.numeric.finite_columns(data);
+        Self::joints(cx, stream, data.names(), &columns, &finite, out);
     }
 }
 
@@ -196,6 +197,7 @@ impl ExcessiveJerk {
         stream: &Stream,
         names: &[String],
         columns: &[(usize, Vec<f64>)],
+        finite: &[FiniteColumn],
         out: &mut CheckOutput,
     ) {
         let thresholds = &cx.settings.spec.checks.excessive_jerk;
@@ -233,14 +235,13 @@ impl ExcessiveJerk {
             // largest step. When that bound is under `glitch_fraction * range` (a smooth joint,
             // the common case) no glitch is possible and the rolling median is not needed. The
             // margin covers rounding (the bound is a sum of rounded steps).
-            // All finite first (a branch-free count): then no step is NaN, and a plain
-            // comparison finds the same largest step as `f64::max` (steps are `abs()`, so no
-            // signed zeros either), without `max`'s NaN handling per step.
-            let all_finite = column
-                .iter()
-                .map(|value| usize::from(!value.is_finite()))
-                .sum::<usize>()
-                == 0;
+            // All finite first (the episode's shared column measurements count every row as
+            // finite): then no step is NaN, and a plain comparison finds the same largest step
+            // as `f64::max` (steps are `abs()`, so no signed zeros either), without `max`'s NaN
+            // handling per step.
+            let all_finite = finite
+                .get(*dim)
+                .is_some_and(|measured| measured.count == column.len() as u64);
             if all_finite {
                 let largest_step = column
                     .windows(2)
