@@ -1,6 +1,6 @@
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
-use crate::series::{frame_range, percentile, runs};
+use crate::series::{frame_range, percentile, row_blocks, runs};
 
 declare_check! {
     /// **What it checks.** Stretches where the robot does not move: dead time at the start and
@@ -67,18 +67,13 @@ impl Check for IdleSegments {
             (all && end <= width).then_some(first..end)
         });
         let raw: Vec<f64> = if let Some(range) = consecutive {
-            // The usual case (a whole vector or a slice of it): sub-slices, no index per value.
-            pairs
-                .map(|(a, b)| {
-                    let norm: f64 = b[range.clone()]
-                        .iter()
-                        .zip(&a[range.clone()])
-                        .map(|(b, a)| (b - a).powi(2))
-                        .filter(|v| v.is_finite())
-                        .sum();
-                    norm.sqrt() * rate
-                })
-                .collect()
+            // The usual case (a whole vector or a slice of it): sub-slices, no index per value;
+            // for the joint vectors of common arms (6 or 7 columns) a width known at compile time.
+            match range.len() {
+                6 => fixed_width_speeds::<6>(data.values(), width, range.start, rate),
+                7 => fixed_width_speeds::<7>(data.values(), width, range.start, rate),
+                _ => consecutive_speeds(data.values(), width, range, rate),
+            }
         } else {
             pairs
                 .map(|(a, b)| {
@@ -175,6 +170,60 @@ impl Check for IdleSegments {
     }
 }
 
+/// For each pair of consecutive rows of row-major `[rows, dims]` values: the norm of the step
+/// over the columns `range`, times `rate`. The finite squared steps are summed in column order
+/// (`Iterator::sum`, which starts from `-0.0`).
+fn consecutive_speeds(
+    values: &[f64],
+    dims: usize,
+    range: std::ops::Range<usize>,
+    rate: f64,
+) -> Vec<f64> {
+    values
+        .chunks_exact(dims)
+        .zip(values.chunks_exact(dims).skip(1))
+        .map(|(a, b)| {
+            let norm: f64 = b[range.clone()]
+                .iter()
+                .zip(&a[range.clone()])
+                .map(|(b, a)| (b - a).powi(2))
+                .filter(|v| v.is_finite())
+                .sum();
+            norm.sqrt() * rate
+        })
+        .collect()
+}
+
+/// [`consecutive_speeds`] for the `N` columns from `first`, with the same operations in the
+/// same order (each sum starts from `-0.0` as `Iterator::sum` does): with `N` known at
+/// compile time the per-row loop unrolls, where the run-time range cost a loop set-up and
+/// three bounds checks per row. (Replacing a non-finite square by `-0.0` instead of skipping
+/// it, to compute the squares side by side, compiled to the same instructions.)
+fn fixed_width_speeds<const N: usize>(
+    values: &[f64],
+    dims: usize,
+    first: usize,
+    rate: f64,
+) -> Vec<f64> {
+    let mut rows = row_blocks::<N>(values, dims, first);
+    let Some(mut previous) = rows.next() else {
+        return Vec::new();
+    };
+    let mut speeds = Vec::with_capacity(values.len() / dims.max(1));
+    for row in rows {
+        let mut norm = -0.0;
+        for j in 0..N {
+            let square = (row[j] - previous[j]).powi(2);
+            if square.is_finite() {
+                norm += square;
+            }
+        }
+        speeds.push(norm.sqrt() * rate);
+        previous = row;
+    }
+    speeds
+}
+
 /// The mean of each value's window `i - half..=i + half` (cut at the ends), each summed in
 /// order. The interior windows come from `windows`, without the per-row clamping of the edge
 /// windows (which made the smoothing cost as much as the speeds themselves).
@@ -205,6 +254,48 @@ mod tests {
                 window.iter().sum::<f64>() / window.len() as f64
             })
             .collect()
+    }
+
+    #[test]
+    fn fixed_width_speeds_equal_the_general_loop() {
+        let mut state = 5_u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 33) as f64 / f64::from(1_u32 << 31)
+        };
+        let dims = 9;
+        let mut values: Vec<f64> = (0..dims * 30).map(|_| next() * 4.0 - 2.0).collect();
+        values[dims * 3 + 2] = f64::NAN;
+        values[dims * 7 + 4] = f64::INFINITY;
+        values[dims * 8 + 4] = f64::INFINITY;
+        values[dims * 11 + 1] = f64::MAX;
+        // A row equal to the one before: every square is +0.0 (the sum from -0.0 is +0.0).
+        let (before, after) = values.split_at_mut(dims * 20);
+        after[..dims].copy_from_slice(&before[dims * 19..]);
+        let bits = |speeds: Vec<f64>| speeds.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+        for rows in [0, 1, 2, 3, 30] {
+            let values = &values[..dims * rows];
+            for first in [0, 1, 2] {
+                assert_eq!(
+                    bits(fixed_width_speeds::<6>(values, dims, first, 30.0)),
+                    bits(consecutive_speeds(values, dims, first..first + 6, 30.0)),
+                    "6 columns from {first}, {rows} rows"
+                );
+                assert_eq!(
+                    bits(fixed_width_speeds::<7>(values, dims, first, 30.0)),
+                    bits(consecutive_speeds(values, dims, first..first + 7, 30.0)),
+                    "7 columns from {first}, {rows} rows"
+                );
+            }
+        }
+        // All of a row's steps non-finite: the empty sum is -0.0, and so is its root.
+        let nan_rows = [f64::NAN; 12];
+        assert_eq!(
+            bits(fixed_width_speeds::<6>(&nan_rows, 6, 0, 30.0)),
+            vec![(-0.0_f64).to_bits()]
+        );
     }
 
     #[test]
