@@ -63,15 +63,7 @@ pub fn percentile_pair(values: &[f64], q_low: f64, q_high: f64) -> Option<(f64, 
     // The 1st and 99th percentiles (a joint's range of motion) are a few ranks from either end:
     // keeping the few smallest and largest values in one pass costs a tenth of two selections.
     if low + 2 <= NEAR_END_RANKS && count - high <= NEAR_END_RANKS {
-        let mut bottom = NearEnd::new(low + 2);
-        let mut top = NearEnd::new(count - high);
-        for &value in values {
-            if value.is_finite() {
-                let key = order_key(value);
-                bottom.offer(key);
-                top.offer(!key);
-            }
-        }
+        let (bottom, top) = near_ends(values, low + 2, count - high);
         let (a, next) = bottom.rank_pair(low);
         let b = if position_low > low as f64 { next } else { a };
         let first = interpolate(a, b, position_low, low);
@@ -122,6 +114,9 @@ const NEAR_END_RANKS: usize = 24;
 /// The finite values at ranks `rank` and `rank + 1` (by `total_cmp`; the second is `NaN` when
 /// there is none) of `values`, which hold `count` finite values, when `rank` lies within
 /// [`NEAR_END_RANKS`] of either end; `None` otherwise.
+///
+/// One buffer offered every finite key in row order: for a single rank (the 95th percentile of
+/// a speed) this measured cheaper than [`near_ends`]' bounds and seeding.
 fn near_end_ranks(values: &[f64], count: usize, rank: usize) -> Option<(f64, f64)> {
     let keys = values
         .iter()
@@ -137,6 +132,80 @@ fn near_end_ranks(values: &[f64], count: usize, rank: usize) -> Option<(f64, f64
         Some(top.rank_pair_from_top(count - 1 - rank))
     } else {
         None
+    }
+}
+
+/// Every [`SEED_STRIDE`]-th value is offered to [`near_ends`]' buffers first.
+const SEED_STRIDE: usize = 8;
+
+/// The keys of the `keep_bottom` smallest and of the `keep_top` largest finite values (as
+/// [`NearEnd`]s: `order_key`s and `!order_key`s), which do not depend on the order the values
+/// are offered in (equal keys are the same value).
+///
+/// So the order is chosen to keep insertions rare. Joint trajectories move steadily for long
+/// stretches, and offered in row order a quarter of the values were a new extreme, each an
+/// insertion; a sample spread over the whole column (every [`SEED_STRIDE`]-th value) first
+/// fills the buffers with values close to the final ones. Then each of the remaining values
+/// needs only two float comparisons against the buffers' current bounds ([`NearEnds::offer`]).
+fn near_ends(values: &[f64], keep_bottom: usize, keep_top: usize) -> (NearEnd, NearEnd) {
+    let mut ends = NearEnds::new(keep_bottom, keep_top);
+    for &value in values.iter().step_by(SEED_STRIDE) {
+        ends.offer(value);
+    }
+    for chunk in values.chunks(SEED_STRIDE) {
+        for &value in &chunk[1..] {
+            ends.offer(value);
+        }
+    }
+    (ends.bottom, ends.top)
+}
+
+/// A bottom and a top [`NearEnd`], with the float bounds a finite value must reach to enter
+/// either (so that most values are turned away by two comparisons, without their key).
+struct NearEnds {
+    bottom: NearEnd,
+    top: NearEnd,
+    /// Only a value `<=` this can enter `bottom` ([`NearEnd::bottom_bound`]).
+    low_bound: f64,
+    /// Only a value `>=` this can enter `top` ([`NearEnd::top_bound`]).
+    high_bound: f64,
+}
+
+impl NearEnds {
+    fn new(keep_bottom: usize, keep_top: usize) -> Self {
+        let bottom = NearEnd::new(keep_bottom);
+        let top = NearEnd::new(keep_top);
+        Self {
+            low_bound: bottom.bottom_bound(),
+            high_bound: top.top_bound(),
+            bottom,
+            top,
+        }
+    }
+
+    /// Offers a value to both buffers if it may belong to either: two comparisons, inlined
+    /// into the loops; the rare value that passes them goes to [`NearEnds::take`]. A NaN fails
+    /// both.
+    #[inline]
+    fn offer(&mut self, value: f64) {
+        if value <= self.low_bound || value >= self.high_bound {
+            self.take(value);
+        }
+    }
+
+    /// Offers a finite value's key to both buffers and updates the bounds (an infinity may
+    /// pass [`NearEnds::offer`]'s comparisons and is turned away here). Kept out of line so
+    /// that the comparisons in front of it stay small enough to inline.
+    #[inline(never)]
+    fn take(&mut self, value: f64) {
+        if !value.is_finite() {
+            return;
+        }
+        let key = order_key(value);
+        self.bottom.offer(key);
+        self.top.offer(!key);
+        self.low_bound = self.bottom.bottom_bound();
+        self.high_bound = self.top.top_bound();
     }
 }
 
@@ -181,6 +250,28 @@ impl NearEnd {
     fn offer(&mut self, key: i64) {
         if key < self.limit {
             self.insert(key);
+        }
+    }
+
+    /// For `order_key`s: a float that every finite value [`NearEnd::offer`] would take is at
+    /// most (`key < limit` implies `value <= the limit's value`: the two orders differ only in
+    /// that `-0.0 < 0.0` by key but not as floats). Infinite while not full, so all are taken;
+    /// minus infinity when nothing is kept.
+    fn bottom_bound(&self) -> f64 {
+        match self.limit {
+            i64::MAX => f64::INFINITY,
+            i64::MIN => f64::NEG_INFINITY,
+            limit => from_order_key(limit),
+        }
+    }
+
+    /// For `!order_key`s: a float that every finite value [`NearEnd::offer`] would take
+    /// (offered as `!key`) is at least; the mirror of [`NearEnd::bottom_bound`].
+    fn top_bound(&self) -> f64 {
+        match self.limit {
+            i64::MAX => f64::NEG_INFINITY,
+            i64::MIN => f64::INFINITY,
+            limit => from_order_key(!limit),
         }
     }
 
@@ -638,6 +729,57 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn near_ends_keep_the_extreme_keys_whatever_the_order() {
+        // Ties at the bounds (many zeros of both signs, a repeated extreme), NaN and infinities,
+        // every keep from nothing to full, lengths around the seed stride.
+        let mut specials = awkward_values(90, 17);
+        specials.extend([0.0, -0.0, 0.0, -0.0, 3.0, 3.0, 3.0, -3.0, -3.0, f64::NAN]);
+        for len in [0, 1, 2, 7, 8, 9, 16, 17, 40, 100] {
+            let values = &specials[..len];
+            let mut keys: Vec<i64> = values
+                .iter()
+                .filter(|v| v.is_finite())
+                .map(|&v| order_key(v))
+                .collect();
+            keys.sort_unstable();
+            for keep in [0, 1, 2, 5, 23, NEAR_END_RANKS] {
+                let (bottom, top) = near_ends(values, keep, keep);
+                let kept = keep.min(keys.len());
+                assert_eq!(bottom.keys[..kept], keys[..kept], "{len} {keep}");
+                let largest: Vec<i64> = keys.iter().rev().take(kept).map(|&key| !key).collect();
+                assert_eq!(top.keys[..kept], largest[..], "{len} {keep}");
+                assert!(bottom.keys[kept..keep].iter().all(|&key| key == i64::MAX));
+            }
+        }
+    }
+
+    #[test]
+    fn near_end_bounds_admit_every_key_taken() {
+        let mut end = NearEnd::new(2);
+        assert_eq!(end.bottom_bound().to_bits(), f64::INFINITY.to_bits());
+        end.offer(order_key(0.0));
+        end.offer(order_key(5.0));
+        assert_eq!(end.bottom_bound().to_bits(), 5.0_f64.to_bits());
+        end.offer(order_key(-0.0));
+        // Kept: -0.0 and 0.0; the bound is +0.0, and -0.0 <= 0.0 as floats.
+        assert_eq!(end.bottom_bound().to_bits(), 0.0_f64.to_bits());
+        let mut top = NearEnd::new(1);
+        assert_eq!(top.top_bound().to_bits(), f64::NEG_INFINITY.to_bits());
+        top.offer(!order_key(-0.0));
+        assert_eq!(top.top_bound().to_bits(), (-0.0_f64).to_bits());
+        top.offer(!order_key(0.0));
+        assert_eq!(top.top_bound().to_bits(), 0.0_f64.to_bits());
+        assert_eq!(
+            NearEnd::new(0).bottom_bound().to_bits(),
+            f64::NEG_INFINITY.to_bits()
+        );
+        assert_eq!(
+            NearEnd::new(0).top_bound().to_bits(),
+            f64::INFINITY.to_bits()
+        );
     }
 
     #[test]
