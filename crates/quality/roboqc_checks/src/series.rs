@@ -193,8 +193,9 @@ impl NearEnds {
         }
     }
 
-    /// Offers a finite value's key to both buffers and updates the bounds (an infinity may
-    /// pass [`NearEnds::offer`]'s comparisons and is turned away here). Kept out of line so
+    /// Offers a finite value's key to each buffer whose bound it reaches (the other would turn
+    /// it away: its bound admits every key it takes), and updates that bound. An infinity may
+    /// pass [`NearEnds::offer`]'s comparisons and is turned away here. Kept out of line so
     /// that the comparisons in front of it stay small enough to inline.
     #[inline(never)]
     fn take(&mut self, value: f64) {
@@ -202,10 +203,14 @@ impl NearEnds {
             return;
         }
         let key = order_key(value);
-        self.bottom.offer(key);
-        self.top.offer(!key);
-        self.low_bound = self.bottom.bottom_bound();
-        self.high_bound = self.top.top_bound();
+        if value <= self.low_bound {
+            self.bottom.offer(key);
+            self.low_bound = self.bottom.bottom_bound();
+        }
+        if value >= self.high_bound {
+            self.top.offer(!key);
+            self.high_bound = self.top.top_bound();
+        }
     }
 }
 
