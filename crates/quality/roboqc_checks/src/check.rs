@@ -75,6 +75,9 @@ pub struct EpisodeContext<'a> {
     /// summary share (each column's finite count, sum and extremes), measured once on first
     /// use.
     pub numeric: &'a crate::measures::NumericMeasures<'a>,
+    /// The episode's timelines ([`EpisodeContext::timelines`]), grouped on first use: eight
+    /// checks walk them, and grouping compares the streams' timestamps.
+    pub timeline_groups: &'a std::sync::OnceLock<Vec<Timeline<'a>>>,
 }
 
 /// What running the checks on one episode produced.
@@ -226,22 +229,78 @@ impl Timeline<'_> {
 }
 
 impl<'a> EpisodeContext<'a> {
-    /// The episode's distinct timelines: streams grouped by identical timestamps and frame indices.
-    pub fn timelines(&self) -> Vec<Timeline<'a>> {
-        let mut timelines: Vec<Timeline<'a>> = Vec::new();
-        for stream in &self.episode.streams {
-            if let Some(timeline) = timelines.iter_mut().find(|t| {
-                t.stream.timestamps == stream.timestamps
-                    && t.stream.frame_index == stream.frame_index
-            }) {
-                timeline.names.push(&stream.name);
-            } else {
-                timelines.push(Timeline {
-                    stream,
-                    names: vec![&stream.name],
-                });
-            }
+    /// The episode's distinct timelines: streams grouped by identical timestamps and frame
+    /// indices (grouped once per episode, in `timeline_groups`).
+    pub fn timelines(&self) -> &'a [Timeline<'a>] {
+        self.timeline_groups
+            .get_or_init(|| group_timelines(self.episode))
+    }
+}
+
+/// An episode's streams grouped by identical timestamps and frame indices, in stream order.
+fn group_timelines(episode: &Episode) -> Vec<Timeline<'_>> {
+    let mut timelines: Vec<Timeline<'_>> = Vec::new();
+    for stream in &episode.streams {
+        if let Some(timeline) = timelines.iter_mut().find(|t| {
+            t.stream.timestamps == stream.timestamps && t.stream.frame_index == stream.frame_index
+        }) {
+            timeline.names.push(&stream.name);
+        } else {
+            timelines.push(Timeline {
+                stream,
+                names: vec![&stream.name],
+            });
         }
-        timelines
+    }
+    timelines
+}
+
+#[cfg(test)]
+mod tests {
+    use roboqc_model::{NumericData, Stream, StreamData, StreamKind, Timestamps};
+
+    use super::*;
+
+    fn stream(name: &str, rows: usize, fps: f64) -> Stream {
+        Stream {
+            name: name.to_owned(),
+            kind: StreamKind::Action,
+            timestamps: Timestamps::nominal(rows, fps),
+            frame_index: None,
+            unit: None,
+            data: StreamData::Numeric(NumericData::new(1, vec![0.0; rows], Vec::new()).unwrap()),
+        }
+    }
+
+    #[test]
+    fn timelines_are_grouped_once() {
+        let episode = Episode {
+            streams: vec![
+                stream("a", 5, 10.0),
+                stream("b", 5, 20.0),
+                stream("c", 5, 10.0),
+            ],
+            ..Episode::default()
+        };
+        let settings = Settings::defaults();
+        let numeric = crate::measures::NumericMeasures::new(&episode);
+        let groups = std::sync::OnceLock::new();
+        let cx = EpisodeContext {
+            episode: &episode,
+            settings: &settings,
+            pixels: None,
+            pixel_measures: None,
+            numeric: &numeric,
+            timeline_groups: &groups,
+        };
+        let timelines = cx.timelines();
+        let names: Vec<&Vec<&str>> = timelines.iter().map(|t| &t.names).collect();
+        assert_eq!(names, [&vec!["a", "c"], &vec!["b"]]);
+        assert_eq!(
+            timelines[0].label(),
+            "a (+1 streams sharing its timestamps)"
+        );
+        assert_eq!(cx.timelines().as_ptr(), timelines.as_ptr());
+        assert!(groups.get().is_some());
     }
 }

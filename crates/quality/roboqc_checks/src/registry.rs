@@ -215,12 +215,14 @@ impl Runner {
         self.apply_overrides(episode);
         let measures = pixels.map(crate::pixel_stats::PixelMeasures::new);
         let numeric = NumericMeasures::new(episode);
+        let timeline_groups = std::sync::OnceLock::new();
         let cx = EpisodeContext {
             episode,
             settings: &self.settings,
             pixels,
             pixel_measures: measures.as_ref(),
             numeric: &numeric,
+            timeline_groups: &timeline_groups,
         };
         let mut out = CheckOutput::default();
         for check in &self.checks {
