@@ -260,9 +260,22 @@ impl Report {
             .max()
     }
 
-    /// JSON, pretty-printed.
+    /// JSON, pretty-printed, with a final newline.
     pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self)
-            .unwrap_or_else(|error| format!("{{\"error\": \"this is a bug in roboqc: {error}\"}}"))
+        // Sized for about 1 kB an episode up front: growing from empty copied the whole text
+        // about twice over for a 1000-episode report.
+        let mut out = Vec::with_capacity(4096 + 1024 * self.episodes.len());
+        match serde_json::to_writer_pretty(&mut out, self) {
+            Ok(()) => {
+                out.push(b'\n');
+                String::from_utf8(out).unwrap_or_else(|error| bug(&error))
+            }
+            Err(error) => bug(&error),
+        }
     }
+}
+
+/// The JSON that stands for a report that failed to serialise (a bug in roboqc).
+fn bug(error: &dyn std::fmt::Display) -> String {
+    format!("{{\"error\": \"this is a bug in roboqc: {error}\"}}\n")
 }

@@ -167,6 +167,10 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
     let results: Vec<Checked> = pool.install(|| {
         entries
             .par_iter()
+            // Pieces of at most 4 episodes: rayon otherwise stops splitting at about a quarter
+            // of the run per thread, and the last thread then ran on alone for ~10 ms of a
+            // 1000-episode run (a thread per core, each episode ~0.2 ms).
+            .with_max_len(4)
             .map(|entry| {
                 let checked = check_one(&dataset, &runner, entry);
                 if let Some(recorder) = &recorder {
@@ -222,7 +226,7 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
     let summary = Summary::of(&episodes, unreadable, started.elapsed().as_secs_f64());
     let report = assemble_report(&args.path, &dataset, &runner, episodes, summary);
     let text = match args.format {
-        OutputFormat::Json => report.to_json() + "\n",
+        OutputFormat::Json => report.to_json(),
         OutputFormat::Markdown => render_markdown(&report),
         OutputFormat::Table => render_terminal(&report, terminal_width()),
     };
