@@ -803,28 +803,8 @@ mod tests {
     #[test]
     fn pyarrow_page_layouts_decode_as_the_crate_reads_them() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/pages");
-        let requests = [
-            Request {
-                name: "observation.state",
-                dims: Some(3),
-            },
-            Request {
-                name: "action",
-                dims: Some(2),
-            },
-            Request {
-                name: "timestamp",
-                dims: Some(1),
-            },
-            Request {
-                name: "frame_index",
-                dims: None,
-            },
-            Request {
-                name: "task_index",
-                dims: Some(1),
-            },
-        ];
+        // The fixtures have no `dense` or `observation.effort` column: both read as absent.
+        let requests = &REQUESTS;
         // Row groups of 17 rows: 3 row groups × 5 columns.
         for (file, declined) in [
             ("v1_dictionary_snappy", 0),
@@ -835,10 +815,10 @@ mod tests {
             ("v1_byte_stream_split", 6),
         ] {
             let bytes = Bytes::from(std::fs::read(root.join(format!("{file}.parquet"))).unwrap());
-            let table = assert_same(&bytes, &requests);
+            let table = assert_same(&bytes, requests);
             assert_eq!(table.rows, 41, "{file}");
             assert_eq!(
-                chunks_both_ways(&bytes, &requests),
+                chunks_both_ways(&bytes, requests),
                 (15 - declined, declined),
                 "{file}"
             );
