@@ -839,4 +839,69 @@ mod tests {
             assert_eq!(timestamp.values[12].to_bits(), expected.to_bits(), "{file}");
         }
     }
+
+    /// The data files of the real LeRobot datasets (`ROBOQC_REAL_DATA_DIR`, see
+    /// `shared/data/real/README.md`): every numeric chunk decodes through the page decoder,
+    /// and as the crate's column reader reads it.
+    #[test]
+    fn real_lerobot_files_decode_here_as_the_crate_reads_them() {
+        let Some(real) = std::env::var_os("ROBOQC_REAL_DATA_DIR") else {
+            eprintln!("skipped: set ROBOQC_REAL_DATA_DIR to run the real-data tests");
+            return;
+        };
+        let real = std::path::PathBuf::from(real);
+        for dataset in [
+            "g1_lerobot_v21",
+            "open50_lerobot_v30",
+            "rerun_lerobot_v30_apple_storage",
+        ] {
+            let mut files = Vec::new();
+            let mut folders = vec![real.join(dataset).join("data")];
+            while let Some(folder) = folders.pop() {
+                for entry in std::fs::read_dir(&folder).unwrap() {
+                    let path = entry.unwrap().path();
+                    if path.is_dir() {
+                        folders.push(path);
+                    } else if path.extension().is_some_and(|ext| ext == "parquet") {
+                        files.push(path);
+                    }
+                }
+            }
+            let (mut decoded, mut declined) = (0, 0);
+            for file in &files {
+                let bytes = Bytes::from(std::fs::read(file).unwrap());
+                // Every column, at the width its Arrow reading gives.
+                let names: Vec<String> = {
+                    let all = arrow_table(bytes.clone(), &[]).unwrap();
+                    all.present
+                };
+                let widths: Vec<Option<usize>> = names
+                    .iter()
+                    .map(|name| {
+                        let table = arrow_table(bytes.clone(), &[Request { name, dims: None }]);
+                        Some(table.ok()?.columns.first()?.1.as_ref().ok()?.dims)
+                    })
+                    .collect();
+                let requests: Vec<Request<'_>> = names
+                    .iter()
+                    .zip(&widths)
+                    .filter_map(|(name, width)| {
+                        Some(Request {
+                            name,
+                            dims: Some((*width)?),
+                        })
+                    })
+                    .collect();
+                let (yes, no) = chunks_both_ways(&bytes, &requests);
+                decoded += yes;
+                declined += no;
+            }
+            eprintln!(
+                "{dataset}: {} files, {decoded} chunks decoded, {declined} declined",
+                files.len()
+            );
+            assert!(!files.is_empty() && decoded >= files.len(), "{dataset}");
+            assert_eq!(declined, 0, "{dataset}: pyarrow's pages decode here");
+        }
+    }
 }
