@@ -56,13 +56,19 @@ struct Plan {
 }
 
 impl Plan {
-    /// How [`crate::pages`] decodes the column.
-    fn layout(self) -> Layout {
-        Layout {
+    /// How [`crate::pages`] decodes the column's chunk of `rows` rows (`None`: a chunk too
+    /// large to count its entries).
+    fn layout(self, rows: usize) -> Option<Layout> {
+        let items = match self.shape {
+            Shape::Scalar => 1,
+            Shape::List { items, .. } => items,
+        };
+        Some(Layout {
             physical: self.physical,
             max_def: self.max_def,
             max_rep: self.max_rep,
-        }
+            max_entries: rows.checked_mul(items)?,
+        })
     }
 }
 
@@ -137,8 +143,9 @@ pub(crate) fn read<R: ChunkReader + 'static>(
             let decoded = group_reader
                 .get_column_page_reader(plan.leaf)
                 .ok()
-                .and_then(|pages| {
-                    crate::pages::decode_chunk(pages, plan.layout(), &mut levels, values)
+                .zip(plan.layout(group_rows))
+                .and_then(|(pages, layout)| {
+                    crate::pages::decode_chunk(pages, layout, &mut levels, values)
                 })
                 .and_then(|()| assemble(*plan, group_rows, &levels, values, kept));
             if decoded.is_some() {
@@ -588,7 +595,7 @@ mod tests {
                     Arc::clone(&properties),
                 )
                 .unwrap();
-                let layout = plan.layout();
+                let layout = plan.layout(rows).unwrap();
                 let (mut pages, mut pages_values) = (Levels::default(), Vec::new());
                 let ok = crate::pages::decode_chunk(
                     group_reader.get_column_page_reader(plan.leaf).unwrap(),

@@ -41,6 +41,10 @@ pub(crate) struct Layout {
     /// At most 8 bits' worth (255): levels are decoded as bytes.
     pub max_def: u8,
     pub max_rep: u8,
+    /// At most this many level entries in the chunk (its rows × the values a row holds): a
+    /// page header claiming more is corrupt, and believing it could allocate gigabytes for
+    /// one short RLE run.
+    pub max_entries: usize,
 }
 
 /// Decodes every page of one column chunk: its levels into `out` (cleared first), its
@@ -57,6 +61,7 @@ pub(crate) fn decode_chunk(
     out.dictionary.clear();
     let width = value_width(layout.physical)?;
     let mut has_dictionary = false;
+    let mut entries_left = layout.max_entries;
     for page in pages {
         match page.ok()? {
             Page::DictionaryPage {
@@ -82,6 +87,7 @@ pub(crate) fn decode_chunk(
                 ..
             } => {
                 let count = usize::try_from(num_values).ok()?;
+                entries_left = entries_left.checked_sub(count)?;
                 let mut rest: &[u8] = &buf;
                 if layout.max_rep > 0 {
                     if rep_level_encoding != Encoding::RLE {
@@ -111,6 +117,7 @@ pub(crate) fn decode_chunk(
                 ..
             } => {
                 let count = usize::try_from(num_values).ok()?;
+                entries_left = entries_left.checked_sub(count)?;
                 let rep_len = usize::try_from(rep_levels_byte_len).ok()?;
                 let def_len = usize::try_from(def_levels_byte_len).ok()?;
                 let (rep_bytes, rest) = buf.split_at_checked(rep_len)?;
@@ -632,5 +639,42 @@ mod tests {
             None
         );
         assert_eq!(value_width(PhysicalType::BYTE_ARRAY), None);
+    }
+
+    #[test]
+    fn a_chunk_claiming_more_entries_than_its_rows_hold_is_declined() {
+        let values: Vec<u8> = (0..10i64).flat_map(i64::to_le_bytes).collect();
+        let page = || Page::DataPage {
+            buf: bytes::Bytes::from(values.clone()),
+            num_values: 10,
+            encoding: Encoding::PLAIN,
+            def_level_encoding: Encoding::RLE,
+            rep_level_encoding: Encoding::RLE,
+            statistics: None,
+        };
+        let layout = |max_entries| Layout {
+            physical: PhysicalType::INT64,
+            max_def: 0,
+            max_rep: 0,
+            max_entries,
+        };
+        let mut levels = Levels::default();
+        let mut out = Vec::new();
+        assert_eq!(
+            decode_chunk([Ok(page())].into_iter(), layout(10), &mut levels, &mut out),
+            Some(())
+        );
+        assert_eq!(out, (0..10).map(f64::from).collect::<Vec<_>>());
+        // Two such pages in a chunk of 15 entries, or one in a chunk of 9.
+        let two = [Ok(page()), Ok(page())].into_iter();
+        assert_eq!(
+            decode_chunk(two, layout(15), &mut levels, &mut Vec::new()),
+            None
+        );
+        let one = [Ok(page())].into_iter();
+        assert_eq!(
+            decode_chunk(one, layout(9), &mut levels, &mut Vec::new()),
+            None
+        );
     }
 }
