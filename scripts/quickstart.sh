@@ -6,6 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 cargo build --release --locked -p roboqc
+# Where cargo put it: ./target unless CARGO_TARGET_DIR says otherwise.
+roboqc="${CARGO_TARGET_DIR:-target}/release/roboqc"
 echo >&2
-echo "+ target/release/roboqc check examples/sample_lerobot" >&2
-exec target/release/roboqc check examples/sample_lerobot "$@"
+echo "+ $roboqc check examples/sample_lerobot" >&2
+exec "$roboqc" check examples/sample_lerobot "$@"
