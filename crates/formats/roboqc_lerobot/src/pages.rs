@@ -8,15 +8,17 @@
 //! small chunks, its set-up per chunk cost more than the values: a typed copy of the
 //! dictionary, level decoders that zero their buffers before every batch, a record counter
 //! over the repetition levels. Measured with callgrind on the 1000-episode bench, those took
-//! ~200 M instructions, as much as every numeric check together. The page reader (page
-//! headers, decompression, checksums) stays the crate's: only the last step, from a page's
-//! bytes to numbers, is done here, and it is the RLE / bit-packed hybrid of the format's
-//! `Encodings.md` plus little-endian numbers.
+//! ~200 M instructions, as much as every numeric check together. The crate's own value and
+//! level decoders are public only behind its `experimental` feature (hidden from its docs, no
+//! stability promise). The page reader (page headers, decompression, checksums) stays the
+//! crate's: only the last step, from a page's bytes to numbers, is done here, and it is the
+//! RLE / bit-packed hybrid of the format's `Encodings.md` plus little-endian numbers.
 //!
 //! Anything else (`DELTA_*` or `BYTE_STREAM_SPLIT` values, deprecated `BIT_PACKED` levels, a
 //! data page before its dictionary, an index outside the dictionary, a page shorter than its
-//! header says) answers `None`, and the caller reads the chunk with the crate's column reader,
-//! so an unusual file costs time, never a different value.
+//! header says, more level entries than the chunk's rows can hold) answers `None`, and the
+//! caller reads the chunk with the crate's column reader, so an unusual file costs time, never
+//! a different value.
 
 use parquet::basic::{Encoding, Type as PhysicalType};
 use parquet::column::page::Page;
