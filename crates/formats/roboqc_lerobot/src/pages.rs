@@ -65,7 +65,8 @@ pub(crate) fn decode_chunk(
     let mut has_dictionary = false;
     let mut entries_left = layout.max_entries;
     for page in pages {
-        match page.ok()? {
+        let page = page.ok()?;
+        let data = match &page {
             Page::DictionaryPage {
                 buf,
                 num_values,
@@ -75,10 +76,11 @@ pub(crate) fn decode_chunk(
                 if !matches!(encoding, Encoding::PLAIN | Encoding::PLAIN_DICTIONARY) {
                     return None;
                 }
-                let count = usize::try_from(num_values).ok()?;
+                let count = usize::try_from(*num_values).ok()?;
                 out.dictionary.clear();
-                plain_values(&buf, layout.physical, width, count, &mut out.dictionary)?;
+                plain_values(buf, layout.physical, width, count, &mut out.dictionary)?;
                 has_dictionary = true;
+                continue;
             }
             Page::DataPage {
                 buf,
@@ -88,27 +90,16 @@ pub(crate) fn decode_chunk(
                 rep_level_encoding,
                 ..
             } => {
-                let count = usize::try_from(num_values).ok()?;
-                entries_left = entries_left.checked_sub(count)?;
-                let mut rest: &[u8] = &buf;
-                if layout.max_rep > 0 {
-                    if rep_level_encoding != Encoding::RLE {
-                        return None;
-                    }
-                    let (length, after) = length_prefixed(rest)?;
-                    levels(length, layout.max_rep, count, &mut out.rep)?;
-                    rest = after;
+                // Levels: each a 4-byte length, then that many bytes (absent at maximum 0).
+                let rle = |wanted: bool, encoding| !wanted || encoding == Encoding::RLE;
+                if !rle(layout.max_rep > 0, *rep_level_encoding)
+                    || !rle(layout.max_def > 0, *def_level_encoding)
+                {
+                    return None;
                 }
-                let mut present = count;
-                if layout.max_def > 0 {
-                    if def_level_encoding != Encoding::RLE {
-                        return None;
-                    }
-                    let (length, after) = length_prefixed(rest)?;
-                    present = levels(length, layout.max_def, count, &mut out.def)?;
-                    rest = after;
-                }
-                page_values(rest, encoding, layout, present, has_dictionary, out, values)?;
+                let (rep, rest) = length_prefixed_if(layout.max_rep > 0, buf)?;
+                let (def, rest) = length_prefixed_if(layout.max_def > 0, rest)?;
+                DataPage::new(*num_values, rep, def, rest, *encoding)?
             }
             Page::DataPageV2 {
                 buf,
@@ -118,24 +109,75 @@ pub(crate) fn decode_chunk(
                 rep_levels_byte_len,
                 ..
             } => {
-                let count = usize::try_from(num_values).ok()?;
-                entries_left = entries_left.checked_sub(count)?;
-                let rep_len = usize::try_from(rep_levels_byte_len).ok()?;
-                let def_len = usize::try_from(def_levels_byte_len).ok()?;
-                let (rep_bytes, rest) = buf.split_at_checked(rep_len)?;
-                let (def_bytes, rest) = rest.split_at_checked(def_len)?;
-                if layout.max_rep > 0 {
-                    levels(rep_bytes, layout.max_rep, count, &mut out.rep)?;
-                }
-                let mut present = count;
-                if layout.max_def > 0 {
-                    present = levels(def_bytes, layout.max_def, count, &mut out.def)?;
-                }
-                page_values(rest, encoding, layout, present, has_dictionary, out, values)?;
+                // Levels: lengths in the header, then repetition, definition, values.
+                let rep_len = usize::try_from(*rep_levels_byte_len).ok()?;
+                let def_len = usize::try_from(*def_levels_byte_len).ok()?;
+                let (rep, rest) = buf.split_at_checked(rep_len)?;
+                let (def, rest) = rest.split_at_checked(def_len)?;
+                DataPage::new(*num_values, rep, def, rest, *encoding)?
             }
-        }
+        };
+        entries_left = entries_left.checked_sub(data.count)?;
+        data_page(&data, layout, has_dictionary, out, values)?;
     }
     Some(())
+}
+
+/// One data page's parts, v1 or v2 alike.
+struct DataPage<'a> {
+    /// Level entries (values and nulls).
+    count: usize,
+    /// The hybrid-encoded repetition levels (empty at maximum 0).
+    rep: &'a [u8],
+    /// The hybrid-encoded definition levels (empty at maximum 0).
+    def: &'a [u8],
+    /// The values, PLAIN or dictionary indices as `encoding` says.
+    values: &'a [u8],
+    encoding: Encoding,
+}
+
+impl<'a> DataPage<'a> {
+    fn new(
+        count: u32,
+        rep: &'a [u8],
+        def: &'a [u8],
+        values: &'a [u8],
+        encoding: Encoding,
+    ) -> Option<Self> {
+        Some(Self {
+            count: usize::try_from(count).ok()?,
+            rep,
+            def,
+            values,
+            encoding,
+        })
+    }
+}
+
+/// Appends one data page's levels to `out` and its values to `values`.
+fn data_page(
+    page: &DataPage<'_>,
+    layout: Layout,
+    has_dictionary: bool,
+    out: &mut Levels,
+    values: &mut Vec<f64>,
+) -> Option<()> {
+    if layout.max_rep > 0 {
+        levels(page.rep, layout.max_rep, page.count, &mut out.rep)?;
+    }
+    let mut present = page.count;
+    if layout.max_def > 0 {
+        present = levels(page.def, layout.max_def, page.count, &mut out.def)?;
+    }
+    page_values(
+        page.values,
+        page.encoding,
+        layout,
+        present,
+        has_dictionary,
+        out,
+        values,
+    )
 }
 
 /// Bytes per PLAIN value of the physical types this module reads.
@@ -147,9 +189,12 @@ fn value_width(physical: PhysicalType) -> Option<usize> {
     }
 }
 
-/// Data page v1 levels: a 4-byte little-endian length, then that many bytes. Answers the
-/// encoded levels and the bytes after them.
-fn length_prefixed(bytes: &[u8]) -> Option<(&[u8], &[u8])> {
+/// Data page v1 levels when `present`: a 4-byte little-endian length, then that many bytes.
+/// Answers the encoded levels (empty when absent) and the bytes after them.
+fn length_prefixed_if(present: bool, bytes: &[u8]) -> Option<(&[u8], &[u8])> {
+    if !present {
+        return Some((&[], bytes));
+    }
     let (length, rest) = bytes.split_first_chunk::<4>()?;
     rest.split_at_checked(usize::try_from(u32::from_le_bytes(*length)).ok()?)
 }

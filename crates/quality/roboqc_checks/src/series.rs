@@ -608,6 +608,19 @@ pub fn is_sorted(nanos: &[i64]) -> bool {
     nanos.windows(2).all(|pair| pair[0] <= pair[1])
 }
 
+/// A repeatable sequence of numbers in [0, 1) from `seed` (a 64-bit LCG), for tests that
+/// compare a kernel with its reference on many inputs.
+#[cfg(test)]
+pub(crate) fn uniform_sequence(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1);
+        (state >> 33) as f64 / f64::from(1_u32 << 31)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -622,13 +635,7 @@ mod tests {
 
     #[test]
     fn percentile_pairs_equal_two_percentiles() {
-        let mut state = 11_u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1);
-            (state >> 33) as f64 / f64::from(1_u32 << 31)
-        };
+        let mut next = super::uniform_sequence(11_u64);
         for len in [0_usize, 1, 2, 3, 7, 100, 321] {
             let mut values: Vec<f64> = (0..len).map(|_| (next() * 6.0).round() - 3.0).collect();
             if len > 3 {
@@ -672,13 +679,7 @@ mod tests {
     }
 
     fn awkward_values(len: usize, seed: u64) -> Vec<f64> {
-        let mut state = seed;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1);
-            (state >> 33) as f64 / f64::from(1_u32 << 31)
-        };
+        let mut next = super::uniform_sequence(seed);
         let mut values: Vec<f64> = (0..len).map(|_| (next() * 6.0).round() - 3.0).collect();
         for (i, special) in [
             f64::NAN,

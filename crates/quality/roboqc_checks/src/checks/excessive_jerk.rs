@@ -466,13 +466,7 @@ mod tests {
 
     #[test]
     fn sliding_median_equals_selection() {
-        let mut state = 7_u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1);
-            (state >> 33) as f64 / f64::from(1_u32 << 31)
-        };
+        let mut next = crate::series::uniform_sequence(7_u64);
         let mut column: Vec<f64> = (0..400).map(|_| (next() * 8.0).round() / 4.0).collect();
         column[10] = f64::NAN;
         column[11] = -0.0;

@@ -258,13 +258,7 @@ mod tests {
 
     #[test]
     fn fixed_width_speeds_equal_the_general_loop() {
-        let mut state = 5_u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1);
-            (state >> 33) as f64 / f64::from(1_u32 << 31)
-        };
+        let mut next = crate::series::uniform_sequence(5_u64);
         let dims = 9;
         let mut values: Vec<f64> = (0..dims * 30).map(|_| next() * 4.0 - 2.0).collect();
         values[dims * 3 + 2] = f64::NAN;
