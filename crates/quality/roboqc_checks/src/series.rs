@@ -34,13 +34,18 @@ pub fn percentile(values: &[f64], q: f64) -> Option<f64> {
     let mut finite = finite_copy(values);
     // Two selections (O(n)) instead of a sort: medians run per column per episode.
     let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
-    let a = *a;
-    let b = if position > low as f64 {
-        upper.iter().copied().fold(f64::INFINITY, f64::min)
+    Some(toward_next(*a, upper, position - low as f64))
+}
+
+/// `a`, the value at some rank, moved `fraction` (0..1) of the way to the next rank's value:
+/// the smallest of `above`, the values ranked after it (as a selection leaves them).
+fn toward_next(a: f64, above: &[f64], fraction: f64) -> f64 {
+    let b = if fraction > 0.0 {
+        above.iter().copied().fold(f64::INFINITY, f64::min)
     } else {
         a
     };
-    Some(a + (b - a) * (position - low as f64))
+    a + (b - a) * fraction
 }
 
 /// The `q_low`- and `q_high`-quantiles (`q_low <= q_high`) of finite values, each exactly as
@@ -74,31 +79,14 @@ pub fn percentile_pair(values: &[f64], q_low: f64, q_high: f64) -> Option<(f64, 
     let mut finite = finite_copy(values);
     let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
     let a = *a;
-    let minimum = |part: &[f64]| part.iter().copied().fold(f64::INFINITY, f64::min);
-    let b = if position_low > low as f64 {
-        minimum(upper)
-    } else {
-        a
-    };
-    let first = interpolate(a, b, position_low, low);
+    let first = toward_next(a, upper, position_low - low as f64);
     // Every value after position `low` is at or above `a`: the high quantile is among them
     // (or is `a` itself).
     let second = if high == low {
-        let b = if position_high > high as f64 {
-            minimum(upper)
-        } else {
-            a
-        };
-        interpolate(a, b, position_high, high)
+        toward_next(a, upper, position_high - high as f64)
     } else {
         let (_, a, rest) = upper.select_nth_unstable_by(high - low - 1, f64::total_cmp);
-        let a = *a;
-        let b = if position_high > high as f64 {
-            minimum(rest)
-        } else {
-            a
-        };
-        interpolate(a, b, position_high, high)
+        toward_next(*a, rest, position_high - high as f64)
     };
     Some((first, second))
 }
@@ -669,13 +657,7 @@ mod tests {
         let position = q.clamp(0.0, 1.0) * (finite.len() - 1) as f64;
         let low = position.floor() as usize;
         let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
-        let a = *a;
-        let b = if position > low as f64 {
-            upper.iter().copied().fold(f64::INFINITY, f64::min)
-        } else {
-            a
-        };
-        Some(a + (b - a) * (position - low as f64))
+        Some(super::toward_next(*a, upper, position - low as f64))
     }
 
     fn awkward_values(len: usize, seed: u64) -> Vec<f64> {
