@@ -1,7 +1,19 @@
-use roboqc_model::FrameImage;
-use roboqc_pixels::{DecodeRequest, decode_camera, decode_compressed, probe_video};
+use roboqc_model::{FrameImage, Stream};
+use roboqc_pixels::{DecodeRequest, Decoded, decode_camera, decode_compressed, probe_video};
 
 use crate::{camera, fixture};
+
+/// Decodes `stream` as `request` asks, asserting that no frame failed (`what` names the video
+/// in the message).
+fn decode_cleanly(stream: &Stream, request: &DecodeRequest, what: &str) -> Decoded {
+    let decoded = decode_camera(stream, request).unwrap();
+    assert!(
+        decoded.pixels.failures.is_empty(),
+        "{what}: {:?}",
+        decoded.pixels.failures
+    );
+    decoded
+}
 
 #[test]
 fn every_codec_decodes_the_planned_frames() {
@@ -23,12 +35,7 @@ fn every_codec_decodes_the_planned_frames() {
             budget: 16,
             ..DecodeRequest::default()
         };
-        let decoded = decode_camera(&stream, &request).unwrap();
-        assert!(
-            decoded.pixels.failures.is_empty(),
-            "{name}: {:?}",
-            decoded.pixels.failures
-        );
+        let decoded = decode_cleanly(&stream, &request, name);
         let indices: Vec<usize> = decoded.pixels.frames.iter().map(|f| f.index).collect();
         assert_eq!(indices, decoded.pixels.requested, "{name}");
         assert!(
@@ -174,12 +181,7 @@ fn long_gop_video_samples_keyframe_aligned_bursts_at_a_bounded_cost() {
         budget: 32,
         ..DecodeRequest::default()
     };
-    let sampled = decode_camera(&stream, &request).unwrap();
-    assert!(
-        sampled.pixels.failures.is_empty(),
-        "{:?}",
-        sampled.pixels.failures
-    );
+    let sampled = decode_cleanly(&stream, &request, "longgop_h264.mp4");
     let indices: Vec<usize> = sampled.pixels.frames.iter().map(|f| f.index).collect();
     assert_eq!(indices, sampled.pixels.requested);
     assert_eq!(indices.len(), 32);
@@ -240,12 +242,7 @@ fn motion_energy_covers_its_window_from_the_keyframe_before_it() {
         motion_window: Some((130, 260)),
         ..DecodeRequest::default()
     };
-    let decoded = decode_camera(&stream, &request).unwrap();
-    assert!(
-        decoded.pixels.failures.is_empty(),
-        "{:?}",
-        decoded.pixels.failures
-    );
+    let decoded = decode_cleanly(&stream, &request, "longgop_h264.mp4");
     let energy = decoded.pixels.motion_energy.as_ref().unwrap();
     assert_eq!(energy.len(), 600);
     let measured: Vec<usize> = (0..600).filter(|&i| energy[i].is_finite()).collect();
