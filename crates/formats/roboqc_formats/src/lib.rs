@@ -21,6 +21,9 @@ use roboqc_rlds::{RldsDataset, RldsError};
 use roboqc_rosbag::{RosbagDataset, RosbagError};
 
 pub use crate::frames::StoredFrames;
+/// Whether HDF5 was linked statically (`roboqc_hdf5::LINKED_STATICALLY`).
+#[cfg(feature = "hdf5")]
+pub use roboqc_hdf5::LINKED_STATICALLY as HDF5_LINKED_STATICALLY;
 
 /// Which format to read a path as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

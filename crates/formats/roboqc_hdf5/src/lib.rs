@@ -29,6 +29,11 @@ use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOpti
 use crate::episode::{Context, Plan};
 pub use crate::layout::Layout;
 
+/// Whether the build linked HDF5 from Debian's static `libhdf5.a` (see `build.rs`: it spares
+/// every start the ~6 ms of loading the shared library's 38 dependencies). Tests use it to
+/// check that the binary really does not need `libhdf5` then.
+pub const LINKED_STATICALLY: bool = cfg!(hdf5_linked_statically);
+
 /// File name endings this reader accepts.
 const EXTENSIONS: [&str; 3] = ["hdf5", "h5", "he5"];
 

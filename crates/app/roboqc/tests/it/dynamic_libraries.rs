@@ -110,3 +110,28 @@ fn the_binary_does_not_link_ffmpeg() {
         "roboqc links {ffmpeg:?}: something calls an FFmpeg function directly instead of through roboqc_pixels' run-time loader (src/video/ffmpeg_runtime.rs)"
     );
 }
+
+/// When the build found Debian's static `libhdf5.a` (`roboqc_hdf5/build.rs`), the binary does
+/// not need the shared libhdf5, whose dependencies (libcurl, `GnuTLS`, Kerberos, …) cost every
+/// start ~6 ms in the dynamic loader. A cargo change in the order of link search paths would
+/// silently bring the shared library back; this says so.
+#[cfg(feature = "hdf5")]
+#[test]
+fn the_binary_links_hdf5_statically_when_the_archive_is_there() {
+    let needed = needed_libraries(Path::new(env!("CARGO_BIN_EXE_roboqc")));
+    let shared_hdf5: Vec<&String> = needed
+        .iter()
+        .filter(|name| name.starts_with("libhdf5"))
+        .collect();
+    if roboqc_formats::HDF5_LINKED_STATICALLY {
+        assert!(
+            shared_hdf5.is_empty(),
+            "the build linked libhdf5.a, yet roboqc needs {shared_hdf5:?}: the shared library's search path came first (see crates/formats/roboqc_hdf5/build.rs)"
+        );
+    } else {
+        assert!(
+            !shared_hdf5.is_empty(),
+            "no static HDF5, and no shared one either: {needed:?}"
+        );
+    }
+}
