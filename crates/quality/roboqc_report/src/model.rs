@@ -3,6 +3,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+use rayon::prelude::*;
 use roboqc_checks::score::{Component, Weights, composite};
 use roboqc_checks::{CheckOutput, Finding, Severity, Verdict};
 use serde::Serialize;
@@ -260,22 +261,180 @@ impl Report {
             .max()
     }
 
-    /// JSON, pretty-printed, with a final newline.
+    /// JSON, pretty-printed, with a final newline: the same text as
+    /// `serde_json::to_string_pretty(self)` and a `\n`.
+    ///
+    /// The episodes are serialised on rayon's threads and spliced into the rest of the report:
+    /// a 1000-episode report is ~900 kB of JSON, which took ~3 ms on one core after every
+    /// episode had been checked. (`serde_json`'s `RawValue` would splice them too, but it parses
+    /// each text again to validate it.)
     pub fn to_json(&self) -> String {
-        // Sized for about 1 kB an episode up front: growing from empty copied the whole text
-        // about twice over for a 1000-episode report.
-        let mut out = Vec::with_capacity(4096 + 1024 * self.episodes.len());
-        match serde_json::to_writer_pretty(&mut out, self) {
-            Ok(()) => {
+        match self.to_json_bytes() {
+            Ok(mut out) => {
                 out.push(b'\n');
                 String::from_utf8(out).unwrap_or_else(|error| bug(&error))
             }
             Err(error) => bug(&error),
         }
     }
+
+    fn to_json_bytes(&self) -> serde_json::Result<Vec<u8>> {
+        if self.episodes.is_empty() {
+            return serde_json::to_vec_pretty(self);
+        }
+        let episodes = self
+            .episodes
+            .par_iter()
+            .with_max_len(16)
+            .map(|episode| {
+                // Sized for a typical episode (~0.9 kB): growing from empty copied it twice.
+                let mut text = Vec::with_capacity(1024);
+                serde_json::to_writer_pretty(&mut text, episode)?;
+                Ok(indented(&text, EPISODE_INDENT))
+            })
+            .collect::<serde_json::Result<Vec<Vec<u8>>>>()?;
+        // Everything but the episodes, whose empty list marks where they go. The marker cannot
+        // occur elsewhere: a JSON string holds no raw newline.
+        let shell = serde_json::to_vec_pretty(&self.without_episodes())?;
+        let marker: &[u8] = b"\n  \"episodes\": []";
+        let at = shell
+            .windows(marker.len())
+            .position(|window| window == marker)
+            .map(|at| at + marker.len() - 1)
+            .ok_or_else(|| serde::ser::Error::custom("the episodes' place is not in the report"))?;
+        let length = shell.len() + episodes.iter().map(|e| e.len() + 2).sum::<usize>() + 8;
+        let mut out = Vec::with_capacity(length);
+        out.extend_from_slice(&shell[..at]);
+        out.push(b'\n');
+        for (i, episode) in episodes.iter().enumerate() {
+            if i > 0 {
+                out.extend_from_slice(b",\n");
+            }
+            out.extend_from_slice(episode);
+        }
+        out.extend_from_slice(b"\n  ");
+        out.extend_from_slice(&shell[at..]);
+        Ok(out)
+    }
+
+    /// A copy of everything but the episodes (which are the bulk of a report).
+    fn without_episodes(&self) -> Self {
+        Self {
+            schema_version: self.schema_version,
+            roboqc_version: self.roboqc_version.clone(),
+            spec_hash: self.spec_hash.clone(),
+            spec_path: self.spec_path.clone(),
+            dataset: self.dataset.clone(),
+            episodes: Vec::new(),
+            summary: self.summary.clone(),
+        }
+    }
+}
+
+/// An episode of the report sits at depth 2 (report → `episodes` → episode), 2 spaces a level.
+const EPISODE_INDENT: &[u8] = b"    ";
+
+/// `text` (pretty JSON at depth 0) with `indent` before every line, as at a deeper depth.
+fn indented(text: &[u8], indent: &[u8]) -> Vec<u8> {
+    // Pretty JSON lines are tens of bytes: a quarter more is room for the indents.
+    let mut out = Vec::with_capacity(text.len() + text.len() / 4 + indent.len());
+    for (i, line) in text.split(|&b| b == b'\n').enumerate() {
+        if i > 0 {
+            out.push(b'\n');
+        }
+        out.extend_from_slice(indent);
+        out.extend_from_slice(line);
+    }
+    out
 }
 
 /// The JSON that stands for a report that failed to serialise (a bug in roboqc).
 fn bug(error: &dyn std::fmt::Display) -> String {
     format!("{{\"error\": \"this is a bug in roboqc: {error}\"}}\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn episode(index: u64, findings: usize) -> EpisodeReport {
+        let findings = (0..findings)
+            .map(|i| Finding {
+                code: "X001",
+                check: "example_check",
+                severity: if i % 2 == 0 {
+                    Severity::Warn
+                } else {
+                    Severity::Fail
+                },
+                stream: Some(format!("observation.state[{i}]")),
+                value: Some(0.1 * i as f64),
+                threshold: (i % 3 == 0).then_some(2.5e-7),
+                unit: Some("ms"),
+                range: None,
+                // Quotes, a backslash, a newline and non-ASCII: all escaped or kept in strings.
+                message: format!("line one \"{i}\"\nline two \\ µs → ok"),
+                hint: String::new(),
+            })
+            .collect();
+        EpisodeReport {
+            episode: index,
+            id: format!("episode_{index:06}"),
+            source: PathBuf::from(format!("data/chunk-000/episode_{index:06}.parquet")),
+            task: index.is_multiple_of(2).then(|| "pick the \"cube\"".to_owned()),
+            verdict: Verdict::Warn,
+            score: Some(0.75),
+            score_capped: false,
+            components: BTreeMap::new(),
+            components_left_out: BTreeMap::new(),
+            metrics: BTreeMap::from([
+                ("a".to_owned(), 1.0),
+                ("nan".to_owned(), f64::NAN),
+                ("tiny".to_owned(), 1e-300),
+            ]),
+            findings,
+            thumbnail: (index == 1).then(|| PathBuf::from("thumbs/1.png")),
+        }
+    }
+
+    fn report(episodes: Vec<EpisodeReport>) -> Report {
+        let summary = Summary::of(&episodes, 1, 0.25);
+        Report {
+            schema_version: SCHEMA_VERSION,
+            roboqc_version: "0.0.0".to_owned(),
+            spec_hash: "abc".to_owned(),
+            spec_path: None,
+            dataset: DatasetInfo {
+                // A path holding the splice marker's text: it must stay where it is.
+                path: PathBuf::from("/data/\"episodes\": []"),
+                format: "lerobot".to_owned(),
+                format_version: "v2.1".to_owned(),
+                episodes: episodes.len(),
+            },
+            episodes,
+            summary,
+        }
+    }
+
+    #[test]
+    fn to_json_is_serde_jsons_pretty_text() {
+        for episodes in [
+            vec![],
+            vec![episode(0, 0)],
+            (0..40).map(|i| episode(i, (i % 4) as usize)).collect(),
+        ] {
+            let report = report(episodes);
+            let expected = serde_json::to_string_pretty(&report).unwrap() + "\n";
+            assert_eq!(report.to_json(), expected);
+        }
+    }
+
+    #[test]
+    fn indented_prefixes_every_line() {
+        assert_eq!(
+            indented(b"{\n  \"a\": 1\n}", b"    "),
+            b"    {\n      \"a\": 1\n    }"
+        );
+        assert_eq!(indented(b"[]", b"  "), b"  []");
+    }
 }
