@@ -30,6 +30,7 @@ mod video;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
 use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
 
 pub use crate::image_rows::{CellVisit, read_image_cells};
@@ -228,23 +229,14 @@ impl LeRobotDataset {
             tasks,
             videos_on_disk: Vec::new(),
         };
-        let mut entries = Vec::with_capacity(records.len());
-        for record in &records {
-            let file = dataset
-                .data_path(record)
+        let entries =
+            dataset
+                .entries_of(&records)
                 .map_err(|message| LeRobotError::InvalidInfo {
                     path: info_path.clone(),
                     message,
                     hint: "fix `data_path` in meta/info.json".to_owned(),
                 })?;
-            entries.push(EpisodeEntry {
-                index: record.index,
-                id: episode_id(record.index),
-                task: dataset.task_of(record),
-                declared_length: record.length,
-                file,
-            });
-        }
         dataset.records = records;
         dataset.entries = entries;
         dataset.videos_on_disk = find_videos(root);
@@ -281,6 +273,26 @@ impl LeRobotDataset {
                 hint: "read only entries returned by this dataset's `entries()`".to_owned(),
             })?;
         episode::read(self, record)
+    }
+
+    /// The entries of `records`, in their order; the error is the first bad `data_path`'s.
+    /// In parallel: a path template filled, an id and a task per episode, ~4,000 instructions
+    /// each, were the largest part of opening left on one thread.
+    fn entries_of(&self, records: &[EpisodeRecord]) -> Result<Vec<EpisodeEntry>, String> {
+        let entries: Vec<Result<EpisodeEntry, String>> = records
+            .par_iter()
+            .with_min_len(64)
+            .map(|record| {
+                Ok(EpisodeEntry {
+                    index: record.index,
+                    id: episode_id(record.index),
+                    task: self.task_of(record),
+                    declared_length: record.length,
+                    file: self.data_path(record)?,
+                })
+            })
+            .collect();
+        entries.into_iter().collect()
     }
 
     /// The episode's data file, from `data_path`.

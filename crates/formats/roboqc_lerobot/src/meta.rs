@@ -69,41 +69,12 @@ pub(crate) type MetaProblem = (PathBuf, String);
 pub(crate) fn read_v2(root: &Path, wanted: &[&str]) -> Result<Vec<EpisodeRecord>, MetaProblem> {
     let episodes_path = root.join("meta/episodes.jsonl");
     let tasks = read_v2_tasks(root);
-    let mut records = Vec::new();
-    for row in read_jsonl(&episodes_path)? {
-        let Some(index) = row.get("episode_index").and_then(Value::as_u64) else {
-            return Err((
-                episodes_path,
-                format!("a line has no integer `episode_index`: {row}"),
-            ));
-        };
-        let task = match row.get("tasks") {
-            Some(Value::Array(items)) => items.first().and_then(Value::as_str).map(str::to_owned),
-            Some(Value::String(task)) => Some(task.clone()),
-            _ => None,
-        }
-        .or_else(|| {
-            row.get("task_index")
-                .and_then(Value::as_u64)
-                .and_then(|task| tasks.get(&task).cloned())
-        });
-        let extra = match &row {
-            Value::Object(map) => map
-                .iter()
-                .filter(|(key, _)| !is_bookkeeping_key(key))
-                .filter_map(|(key, value)| Some((key.clone(), scalar_text(value)?)))
-                .collect(),
-            _ => Vec::new(),
-        };
-        records.push(EpisodeRecord {
-            index,
-            task,
-            length: row.get("length").and_then(Value::as_u64),
-            extra,
-            meta_source: "meta/episodes.jsonl".to_owned(),
-            ..EpisodeRecord::default()
-        });
-    }
+    // Each line becomes its record on the worker that parsed it: the `Value` trees are built
+    // and dropped there, not one after the other on the opening thread.
+    let mut records = read_jsonl_with(&episodes_path, |row| {
+        record_of_v2_row(&row, &tasks)
+            .ok_or_else(|| format!("a line has no integer `episode_index`: {row}"))
+    })?;
     let stats_path = root.join("meta/episodes_stats.jsonl");
     if stats_path.is_file() {
         // Stats are declarations to compare with, not needed to read: a broken stats file
@@ -117,6 +88,37 @@ pub(crate) fn read_v2(root: &Path, wanted: &[&str]) -> Result<Vec<EpisodeRecord>
         }
     }
     Ok(records)
+}
+
+/// One `meta/episodes.jsonl` row as a record (`None`: it has no integer `episode_index`).
+fn record_of_v2_row(row: &Value, tasks: &BTreeMap<u64, String>) -> Option<EpisodeRecord> {
+    let index = row.get("episode_index").and_then(Value::as_u64)?;
+    let task = match row.get("tasks") {
+        Some(Value::Array(items)) => items.first().and_then(Value::as_str).map(str::to_owned),
+        Some(Value::String(task)) => Some(task.clone()),
+        _ => None,
+    }
+    .or_else(|| {
+        row.get("task_index")
+            .and_then(Value::as_u64)
+            .and_then(|task| tasks.get(&task).cloned())
+    });
+    let extra = match row {
+        Value::Object(map) => map
+            .iter()
+            .filter(|(key, _)| !is_bookkeeping_key(key))
+            .filter_map(|(key, value)| Some((key.clone(), scalar_text(value)?)))
+            .collect(),
+        _ => Vec::new(),
+    };
+    Some(EpisodeRecord {
+        index,
+        task,
+        length: row.get("length").and_then(Value::as_u64),
+        extra,
+        meta_source: "meta/episodes.jsonl".to_owned(),
+        ..EpisodeRecord::default()
+    })
 }
 
 /// Reads every `meta/episodes/chunk-*/file-*.parquet` in order.
@@ -283,6 +285,15 @@ pub(crate) fn relative_text(root: &Path, path: &Path) -> String {
 /// Lines are parsed in parallel (a 1000-episode dataset's meta files are megabytes of JSON
 /// read before any episode can be checked), and kept in file order.
 fn read_jsonl(path: &Path) -> Result<Vec<Value>, MetaProblem> {
+    read_jsonl_with(path, Ok)
+}
+
+/// Each line parsed and turned into a `T` by `convert` in parallel, kept in file order. The
+/// error is the first bad line's, in file order.
+fn read_jsonl_with<T: Send>(
+    path: &Path,
+    convert: impl Fn(Value) -> Result<T, String> + Sync,
+) -> Result<Vec<T>, MetaProblem> {
     let text = std::fs::read_to_string(path)
         .map_err(|error| (path.to_path_buf(), format!("cannot read: {error}")))?;
     let lines: Vec<(usize, &str)> = text
@@ -290,17 +301,18 @@ fn read_jsonl(path: &Path) -> Result<Vec<Value>, MetaProblem> {
         .enumerate()
         .filter(|(_, line)| !line.trim().is_empty())
         .collect();
-    lines
+    let converted: Vec<Result<T, String>> = lines
         .par_iter()
         .map(|&(number, line)| {
-            serde_json::from_str(line).map_err(|error| {
-                (
-                    path.to_path_buf(),
-                    format!("line {} is not JSON: {error}", number + 1),
-                )
-            })
+            let value = serde_json::from_str(line)
+                .map_err(|error| format!("line {} is not JSON: {error}", number + 1))?;
+            convert(value)
         })
-        .collect()
+        .collect();
+    converted
+        .into_iter()
+        .collect::<Result<_, _>>()
+        .map_err(|message| (path.to_path_buf(), message))
 }
 
 /// `meta/episodes_stats.jsonl`: episode → ranges of the `wanted` features (a later line for the

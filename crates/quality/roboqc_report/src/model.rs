@@ -381,7 +381,9 @@ mod tests {
             episode: index,
             id: format!("episode_{index:06}"),
             source: PathBuf::from(format!("data/chunk-000/episode_{index:06}.parquet")),
-            task: index.is_multiple_of(2).then(|| "pick the \"cube\"".to_owned()),
+            task: index
+                .is_multiple_of(2)
+                .then(|| "pick the \"cube\"".to_owned()),
             verdict: Verdict::Warn,
             score: Some(0.75),
             score_capped: false,

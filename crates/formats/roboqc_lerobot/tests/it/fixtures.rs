@@ -359,3 +359,59 @@ fn episodes_read_concurrently() {
         assert_eq!(handle.join().unwrap(), 4);
     }
 }
+
+/// A v2.1 copy of the `v21` fixture's meta files with `episodes.jsonl` replaced by `lines`.
+fn with_episode_lines(
+    name: &str,
+    lines: &[&str],
+) -> (PathBuf, Result<LeRobotDataset, LeRobotError>) {
+    let dir = std::env::temp_dir().join(format!("roboqc_lerobot_it_{}_{name}", std::process::id()));
+    let root = dir.join("ds");
+    std::fs::create_dir_all(root.join("meta")).unwrap();
+    for file in ["info.json", "tasks.jsonl"] {
+        std::fs::copy(fixture("v21/meta").join(file), root.join("meta").join(file)).unwrap();
+    }
+    std::fs::write(root.join("meta/episodes.jsonl"), lines.join("\n")).unwrap();
+    let opened = LeRobotDataset::open(&root, &ReadOptions::default());
+    (dir, opened)
+}
+
+#[test]
+fn a_bad_episodes_line_is_reported_by_its_number_first_in_file_order() {
+    // Lines are parsed on several threads; the error is still the first bad line's. Many good
+    // lines around them give the threads something to race over.
+    let good: Vec<String> = (0..400)
+        .map(|i| format!(r#"{{"episode_index": {i}, "tasks": ["t"], "length": 6}}"#))
+        .collect();
+    let mut lines: Vec<&str> = good.iter().map(String::as_str).collect();
+    lines[250] = r#"{"episode_index": 250, "tasks": ["t"]"#; // truncated: line 251
+    lines[300] = r#"{"tasks": ["no index"]}"#; // line 301
+    lines[390] = "not json at all"; // line 391
+    let (dir, opened) = with_episode_lines("bad_lines", &lines);
+    let text = opened.unwrap_err().to_string();
+    assert!(text.contains("meta/episodes.jsonl"), "{text}");
+    assert!(text.contains("line 251 is not JSON"), "{text}");
+
+    lines[250] = &good[250];
+    let (dir2, opened) = with_episode_lines("no_index", &lines);
+    let text = opened.unwrap_err().to_string();
+    assert!(
+        text.contains(r#"a line has no integer `episode_index`: {"tasks":["no index"]}"#),
+        "{text}"
+    );
+
+    lines[300] = &good[300];
+    lines[390] = &good[390];
+    let (dir3, opened) = with_episode_lines("good", &lines);
+    let dataset = opened.unwrap();
+    let indexes: Vec<u64> = dataset.entries().iter().map(|e| e.index).collect();
+    assert_eq!(indexes, (0..400).collect::<Vec<u64>>());
+    assert!(
+        dataset.entries()[399]
+            .file
+            .ends_with("episode_000399.parquet")
+    );
+    for dir in [dir, dir2, dir3] {
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
