@@ -144,13 +144,19 @@ pub(crate) fn plan(path: &Path, options: &SelectionArgs) -> Result<Plan> {
 /// Runs `roboqc check`; returns whether something is at or above `--fail-on`.
 pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
     let started = Instant::now();
+    // One pool for the whole run (`-j`): the meta files are parsed, the episodes checked and
+    // the report serialised on it.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0))
+        .build()
+        .context("cannot start the worker threads")?;
     let Plan {
         dataset,
         runner,
         weights,
         fail_on,
         identity,
-    } = plan(&args.path, &args.selection)?;
+    } = pool.install(|| plan(&args.path, &args.selection))?;
     let entries = select_entries(dataset.entries(), args.episodes.as_deref())?;
     super::pixels::configure(args)?;
     let recorder = if args.no_db {
@@ -160,10 +166,6 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
     };
 
     let progress = progress_bar(entries.len() as u64, args.no_progress);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.jobs.unwrap_or(0))
-        .build()
-        .context("cannot start the worker threads")?;
     let results: Vec<Checked> = pool.install(|| {
         entries
             .par_iter()
@@ -226,7 +228,7 @@ pub fn run(args: &CheckArgs, stdout: &mut impl Write) -> Result<bool> {
     let summary = Summary::of(&episodes, unreadable, started.elapsed().as_secs_f64());
     let report = assemble_report(&args.path, &dataset, &runner, episodes, summary);
     let text = match args.format {
-        OutputFormat::Json => report.to_json(),
+        OutputFormat::Json => pool.install(|| report.to_json()),
         OutputFormat::Markdown => render_markdown(&report),
         OutputFormat::Table => render_terminal(&report, terminal_width()),
     };
