@@ -139,7 +139,26 @@ impl Timestamps {
 
 /// Seconds to integer nanoseconds, rounding to the nearest nanosecond (NaN becomes 0).
 pub(crate) fn secs_to_nanos(secs: f64) -> i64 {
-    (secs * NANOS_PER_SEC).round() as i64
+    round_to_i64(secs * NANOS_PER_SEC)
+}
+
+/// `x.round() as i64`, without the call: on baseline x86-64 (no SSE4.1 `roundsd`) `f64::round`
+/// is a libm function of ~24 instructions, and this runs once per frame of every stream
+/// (300,000 times on a 1000-episode bench). Truncation (`as`) is one instruction, and the
+/// fraction it leaves is exact: below 2^53 `x - trunc(x)` has no rounding error, and above it
+/// `x` is already a whole number. Halves round away from zero, as `round` does; the casts
+/// saturate, as `round() as i64` does (NaN is 0).
+#[inline]
+fn round_to_i64(x: f64) -> i64 {
+    let whole = x as i64;
+    let fraction = x - whole as f64;
+    if fraction >= 0.5 {
+        whole.saturating_add(1)
+    } else if fraction <= -0.5 {
+        whole.saturating_sub(1)
+    } else {
+        whole
+    }
 }
 
 /// A named, timestamped stream.
@@ -354,6 +373,49 @@ pub enum FrameSource {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn round_to_i64_is_round_then_cast() {
+        let mut cases = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            2.5,
+            -2.5,
+            0.499_999_999_999_999_94,
+            -0.499_999_999_999_999_94,
+            4_503_599_627_370_495.5,
+            4_503_599_627_370_496.5,
+            -4_503_599_627_370_495.5,
+            9_007_199_254_740_993.0,
+            9.223_372_036_854_775e18,
+            9.3e18,
+            -9.3e18,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+            f64::EPSILON,
+        ];
+        // Timestamps as the readers meet them: frame times, receipt times since the epoch.
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        for _ in 0..20_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let unit = (state >> 11) as f64 / (1u64 << 53) as f64;
+            cases.push((unit - 0.5) * 2e3);
+            cases.push(unit * 1.8e18);
+            cases.push((unit * 1e4).floor() + 0.5);
+        }
+        for x in cases {
+            assert_eq!(round_to_i64(x), x.round() as i64, "{x:e}");
+        }
+    }
 
     #[test]
     fn numeric_columns_and_rows() {
