@@ -21,24 +21,33 @@ pub fn median(values: &[f64]) -> Option<f64> {
 
 /// The `q`-quantile (0..=1) of finite values, by linear interpolation.
 pub fn percentile(values: &[f64], q: f64) -> Option<f64> {
-    let finite = finite_count(values);
-    if finite == 0 {
+    let count = finite_count(values);
+    if count == 0 {
         return None;
     }
-    let position = q.clamp(0.0, 1.0) * (finite - 1) as f64;
-    let low = position.floor() as usize;
-    if let Some((a, next)) = near_end_ranks(values, finite, low) {
-        let b = if position > low as f64 { next } else { a };
-        return Some(a + (b - a) * (position - low as f64));
+    let position = q.clamp(0.0, 1.0) * (count - 1) as f64;
+    let rank = position.floor() as usize;
+    let fraction = position - rank as f64;
+    if let Some(value) = near_end_percentile(values, count, rank, fraction) {
+        return Some(value);
     }
-    let mut finite = finite_copy(values);
     // Two selections (O(n)) instead of a sort: medians run per column per episode.
-    let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
-    Some(toward_next(*a, upper, position - low as f64))
+    Some(select_toward_next(&mut finite_copy(values), rank, fraction))
+}
+
+/// The value at `rank` (by `f64::total_cmp`) of `values`, moved `fraction` of the way to the
+/// next rank's value: one selection, then [`toward_next`] over what it leaves above.
+fn select_toward_next(values: &mut [f64], rank: usize, fraction: f64) -> f64 {
+    let (_, a, upper) = values.select_nth_unstable_by(rank, f64::total_cmp);
+    toward_next(*a, upper, fraction)
 }
 
 /// `a`, the value at some rank, moved `fraction` (0..1) of the way to the next rank's value:
 /// the smallest of `above`, the values ranked after it (as a selection leaves them).
+///
+/// `f64::min` may pick `0.0` where a sort would put `-0.0` next, but `a + (b - a) * fraction`
+/// comes out the same for either (`b - a` is the same number whatever the sign of a zero `b`),
+/// so any slice holding the same values above `a` gives the same result.
 fn toward_next(a: f64, above: &[f64], fraction: f64) -> f64 {
     let b = if fraction > 0.0 {
         above.iter().copied().fold(f64::INFINITY, f64::min)
@@ -49,7 +58,7 @@ fn toward_next(a: f64, above: &[f64], fraction: f64) -> f64 {
 }
 
 /// The `q_low`- and `q_high`-quantiles (`q_low <= q_high`) of finite values, each exactly as
-/// [`percentile`] computes it, from one copy of the values and two selections.
+/// [`percentile`] computes it, from one pass for both ends or one copy and two selections.
 pub fn percentile_pair(values: &[f64], q_low: f64, q_high: f64) -> Option<(f64, f64)> {
     let count = finite_count(values);
     if count == 0 {
@@ -63,30 +72,22 @@ pub fn percentile_pair(values: &[f64], q_low: f64, q_high: f64) -> Option<(f64, 
     if high < low {
         return Some((percentile(values, q_low)?, percentile(values, q_high)?));
     }
-    let interpolate =
-        |a: f64, b: f64, position: f64, index: usize| a + (b - a) * (position - index as f64);
-    // The 1st and 99th percentiles (a joint's range of motion) are a few ranks from either end:
-    // keeping the few smallest and largest values in one pass costs a tenth of two selections.
-    if low + 2 <= NEAR_END_RANKS && count - high <= NEAR_END_RANKS {
-        let (bottom, top) = near_ends(values, low + 2, count - high);
-        let (a, next) = bottom.rank_pair(low);
-        let b = if position_low > low as f64 { next } else { a };
-        let first = interpolate(a, b, position_low, low);
-        let (a, next) = top.rank_pair_from_top(count - 1 - high);
-        let b = if position_high > high as f64 { next } else { a };
-        return Some((first, interpolate(a, b, position_high, high)));
+    let fraction_low = position_low - low as f64;
+    let fraction_high = position_high - high as f64;
+    // The 1st and 99th percentiles (a joint's range of motion) are a few ranks from either end.
+    if let Some(pair) = near_end_pair(values, count, (low, fraction_low), (high, fraction_high)) {
+        return Some(pair);
     }
     let mut finite = finite_copy(values);
     let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
     let a = *a;
-    let first = toward_next(a, upper, position_low - low as f64);
+    let first = toward_next(a, upper, fraction_low);
     // Every value after position `low` is at or above `a`: the high quantile is among them
     // (or is `a` itself).
     let second = if high == low {
-        toward_next(a, upper, position_high - high as f64)
+        toward_next(a, upper, fraction_high)
     } else {
-        let (_, a, rest) = upper.select_nth_unstable_by(high - low - 1, f64::total_cmp);
-        toward_next(*a, rest, position_high - high as f64)
+        select_toward_next(upper, high - low - 1, fraction_high)
     };
     Some((first, second))
 }
@@ -96,211 +97,253 @@ fn finite_count(values: &[f64]) -> usize {
     values.iter().map(|v| usize::from(v.is_finite())).sum()
 }
 
-/// How many ranks from either end [`NearEnd`] keeps at most.
+/// How many ranks from either end [`near_end_percentile`] and [`near_end_pair`] reach at most
+/// (the 1st percentile of up to ~2200 values, the 95th of up to ~480); at most [`GROUPS`].
 const NEAR_END_RANKS: usize = 24;
 
-/// The finite values at ranks `rank` and `rank + 1` (by `total_cmp`; the second is `NaN` when
-/// there is none) of `values`, which hold `count` finite values, when `rank` lies within
-/// [`NEAR_END_RANKS`] of either end; `None` otherwise.
-///
-/// One buffer offered every finite key in row order: for a single rank (the 95th percentile of
-/// a speed) this measured cheaper than [`near_ends`]' bounds and seeding.
-fn near_end_ranks(values: &[f64], count: usize, rank: usize) -> Option<(f64, f64)> {
-    let keys = values
-        .iter()
-        .filter(|v| v.is_finite())
-        .map(|&value| order_key(value));
+/// Values are dealt into this many interleaved groups (value `i` into group `i % GROUPS`) to
+/// bound the values near either end ([`GroupExtremes`]).
+const GROUPS: usize = 32;
+
+/// A selection over this many finite values or fewer runs on a copy on the stack; it is also
+/// the most candidates [`Candidates`] holds.
+const CANDIDATES: usize = 128;
+
+/// [`percentile`] at `rank` (+ `fraction`) when that rank lies within [`NEAR_END_RANKS`] of
+/// either end, or when there are few values; `None` otherwise (or when the bound fails, see
+/// [`near_end_pair`]).
+fn near_end_percentile(values: &[f64], count: usize, rank: usize, fraction: f64) -> Option<f64> {
+    if count <= CANDIDATES {
+        let mut finite = Candidates::default();
+        finite.extend_finite(values);
+        return Some(select_toward_next(finite.as_mut_slice(), rank, fraction));
+    }
     if rank + 2 <= NEAR_END_RANKS {
-        let mut bottom = NearEnd::new(rank + 2);
-        keys.for_each(|key| bottom.offer(key));
-        Some(bottom.rank_pair(rank))
+        let extremes = GroupExtremes::<true, false>::of(values);
+        let bound = extremes.low_bound(rank + 2)?;
+        let mut bottom = Candidates::default();
+        bottom.extend_at_most(values, &extremes.lows, bound)?;
+        Some(select_toward_next(bottom.as_mut_slice(), rank, fraction))
     } else if count - rank <= NEAR_END_RANKS {
-        let mut top = NearEnd::new(count - rank);
-        keys.for_each(|key| top.offer(!key));
-        Some(top.rank_pair_from_top(count - 1 - rank))
+        let extremes = GroupExtremes::<false, true>::of(values);
+        let bound = extremes.high_bound(count - rank)?;
+        let mut top = Candidates::default();
+        top.extend_at_least(values, &extremes.highs, bound)?;
+        let below = count - top.len;
+        Some(select_toward_next(
+            top.as_mut_slice(),
+            rank - below,
+            fraction,
+        ))
     } else {
         None
     }
 }
 
-/// Every [`SEED_STRIDE`]-th value is offered to [`near_ends`]' buffers first.
-const SEED_STRIDE: usize = 8;
-
-/// The keys of the `keep_bottom` smallest and of the `keep_top` largest finite values (as
-/// [`NearEnd`]s: `order_key`s and `!order_key`s), which do not depend on the order the values
-/// are offered in (equal keys are the same value).
+/// [`percentile_pair`] for ranks `low` and `high` (each with its fraction), when `low` is
+/// within [`NEAR_END_RANKS`] of the bottom and `high` of the top: both ends from one pass over
+/// the group extremes and one over the values.
 ///
-/// So the order is chosen to keep insertions rare. Joint trajectories move steadily for long
-/// stretches, and offered in row order a quarter of the values were a new extreme, each an
-/// insertion; a sample spread over the whole column (every [`SEED_STRIDE`]-th value) first
-/// fills the buffers with values close to the final ones. Then each of the remaining values
-/// needs only two float comparisons against the buffers' current bounds ([`NearEnds::offer`]).
-fn near_ends(values: &[f64], keep_bottom: usize, keep_top: usize) -> (NearEnd, NearEnd) {
-    let mut ends = NearEnds::new(keep_bottom, keep_top);
-    for &value in values.iter().step_by(SEED_STRIDE) {
-        ends.offer(value);
+/// Instead of a copy of every value and two selections over it, the candidates for either
+/// end are the few values beyond a bound that provably keeps every value the end needs
+/// ([`GroupExtremes`]); the selections then run on those. The candidates at the bottom are
+/// the smallest values (every value below a candidate is one too) and at the top the
+/// largest, so a rank among them is the rank among all values, shifted at the top by the
+/// values below the candidates. `None` when a bound cannot be found or too many values tie
+/// at it; the caller then selects among all values.
+fn near_end_pair(
+    values: &[f64],
+    count: usize,
+    (low, fraction_low): (usize, f64),
+    (high, fraction_high): (usize, f64),
+) -> Option<(f64, f64)> {
+    if count <= CANDIDATES {
+        let mut finite = Candidates::default();
+        finite.extend_finite(values);
+        let finite = finite.as_mut_slice();
+        let first = select_toward_next(finite, low, fraction_low);
+        return Some((first, select_toward_next(finite, high, fraction_high)));
     }
-    for chunk in values.chunks(SEED_STRIDE) {
-        for &value in &chunk[1..] {
-            ends.offer(value);
-        }
+    // The bottom must hold ranks `low` and `low + 1`, the top ranks `high` and up.
+    let (keep_bottom, keep_top) = (low + 2, count - high);
+    if keep_bottom > NEAR_END_RANKS || keep_top > NEAR_END_RANKS {
+        return None;
     }
-    (ends.bottom, ends.top)
+    let extremes = GroupExtremes::<true, true>::of(values);
+    let low_bound = extremes.low_bound(keep_bottom)?;
+    let high_bound = extremes.high_bound(keep_top)?;
+    let mut bottom = Candidates::default();
+    bottom.extend_at_most(values, &extremes.lows, low_bound)?;
+    let mut top = Candidates::default();
+    top.extend_at_least(values, &extremes.highs, high_bound)?;
+    let first = select_toward_next(bottom.as_mut_slice(), low, fraction_low);
+    let below = count - top.len;
+    let second = select_toward_next(top.as_mut_slice(), high - below, fraction_high);
+    Some((first, second))
 }
 
-/// A bottom and a top [`NearEnd`], with the float bounds a finite value must reach to enter
-/// either (so that most values are turned away by two comparisons, without their key).
-struct NearEnds {
-    bottom: NearEnd,
-    top: NearEnd,
-    /// Only a value `<=` this can enter `bottom` ([`NearEnd::bottom_bound`]).
-    low_bound: f64,
-    /// Only a value `>=` this can enter `top` ([`NearEnd::top_bound`]).
-    high_bound: f64,
-}
-
-impl NearEnds {
-    fn new(keep_bottom: usize, keep_top: usize) -> Self {
-        let bottom = NearEnd::new(keep_bottom);
-        let top = NearEnd::new(keep_top);
-        Self {
-            low_bound: bottom.bottom_bound(),
-            high_bound: top.top_bound(),
-            bottom,
-            top,
-        }
-    }
-
-    /// Offers a value to both buffers if it may belong to either: two comparisons, inlined
-    /// into the loops; the rare value that passes them goes to [`NearEnds::take`]. A NaN fails
-    /// both.
-    #[inline]
-    fn offer(&mut self, value: f64) {
-        if value <= self.low_bound || value >= self.high_bound {
-            self.take(value);
-        }
-    }
-
-    /// Offers a finite value's key to each buffer whose bound it reaches (the other would turn
-    /// it away: its bound admits every key it takes), and updates that bound. An infinity may
-    /// pass [`NearEnds::offer`]'s comparisons and is turned away here. Kept out of line so
-    /// that the comparisons in front of it stay small enough to inline.
-    #[inline(never)]
-    fn take(&mut self, value: f64) {
-        if !value.is_finite() {
-            return;
-        }
-        let key = order_key(value);
-        if value <= self.low_bound {
-            self.bottom.offer(key);
-            self.low_bound = self.bottom.bottom_bound();
-        }
-        if value >= self.high_bound {
-            self.top.offer(!key);
-            self.high_bound = self.top.top_bound();
-        }
-    }
-}
-
-/// An integer whose order is `f64::total_cmp`'s order (the same key for the same bits).
-fn order_key(value: f64) -> i64 {
-    let bits = value.to_bits().cast_signed();
-    bits ^ ((bits >> 63).cast_unsigned() >> 1).cast_signed()
-}
-
-/// The value whose [`order_key`] is `key`.
-fn from_order_key(key: i64) -> f64 {
-    f64::from_bits((key ^ ((key >> 63).cast_unsigned() >> 1).cast_signed()).cast_unsigned())
-}
-
-/// The `keep` smallest [`order_key`]s offered, sorted ascending: once full, one integer
-/// comparison per value, and an insertion only for a value that belongs. Offering `!key`
-/// (which reverses the order of every `i64`) keeps the largest values instead.
+/// The smallest and the largest value of each of [`GROUPS`] interleaved groups of the values
+/// (`LOW`, `HIGH`: which of the two are measured), in one pass the compiler vectorises (the
+/// groups are the lanes).
 ///
-/// Selected this way, a rank's value is the one `select_nth_unstable_by(.., f64::total_cmp)`
-/// puts there, and the next rank's value is the minimum of the rest: `f64::min` over the rest
-/// may pick `0.0` where this picks `-0.0`, but the interpolation `a + (b - a) * t` comes out
-/// the same for either (`b - a` is the same number whatever the sign of a zero `b`).
-struct NearEnd {
-    keep: usize,
-    /// The largest key kept once full (`i64::MAX` before: every key is taken).
-    limit: i64,
-    /// Ascending; slots not filled yet hold `i64::MAX`.
-    keys: [i64; NEAR_END_RANKS],
+/// Each group's extreme is a different value, so at least `k` values are at or below the
+/// `k`-th smallest group minimum: the `k` smallest values are all at or below it, and a pass
+/// with one comparison per value finds them among few others. Spread over the whole column,
+/// the groups sample it evenly: on a smooth trajectory the values at a peak are consecutive
+/// rows, so in different groups, and the bound is nearly the `k`-th value itself.
+///
+/// Non-finite values are not masked out (that would cost more than the comparisons): a NaN
+/// never wins a comparison, an infinity of the wrong sign never either, and a group whose
+/// extreme is an infinity of the other sign is skipped when the bound is chosen.
+struct GroupExtremes<const LOW: bool, const HIGH: bool> {
+    /// `+inf` for a group with no value below it.
+    lows: [f64; GROUPS],
+    /// `-inf` for a group with no value above it.
+    highs: [f64; GROUPS],
 }
 
-impl NearEnd {
-    fn new(keep: usize) -> Self {
-        let keep = keep.min(NEAR_END_RANKS);
-        Self {
-            keep,
-            limit: if keep == 0 { i64::MIN } else { i64::MAX },
-            keys: [i64::MAX; NEAR_END_RANKS],
-        }
-    }
-
-    #[inline]
-    fn offer(&mut self, key: i64) {
-        if key < self.limit {
-            self.insert(key);
-        }
-    }
-
-    /// For `order_key`s: a float that every finite value [`NearEnd::offer`] would take is at
-    /// most (`key < limit` implies `value <= the limit's value`: the two orders differ only in
-    /// that `-0.0 < 0.0` by key but not as floats). Infinite while not full, so all are taken;
-    /// minus infinity when nothing is kept.
-    fn bottom_bound(&self) -> f64 {
-        match self.limit {
-            i64::MAX => f64::INFINITY,
-            i64::MIN => f64::NEG_INFINITY,
-            limit => from_order_key(limit),
-        }
-    }
-
-    /// For `!order_key`s: a float that every finite value [`NearEnd::offer`] would take
-    /// (offered as `!key`) is at least; the mirror of [`NearEnd::bottom_bound`].
-    fn top_bound(&self) -> f64 {
-        match self.limit {
-            i64::MAX => f64::NEG_INFINITY,
-            i64::MIN => f64::INFINITY,
-            limit => from_order_key(!limit),
-        }
-    }
-
-    /// Inserts in order, dropping the largest key kept.
-    fn insert(&mut self, key: i64) {
-        let kept = &mut self.keys[..self.keep];
-        let Some(mut at) = kept.len().checked_sub(1) else {
-            return;
+impl<const LOW: bool, const HIGH: bool> GroupExtremes<LOW, HIGH> {
+    fn of(values: &[f64]) -> Self {
+        let mut extremes = Self {
+            lows: [f64::INFINITY; GROUPS],
+            highs: [f64::NEG_INFINITY; GROUPS],
         };
-        while at > 0 && key < kept[at - 1] {
+        let (chunks, rest) = values.as_chunks::<GROUPS>();
+        for chunk in chunks {
+            extremes.add(chunk);
+        }
+        extremes.add(rest);
+        extremes
+    }
+
+    /// Folds `chunk[j]` into group `j`: `if v < low { v } else { low }` is one `minpd` (a NaN
+    /// keeps `low`).
+    #[inline]
+    fn add(&mut self, chunk: &[f64]) {
+        for ((low, high), &value) in self.lows.iter_mut().zip(&mut self.highs).zip(chunk) {
+            if LOW {
+                *low = if value < *low { value } else { *low };
+            }
+            if HIGH {
+                *high = if value > *high { value } else { *high };
+            }
+        }
+    }
+
+    /// A finite bound that at least `keep` finite values are at or below: the `keep`-th
+    /// smallest finite group minimum (the groups whose minimum is `-inf` are passed over).
+    /// `None` when fewer than `keep` groups have a finite minimum.
+    fn low_bound(&self, keep: usize) -> Option<f64> {
+        kth_smallest_finite(self.lows.iter().copied(), keep)
+    }
+
+    /// The mirror of [`GroupExtremes::low_bound`]: at least `keep` finite values are at or
+    /// above it.
+    fn high_bound(&self, keep: usize) -> Option<f64> {
+        kth_smallest_finite(self.highs.iter().map(|&high| -high), keep).map(|bound| -bound)
+    }
+}
+
+/// The `keep`-th smallest (1-based, by `<`) finite value (NaN and infinities are passed over),
+/// for `keep` up to [`GROUPS`]; `None` when fewer are finite. The `keep` smallest are kept sorted as the values
+/// go by, a value that is not smaller than the largest kept costing one comparison: for a
+/// bound from 32 group extremes this was a tenth of a general selection (which compares by
+/// `total_cmp`). Between `-0.0` and `0.0` either may come out: a bound is only compared
+/// with `<=` or `>=`, for which they are the same.
+fn kth_smallest_finite(values: impl Iterator<Item = f64>, keep: usize) -> Option<f64> {
+    let mut kept = [f64::INFINITY; GROUPS];
+    let kept = kept.get_mut(..keep).filter(|kept| !kept.is_empty())?;
+    let mut finite = 0;
+    for value in values.filter(|value| value.is_finite()) {
+        finite += 1;
+        let mut at = kept.len() - 1;
+        if value >= kept[at] {
+            continue;
+        }
+        while at > 0 && value < kept[at - 1] {
             kept[at] = kept[at - 1];
             at -= 1;
         }
-        kept[at] = key;
-        if let Some(&largest) = kept.last() {
-            self.limit = largest;
+        kept[at] = value;
+    }
+    (finite >= keep).then(|| kept[keep - 1])
+}
+
+/// Up to [`CANDIDATES`] finite values on the stack, in the order pushed; further pushes are
+/// counted but not kept ([`Candidates::overflowed`]).
+struct Candidates {
+    len: usize,
+    values: [f64; CANDIDATES],
+}
+
+impl Default for Candidates {
+    fn default() -> Self {
+        Self {
+            len: 0,
+            values: [0.0; CANDIDATES],
+        }
+    }
+}
+
+impl Candidates {
+    /// Keeps `value` if it is finite (the comparisons in front let infinities through). Out
+    /// of line: inlined, its test merged with the comparison in front of it into flags
+    /// computed for every value, which cost more than the rare call.
+    #[inline(never)]
+    fn push_finite(&mut self, value: f64) {
+        if value.is_finite() {
+            if let Some(slot) = self.values.get_mut(self.len) {
+                *slot = value;
+            }
+            self.len += 1;
         }
     }
 
-    /// The values at ranks `rank` and `rank + 1` from the bottom (`NaN` for a rank not kept).
-    fn rank_pair(&self, rank: usize) -> (f64, f64) {
-        let kept = &self.keys[..self.keep];
-        let at = |rank: usize| kept.get(rank).map_or(f64::NAN, |&key| from_order_key(key));
-        (at(rank), at(rank + 1))
+    /// Every finite value of `values` (the caller knows there are at most [`CANDIDATES`]).
+    fn extend_finite(&mut self, values: &[f64]) {
+        for &value in values {
+            if value.is_finite() {
+                if let Some(slot) = self.values.get_mut(self.len) {
+                    *slot = value;
+                }
+                self.len += 1;
+            }
+        }
     }
 
-    /// For `!key`s: the values `from_top` ranks below the largest and one rank above that
-    /// (`NaN` for a rank not kept).
-    fn rank_pair_from_top(&self, from_top: usize) -> (f64, f64) {
-        let kept = &self.keys[..self.keep];
-        let at = |index: Option<usize>| {
-            index
-                .and_then(|i| kept.get(i))
-                .map_or(f64::NAN, |&key| from_order_key(!key))
-        };
-        (at(Some(from_top)), at(from_top.checked_sub(1)))
+    /// The finite values at or below `bound`, given the groups' minima ([`GroupExtremes`]):
+    /// only a group whose minimum is at or below `bound` can hold such a value, so only those
+    /// groups (a few of the [`GROUPS`]) are read. `None` if there are too many.
+    fn extend_at_most(&mut self, values: &[f64], lows: &[f64; GROUPS], bound: f64) -> Option<()> {
+        for (group, _) in lows.iter().enumerate().filter(|&(_, &low)| low <= bound) {
+            for &value in values.iter().skip(group).step_by(GROUPS) {
+                if value <= bound {
+                    self.push_finite(value);
+                }
+            }
+        }
+        (!self.overflowed()).then_some(())
+    }
+
+    /// The mirror of [`Candidates::extend_at_most`]: the finite values at or above `bound`.
+    fn extend_at_least(&mut self, values: &[f64], highs: &[f64; GROUPS], bound: f64) -> Option<()> {
+        for (group, _) in highs.iter().enumerate().filter(|&(_, &high)| high >= bound) {
+            for &value in values.iter().skip(group).step_by(GROUPS) {
+                if value >= bound {
+                    self.push_finite(value);
+                }
+            }
+        }
+        (!self.overflowed()).then_some(())
+    }
+
+    fn overflowed(&self) -> bool {
+        self.len > CANDIDATES
+    }
+
+    fn as_mut_slice(&mut self) -> &mut [f64] {
+        let len = self.len.min(CANDIDATES);
+        &mut self.values[..len]
     }
 }
 
@@ -661,9 +704,20 @@ mod tests {
     }
 
     fn awkward_values(len: usize, seed: u64) -> Vec<f64> {
+        let mut values = spread_values(len, seed);
+        for value in &mut values {
+            *value = value.round();
+        }
+        values
+    }
+
+    /// Values in -3..3 (continuous, so ties are rare) with NaN, zeros of both signs and
+    /// infinities near the start and again spread through the column (so that some groups of
+    /// [`GroupExtremes`] have an infinite extreme).
+    fn spread_values(len: usize, seed: u64) -> Vec<f64> {
         let mut next = super::uniform_sequence(seed);
-        let mut values: Vec<f64> = (0..len).map(|_| (next() * 6.0).round() - 3.0).collect();
-        for (i, special) in [
+        let mut values: Vec<f64> = (0..len).map(|_| next() * 6.0 - 3.0).collect();
+        let specials = [
             f64::NAN,
             -0.0,
             0.0,
@@ -671,11 +725,14 @@ mod tests {
             -0.0,
             f64::NEG_INFINITY,
             -f64::NAN,
-        ]
-        .into_iter()
-        .enumerate()
-        {
+        ];
+        for (i, special) in specials.into_iter().enumerate() {
             if let Some(value) = values.get_mut(i * 5 + 1) {
+                *value = special;
+            }
+        }
+        for (i, special) in specials.into_iter().cycle().take(21).enumerate() {
+            if let Some(value) = values.get_mut(i * 47 + 13) {
                 *value = special;
             }
         }
@@ -685,33 +742,39 @@ mod tests {
     #[test]
     fn near_end_percentiles_equal_selection() {
         let qs = [0.0, 0.01, 0.02, 0.05, 0.5, 0.9, 0.95, 0.99, 1.0, 0.3];
+        let lens = [
+            0_usize, 1, 2, 3, 5, 23, 24, 25, 26, 50, 100, 127, 128, 129, 130, 300, 321, 400, 1000,
+            2000,
+        ];
         for seed in [3_u64, 11, 12_345] {
-            for len in [0_usize, 1, 2, 3, 5, 23, 24, 25, 26, 50, 100, 321, 400, 2000] {
-                let mut values = awkward_values(len, seed);
-                for order in 0..3 {
-                    // Random, ascending and descending: the near-end buffers see every
-                    // insertion pattern.
-                    if order == 1 {
-                        values.sort_by(f64::total_cmp);
-                    } else if order == 2 {
-                        values.reverse();
-                    }
-                    for q in qs {
-                        let bits = |v: Option<f64>| v.map(f64::to_bits);
-                        assert_eq!(
-                            bits(percentile(&values, q)),
-                            bits(percentile_by_selection(&values, q)),
-                            "{seed} {len} {order} {q}"
-                        );
-                        for q_high in qs {
-                            let pair = percentile_pair(&values, q, q_high);
-                            let apart = percentile_by_selection(&values, q)
-                                .zip(percentile_by_selection(&values, q_high));
+            for len in lens {
+                // Few distinct values (ties at every bound: the candidates overflow and the
+                // selection runs on all values) and continuous ones (the candidates suffice).
+                for mut values in [awkward_values(len, seed), spread_values(len, seed)] {
+                    for order in 0..3 {
+                        // Random, ascending and descending: the groups see every pattern.
+                        if order == 1 {
+                            values.sort_by(f64::total_cmp);
+                        } else if order == 2 {
+                            values.reverse();
+                        }
+                        for q in qs {
+                            let bits = |v: Option<f64>| v.map(f64::to_bits);
                             assert_eq!(
-                                pair.map(|(a, b)| (a.to_bits(), b.to_bits())),
-                                apart.map(|(a, b)| (a.to_bits(), b.to_bits())),
-                                "{seed} {len} {order} {q} {q_high}"
+                                bits(percentile(&values, q)),
+                                bits(percentile_by_selection(&values, q)),
+                                "{seed} {len} {order} {q}"
                             );
+                            for q_high in qs {
+                                let pair = percentile_pair(&values, q, q_high);
+                                let apart = percentile_by_selection(&values, q)
+                                    .zip(percentile_by_selection(&values, q_high));
+                                assert_eq!(
+                                    pair.map(|(a, b)| (a.to_bits(), b.to_bits())),
+                                    apart.map(|(a, b)| (a.to_bits(), b.to_bits())),
+                                    "{seed} {len} {order} {q} {q_high}"
+                                );
+                            }
                         }
                     }
                 }
@@ -720,54 +783,128 @@ mod tests {
     }
 
     #[test]
-    fn near_ends_keep_the_extreme_keys_whatever_the_order() {
-        // Ties at the bounds (many zeros of both signs, a repeated extreme), NaN and infinities,
-        // every keep from nothing to full, lengths around the seed stride.
-        let mut specials = awkward_values(90, 17);
-        specials.extend([0.0, -0.0, 0.0, -0.0, 3.0, 3.0, 3.0, -3.0, -3.0, f64::NAN]);
-        for len in [0, 1, 2, 7, 8, 9, 16, 17, 40, 100] {
-            let values = &specials[..len];
-            let mut keys: Vec<i64> = values
-                .iter()
-                .filter(|v| v.is_finite())
-                .map(|&v| order_key(v))
-                .collect();
-            keys.sort_unstable();
-            for keep in [0, 1, 2, 5, 23, NEAR_END_RANKS] {
-                let (bottom, top) = near_ends(values, keep, keep);
-                let kept = keep.min(keys.len());
-                assert_eq!(bottom.keys[..kept], keys[..kept], "{len} {keep}");
-                let largest: Vec<i64> = keys.iter().rev().take(kept).map(|&key| !key).collect();
-                assert_eq!(top.keys[..kept], largest[..], "{len} {keep}");
-                assert!(bottom.keys[kept..keep].iter().all(|&key| key == i64::MAX));
+    fn group_bounds_admit_enough_finite_values() {
+        for len in [0, 1, 31, 32, 33, 100, 321, 1000] {
+            for mut values in [spread_values(len, 9), awkward_values(len, 9)] {
+                // Every group of the first 64 values with a -inf, most with a +inf.
+                for (i, value) in values.iter_mut().enumerate().take(64) {
+                    if i % 32 == 5 || i % 3 == 0 {
+                        *value = f64::NEG_INFINITY;
+                    } else if i % 32 == 6 {
+                        *value = f64::INFINITY;
+                    }
+                }
+                let extremes = GroupExtremes::<true, true>::of(&values);
+                let finite = values.iter().filter(|v| v.is_finite());
+                for keep in [1, 2, 4, 16, NEAR_END_RANKS, GROUPS] {
+                    if let Some(bound) = extremes.low_bound(keep) {
+                        assert!(bound.is_finite());
+                        assert!(finite.clone().filter(|&&v| v <= bound).count() >= keep);
+                    }
+                    if let Some(bound) = extremes.high_bound(keep) {
+                        assert!(bound.is_finite());
+                        assert!(finite.clone().filter(|&&v| v >= bound).count() >= keep);
+                    }
+                }
             }
         }
+        // Continuous values need no selection over all of them.
+        let values = spread_values(1000, 4);
+        let count = finite_count(&values);
+        assert!(near_end_pair(&values, count, (9, 0.5), (count - 10, 0.5)).is_some());
+        assert!(near_end_percentile(&values, count, 2, 0.5).is_some());
+        assert!(near_end_percentile(&values, count, count - 16, 0.5).is_some());
+        // Fewer groups with a finite extreme than asked for: no bound.
+        let three = GroupExtremes::<true, true>::of(&[1.0, f64::NAN, -0.0, 2.0]);
+        assert_eq!(
+            three.low_bound(3).map(f64::to_bits),
+            Some(2.0_f64.to_bits())
+        );
+        assert_eq!(three.low_bound(4), None);
+        assert_eq!(
+            three.high_bound(3).map(f64::to_bits),
+            Some((-0.0_f64).to_bits())
+        );
+        assert_eq!(three.high_bound(4), None);
+        let infinite = GroupExtremes::<true, true>::of(&[f64::NEG_INFINITY, f64::INFINITY]);
+        assert_eq!(infinite.low_bound(1), None);
+        assert_eq!(infinite.high_bound(1), None);
+        assert_eq!(GroupExtremes::<true, true>::of(&[]).low_bound(1), None);
     }
 
     #[test]
-    fn near_end_bounds_admit_every_key_taken() {
-        let mut end = NearEnd::new(2);
-        assert_eq!(end.bottom_bound().to_bits(), f64::INFINITY.to_bits());
-        end.offer(order_key(0.0));
-        end.offer(order_key(5.0));
-        assert_eq!(end.bottom_bound().to_bits(), 5.0_f64.to_bits());
-        end.offer(order_key(-0.0));
-        // Kept: -0.0 and 0.0; the bound is +0.0, and -0.0 <= 0.0 as floats.
-        assert_eq!(end.bottom_bound().to_bits(), 0.0_f64.to_bits());
-        let mut top = NearEnd::new(1);
-        assert_eq!(top.top_bound().to_bits(), f64::NEG_INFINITY.to_bits());
-        top.offer(!order_key(-0.0));
-        assert_eq!(top.top_bound().to_bits(), (-0.0_f64).to_bits());
-        top.offer(!order_key(0.0));
-        assert_eq!(top.top_bound().to_bits(), 0.0_f64.to_bits());
+    fn kth_smallest_finite_equals_a_sort() {
+        let values = spread_values(GROUPS, 21);
+        let mut finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+        finite.sort_by(f64::total_cmp);
+        for keep in 1..=GROUPS {
+            let kth = kth_smallest_finite(values.iter().copied(), keep);
+            // Equal as numbers: -0.0 and 0.0 may swap places.
+            assert_eq!(kth, finite.get(keep - 1).copied(), "{keep}");
+        }
+        assert_eq!(kth_smallest_finite(values.iter().copied(), 0), None);
         assert_eq!(
-            NearEnd::new(0).bottom_bound().to_bits(),
-            f64::NEG_INFINITY.to_bits()
+            kth_smallest_finite(values.iter().copied(), GROUPS + 1),
+            None
         );
         assert_eq!(
-            NearEnd::new(0).top_bound().to_bits(),
-            f64::INFINITY.to_bits()
+            kth_smallest_finite([3.0, 3.0, 1.0].into_iter(), 2),
+            Some(3.0)
         );
+        assert_eq!(
+            kth_smallest_finite([f64::INFINITY, 1.0].into_iter(), 2),
+            None
+        );
+        assert_eq!(kth_smallest_finite(std::iter::empty(), 1), None);
+        let one = kth_smallest_finite([-0.0, 0.0].into_iter(), 1);
+        assert_eq!(one, Some(0.0));
+    }
+
+    #[test]
+    fn candidates_count_past_their_capacity() {
+        let mut candidates = Candidates::default();
+        let values: Vec<f64> = (0..CANDIDATES + 3).map(|i| i as f64).collect();
+        let highs = GroupExtremes::<false, true>::of(&values).highs;
+        assert_eq!(candidates.extend_at_least(&values, &highs, 3.0), Some(()));
+        assert_eq!(candidates.as_mut_slice().len(), CANDIDATES);
+        assert_eq!(candidates.extend_at_least(&values, &highs, 0.0), None);
+        let mut finite = Candidates::default();
+        finite.extend_finite(&[f64::NAN, -0.0, f64::INFINITY, 1.5, f64::NEG_INFINITY]);
+        let kept: Vec<u64> = finite.as_mut_slice().iter().map(|v| v.to_bits()).collect();
+        assert_eq!(kept, [(-0.0_f64).to_bits(), 1.5_f64.to_bits()]);
+        let mut bottom = Candidates::default();
+        let values = [f64::NEG_INFINITY, 2.0, -1.0, f64::NAN];
+        let lows = GroupExtremes::<true, false>::of(&values).lows;
+        assert_eq!(bottom.extend_at_most(&values, &lows, 0.0), Some(()));
+        assert_eq!(bottom.as_mut_slice(), [-1.0]);
+        // Only the groups that can hold a value beyond the bound are read, and every such
+        // value is found there.
+        let values = spread_values(1000, 6);
+        let extremes = GroupExtremes::<true, true>::of(&values);
+        for keep in [1, 4, 16] {
+            let bound = extremes.low_bound(keep).unwrap();
+            let mut bottom = Candidates::default();
+            assert_eq!(
+                bottom.extend_at_most(&values, &extremes.lows, bound),
+                Some(())
+            );
+            let expected = values
+                .iter()
+                .filter(|v| v.is_finite() && **v <= bound)
+                .count();
+            assert_eq!(bottom.len, expected);
+            let bound = extremes.high_bound(keep).unwrap();
+            let mut top = Candidates::default();
+            assert_eq!(
+                top.extend_at_least(&values, &extremes.highs, bound),
+                Some(())
+            );
+            let expected = values
+                .iter()
+                .filter(|v| v.is_finite() && **v >= bound)
+                .count();
+            assert_eq!(top.len, expected);
+        }
     }
 
     #[test]
