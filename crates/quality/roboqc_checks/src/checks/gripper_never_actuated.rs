@@ -1,5 +1,6 @@
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
+use crate::series::FiniteColumn;
 
 declare_check! {
     /// **What it checks.** That every gripper channel moves during the episode: its travel
@@ -49,8 +50,11 @@ impl Check for GripperNeverActuated {
             let Some((stream, data, dims)) = episode.resolve(gripper) else {
                 continue; // unreadable_episode / metadata_mismatch report absent streams
             };
+            let measured = cx.numeric.finite_columns(data);
             for dim in dims {
-                let Some((low, high)) = finite_extremes(data.values(), data.dims(), dim) else {
+                let Some((low, high)) = measured_extremes(measured.get(dim))
+                    .or_else(|| finite_extremes(data.values(), data.dims(), dim))
+                else {
                     continue;
                 };
                 let travel = high - low;
@@ -90,6 +94,17 @@ impl Check for GripperNeverActuated {
 /// The smallest and largest finite value of column `dim` of row-major `[rows, dims]` values
 /// (`None` when it has none), folded with `f64::min`/`f64::max` in row order, straight from
 /// the rows: no copy of the column, no vector of its finite values.
+/// The column's finite extremes from the episode's shared measurement, when they are exactly
+/// what [`finite_extremes`] finds: some value is finite and neither extreme is a zero. (Both
+/// take the smallest and largest finite value, but `f64::min` and `f64::max` may return
+/// either zero of a tie between `-0.0` and `0.0`, and the sign shows in the message.) `None`
+/// sends the caller to [`finite_extremes`].
+fn measured_extremes(column: Option<&FiniteColumn>) -> Option<(f64, f64)> {
+    column
+        .filter(|column| column.count > 0 && column.min != 0.0 && column.max != 0.0)
+        .map(|column| (column.min, column.max))
+}
+
 fn finite_extremes(values: &[f64], dims: usize, dim: usize) -> Option<(f64, f64)> {
     if dim >= dims {
         return None;
@@ -128,5 +143,32 @@ mod tests {
         assert_eq!(finite_extremes(&[], 3, 1), None);
         assert_eq!(finite_extremes(&[4.0], 1, 0), Some((4.0, 4.0)));
         assert_eq!(finite_extremes(&values, 2, 2), None);
+    }
+
+    #[test]
+    fn measured_extremes_equal_finite_extremes_or_defer_to_them() {
+        let bits = |extremes: Option<(f64, f64)>| extremes.map(|(l, h)| (l.to_bits(), h.to_bits()));
+        let columns: [&[f64]; 7] = [
+            &[1.0, f64::NAN, -2.0, f64::INFINITY, 0.5],
+            &[4.0],
+            &[f64::NAN, f64::NEG_INFINITY],
+            &[],
+            &[-0.0, 0.0, 3.0],
+            &[0.0, -0.0, -1.0],
+            &[2.0, 2.0, -7.5, f64::MAX],
+        ];
+        for column in columns {
+            let measured = crate::series::finite_columns(column, 1, &[0]);
+            let direct = finite_extremes(column, 1, 0);
+            match measured_extremes(measured.first()) {
+                Some(extremes) => assert_eq!(bits(Some(extremes)), bits(direct), "{column:?}"),
+                // Deferred: no finite value, or a zero extreme whose sign could differ.
+                None => assert!(
+                    direct.is_none_or(|(l, h)| l == 0.0 || h == 0.0),
+                    "{column:?}"
+                ),
+            }
+        }
+        assert_eq!(measured_extremes(None), None);
     }
 }
