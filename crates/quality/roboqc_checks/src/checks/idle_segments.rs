@@ -1,6 +1,6 @@
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
-use crate::series::{frame_range, percentile, row_blocks, runs};
+use crate::series::{FiniteColumn, frame_range, percentile, row_blocks, runs};
 
 declare_check! {
     /// **What it checks.** Stretches where the robot does not move: dead time at the start and
@@ -69,10 +69,14 @@ impl Check for IdleSegments {
         let raw: Vec<f64> = if let Some(range) = consecutive {
             // The usual case (a whole vector or a slice of it): sub-slices, no index per value;
             // for the joint vectors of common arms (6 or 7 columns) a width known at compile time.
-            match range.len() {
-                6 => fixed_width_speeds::<6>(data.values(), width, range.start, rate),
-                7 => fixed_width_speeds::<7>(data.values(), width, range.start, rate),
-                _ => consecutive_speeds(data.values(), width, range, rate),
+            let finite_squares = squares_are_finite(&cx.numeric.finite_columns(data), &range, rows);
+            let values = data.values();
+            match (range.len(), finite_squares) {
+                (6, true) => fixed_width_speeds::<6, true>(values, width, range.start, rate),
+                (6, false) => fixed_width_speeds::<6, false>(values, width, range.start, rate),
+                (7, true) => fixed_width_speeds::<7, true>(values, width, range.start, rate),
+                (7, false) => fixed_width_speeds::<7, false>(values, width, range.start, rate),
+                _ => consecutive_speeds(values, width, range, rate),
             }
         } else {
             pairs
@@ -194,31 +198,64 @@ fn consecutive_speeds(
         .collect()
 }
 
+/// Whether every squared step of the columns `range` is finite, from the episode's shared
+/// column measurements: every one of the `rows` values is finite and each column's span
+/// (largest minus smallest, rounded up or down like any step, which is at most the span) is
+/// at most `1e154`, whose square is finite. Then [`fixed_width_speeds`] needs no test per
+/// square.
+fn squares_are_finite(
+    columns: &[FiniteColumn],
+    range: &std::ops::Range<usize>,
+    rows: usize,
+) -> bool {
+    columns.get(range.clone()).is_some_and(|columns| {
+        columns
+            .iter()
+            .all(|column| column.count == rows as u64 && column.max - column.min <= 1e154)
+    })
+}
+
 /// [`consecutive_speeds`] for the `N` columns from `first`, with the same operations in the
 /// same order (each sum starts from `-0.0` as `Iterator::sum` does): with `N` known at
 /// compile time the per-row loop unrolls, where the run-time range cost a loop set-up and
 /// three bounds checks per row. (Replacing a non-finite square by `-0.0` instead of skipping
 /// it, to compute the squares side by side, compiled to the same instructions.)
-fn fixed_width_speeds<const N: usize>(
+/// `FINITE_SQUARES`: every square is known to be finite ([`squares_are_finite`]), so none is
+/// tested (the test was a third of the instructions per column).
+fn fixed_width_speeds<const N: usize, const FINITE_SQUARES: bool>(
     values: &[f64],
     dims: usize,
     first: usize,
     rate: f64,
 ) -> Vec<f64> {
+    let speed = |previous: &[f64; N], row: &[f64; N]| {
+        let mut norm = -0.0;
+        for j in 0..N {
+            let square = (row[j] - previous[j]).powi(2);
+            if FINITE_SQUARES || square.is_finite() {
+                norm += square;
+            }
+        }
+        norm.sqrt() * rate
+    };
+    if dims == N && first == 0 {
+        // Rows exactly `N` wide (the whole joint vector): consecutive rows straight from
+        // `as_chunks`, collected into an allocation of the exact size, without a slice and a
+        // length check per row or a capacity check per push.
+        let (rows, _) = values.as_chunks::<N>();
+        return rows
+            .iter()
+            .zip(rows.iter().skip(1))
+            .map(|(previous, row)| speed(previous, row))
+            .collect();
+    }
     let mut rows = row_blocks::<N>(values, dims, first);
     let Some(mut previous) = rows.next() else {
         return Vec::new();
     };
     let mut speeds = Vec::with_capacity(values.len() / dims.max(1));
     for row in rows {
-        let mut norm = -0.0;
-        for j in 0..N {
-            let square = (row[j] - previous[j]).powi(2);
-            if square.is_finite() {
-                norm += square;
-            }
-        }
-        speeds.push(norm.sqrt() * rate);
+        speeds.push(speed(previous, row));
         previous = row;
     }
     speeds
@@ -237,7 +274,20 @@ fn centred_means(values: &[f64], half: usize) -> Vec<f64> {
     }
     let mut means = Vec::with_capacity(len);
     means.extend((0..half).map(clamped));
-    means.extend(values.windows(width).map(mean));
+    // The interior windows' sums side by side: each is still `-0.0 + v[i] + v[i + 1] + …` in
+    // that order, as `Iterator::sum` adds a window, but one offset at a time over all windows,
+    // a loop without a dependency from one window to the next that the compiler vectorises.
+    let windows = len - width + 1;
+    means.resize(half + windows, -0.0);
+    let sums = &mut means[half..];
+    for offset in 0..width {
+        for (sum, value) in sums.iter_mut().zip(&values[offset..]) {
+            *sum += value;
+        }
+    }
+    for sum in sums {
+        *sum /= width as f64;
+    }
     means.extend((len - half..len).map(clamped));
     means
 }
@@ -273,23 +323,108 @@ mod tests {
             let values = &values[..dims * rows];
             for first in [0, 1, 2] {
                 assert_eq!(
-                    bits(fixed_width_speeds::<6>(values, dims, first, 30.0)),
+                    bits(fixed_width_speeds::<6, false>(values, dims, first, 30.0)),
                     bits(consecutive_speeds(values, dims, first..first + 6, 30.0)),
                     "6 columns from {first}, {rows} rows"
                 );
                 assert_eq!(
-                    bits(fixed_width_speeds::<7>(values, dims, first, 30.0)),
+                    bits(fixed_width_speeds::<7, false>(values, dims, first, 30.0)),
                     bits(consecutive_speeds(values, dims, first..first + 7, 30.0)),
                     "7 columns from {first}, {rows} rows"
+                );
+            }
+        }
+        // Rows exactly as wide as the block (the `as_chunks` path), with the same values.
+        for width in [6, 7] {
+            let rows: Vec<f64> = values
+                .chunks_exact(dims)
+                .flat_map(|row| row[1..=width].iter().copied())
+                .collect();
+            for rows_taken in [0, 1, 2, 30] {
+                let rows = &rows[..width * rows_taken];
+                let (fixed, general) = if width == 6 {
+                    (
+                        fixed_width_speeds::<6, false>(rows, 6, 0, 30.0),
+                        consecutive_speeds(rows, 6, 0..6, 30.0),
+                    )
+                } else {
+                    (
+                        fixed_width_speeds::<7, false>(rows, 7, 0, 30.0),
+                        consecutive_speeds(rows, 7, 0..7, 30.0),
+                    )
+                };
+                assert_eq!(
+                    bits(fixed),
+                    bits(general),
+                    "{width} wide, {rows_taken} rows"
                 );
             }
         }
         // All of a row's steps non-finite: the empty sum is -0.0, and so is its root.
         let nan_rows = [f64::NAN; 12];
         assert_eq!(
-            bits(fixed_width_speeds::<6>(&nan_rows, 6, 0, 30.0)),
+            bits(fixed_width_speeds::<6, false>(&nan_rows, 6, 0, 30.0)),
             vec![(-0.0_f64).to_bits()]
         );
+    }
+
+    #[test]
+    fn speeds_without_the_finite_test_when_the_measures_allow_it() {
+        let mut next = crate::series::uniform_sequence(8_u64);
+        let dims = 8;
+        let mut values: Vec<f64> = (0..dims * 40).map(|_| next() * 4.0 - 2.0).collect();
+        // Zeros of both signs, and a row equal to the one before (every square +0.0).
+        values[dims * 2 + 1] = -0.0;
+        values[dims * 3 + 1] = 0.0;
+        let (before, after) = values.split_at_mut(dims * 10);
+        after[..dims].copy_from_slice(&before[dims * 9..]);
+        let bits = |speeds: Vec<f64>| speeds.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+        let all: Vec<usize> = (0..dims).collect();
+        for rows in [0, 1, 2, 40] {
+            let values = &values[..dims * rows];
+            let columns = crate::series::finite_columns(values, dims, &all);
+            for first in [0, 1] {
+                assert!(squares_are_finite(&columns, &(first..first + 7), rows));
+                if first == 0 {
+                    // Whole rows (the `as_chunks` path).
+                    let whole: Vec<f64> = values
+                        .chunks_exact(dims)
+                        .flat_map(|row| row[..7].iter().copied())
+                        .collect();
+                    assert_eq!(
+                        bits(fixed_width_speeds::<7, true>(&whole, 7, 0, 30.0)),
+                        bits(consecutive_speeds(&whole, 7, 0..7, 30.0)),
+                    );
+                }
+                assert_eq!(
+                    bits(fixed_width_speeds::<6, true>(values, dims, first, 30.0)),
+                    bits(consecutive_speeds(values, dims, first..first + 6, 30.0)),
+                );
+                assert_eq!(
+                    bits(fixed_width_speeds::<7, true>(values, dims, first, 30.0)),
+                    bits(consecutive_speeds(values, dims, first..first + 7, 30.0)),
+                );
+            }
+        }
+        // A non-finite value, or a span whose squared steps could overflow: the test stays.
+        let measure = |values: &[f64]| crate::series::finite_columns(values, 2, &[0, 1]);
+        let rows_of = |values: &[f64]| values.len() / 2;
+        for values in [
+            [1.0, 2.0, f64::NAN, 3.0],
+            [1.0, 2.0, f64::INFINITY, 3.0],
+            [1.0, 2.0, -2e154, 2e154],
+            [1.0, f64::MAX, 1.0, -f64::MAX],
+        ] {
+            assert!(!squares_are_finite(
+                &measure(&values),
+                &(0..2),
+                rows_of(&values)
+            ));
+        }
+        let fine = [1.0, 2.0, -5e153, 5e153];
+        assert!(squares_are_finite(&measure(&fine), &(0..2), 2));
+        // Columns beyond the measured ones: not known.
+        assert!(!squares_are_finite(&measure(&fine), &(1..3), 2));
     }
 
     #[test]
