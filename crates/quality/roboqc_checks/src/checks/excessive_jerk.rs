@@ -243,13 +243,7 @@ impl ExcessiveJerk {
                 .get(*dim)
                 .is_some_and(|measured| measured.count == column.len() as u64);
             if all_finite {
-                let largest_step = column
-                    .windows(2)
-                    .map(|pair| (pair[1] - pair[0]).abs())
-                    .fold(
-                        0.0,
-                        |largest, step| if step > largest { step } else { largest },
-                    );
+                let largest_step = largest_step(column);
                 if largest_step.is_finite()
                     && half as f64 * largest_step * (1.0 + 1e-9)
                         < thresholds.glitch_fraction * range
@@ -303,7 +297,13 @@ impl ExcessiveJerk {
         }
         // Spikes closer than one window belong to one glitch.
         let mut windows: Vec<(usize, usize)> = Vec::new();
-        for (start, end) in runs(rows, |i| spike[i]) {
+        // Most episodes have no spike: one scan of the flags instead of the run bookkeeping.
+        let spikes = if spike.contains(&true) {
+            runs(rows, |i| spike[i])
+        } else {
+            Vec::new()
+        };
+        for (start, end) in spikes {
             match windows.last_mut() {
                 Some(last) if start <= last.1 + 2 * half => last.1 = end,
                 _ => windows.push((start, end)),
@@ -371,6 +371,36 @@ impl ExcessiveJerk {
             .hint("teleop glitches (tracking loss, controller jumps): trim these windows or discard the episode, and check the teleop device's tracking"),
         );
     }
+}
+
+/// The largest `|x[i + 1] - x[i]|` of a column of finite values (0 for fewer than two), as
+/// `fold(0.0, |largest, step| if step > largest { step } else { largest })` over the steps in
+/// order finds it. Steps of finite values are never NaN and, being `abs()`, never `-0.0`, so
+/// the largest is one number whatever the order the steps are compared in: four lanes side
+/// by side (which the compiler vectorises; the fold in order was a chain of dependent
+/// `maxsd`, the costliest loop of the check), then the lanes and the few steps left over.
+fn largest_step(column: &[f64]) -> f64 {
+    let larger = |largest: f64, step: f64| if step > largest { step } else { largest };
+    let (Some(earlier), Some(later)) = (
+        column.get(..column.len().saturating_sub(1)),
+        column.get(1..),
+    ) else {
+        return 0.0;
+    };
+    let (earlier_blocks, earlier_rest) = earlier.as_chunks::<4>();
+    let (later_blocks, later_rest) = later.as_chunks::<4>();
+    let mut lanes = [0.0_f64; 4];
+    for (a, b) in earlier_blocks.iter().zip(later_blocks) {
+        for j in 0..4 {
+            lanes[j] = larger(lanes[j], (b[j] - a[j]).abs());
+        }
+    }
+    let rest = earlier_rest
+        .iter()
+        .zip(later_rest)
+        .map(|(a, b)| (b - a).abs())
+        .fold(0.0, larger);
+    lanes.into_iter().fold(rest, larger)
 }
 
 /// `|x[i] - median(x[i-half..=i+half])|` for interior samples, 0 at the edges. The window is
@@ -447,6 +477,38 @@ fn slide(window: &mut [i64], outgoing: i64, incoming: i64) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn largest_step_equals_the_fold_in_order() {
+        let in_order = |column: &[f64]| {
+            column
+                .windows(2)
+                .map(|pair| (pair[1] - pair[0]).abs())
+                .fold(
+                    0.0,
+                    |largest, step| if step > largest { step } else { largest },
+                )
+        };
+        let mut next = crate::series::uniform_sequence(13_u64);
+        let mut column: Vec<f64> = (0..40)
+            .map(|_| (next() * 8.0).round() / 4.0 - 1.0)
+            .collect();
+        column[7] = -0.0;
+        column[8] = 0.0;
+        column[20] = f64::MAX;
+        column[21] = -f64::MAX; // a step that overflows to +inf
+        for len in 0..column.len() {
+            let slice = &column[..len];
+            assert_eq!(
+                largest_step(slice).to_bits(),
+                in_order(slice).to_bits(),
+                "{len}"
+            );
+        }
+        let flat = [-0.0, 0.0, -0.0, 0.0, 0.0, -0.0];
+        assert_eq!(largest_step(&flat).to_bits(), 0.0_f64.to_bits());
+        assert_eq!(largest_step(&[5.0]).to_bits(), 0.0_f64.to_bits());
+    }
 
     /// The selection per sample that the sliding window replaces.
     fn by_selection(column: &[f64], half: usize) -> Vec<f64> {
