@@ -212,6 +212,7 @@ impl ExcessiveJerk {
         let half = ((thresholds.glitch_window_secs * rate / 2.0).round() as usize).max(2);
         let rows = columns.first().map_or(0, |(_, c)| c.len());
         let mut spike = vec![false; rows];
+        let mut any_spike = false;
         let mut worst: Option<(f64, usize, usize)> = None; // (share of range, row, dim)
         let mut estimated = false;
         let range_of = |column: &[f64]| match percentile_pair(column, 0.01, 0.99) {
@@ -281,6 +282,7 @@ impl ExcessiveJerk {
             for (i, deviation) in deviations.iter().enumerate() {
                 if deviation.is_finite() && *deviation > limit {
                     spike[i] = true;
+                    any_spike = true;
                     let share = deviation / range;
                     if worst.is_none_or(|(r, _, _)| share > r) {
                         worst = Some((share, i, *dim));
@@ -297,8 +299,8 @@ impl ExcessiveJerk {
         }
         // Spikes closer than one window belong to one glitch.
         let mut windows: Vec<(usize, usize)> = Vec::new();
-        // Most episodes have no spike: one scan of the flags instead of the run bookkeeping.
-        let spikes = if spike.contains(&true) {
+        // Most episodes have no spike: then no run bookkeeping (nor a scan of the flags).
+        let spikes = if any_spike {
             runs(rows, |i| spike[i])
         } else {
             Vec::new()
