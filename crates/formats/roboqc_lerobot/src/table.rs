@@ -98,10 +98,10 @@ pub(crate) fn read_table(
         // Exactly the length just read, in one `read`: `read_to_end` would ask the size again
         // and read in growing pieces (three reads for a 37 kB file). A file that changed
         // meanwhile fails to read or to decode.
-        let mut bytes = vec![0; usize::try_from(length).unwrap_or(0)];
-        file.read_exact(&mut bytes)
+        let mut buffer = ReadBuffer::take(usize::try_from(length).unwrap_or(0));
+        file.read_exact(buffer.filled_mut())
             .map_err(|error| format!("not a readable parquet file: {error}"))?;
-        let memory = InMemory(Bytes::from(bytes));
+        let memory = InMemory(Bytes::from_owner(buffer));
         let metadata = load_whole_file_metadata(&memory)?;
         // Plain numeric columns go straight from the column readers into `f64`; anything
         // else (or anything unusual about them) is read through Arrow.
@@ -115,6 +115,64 @@ pub(crate) fn read_table(
         let metadata = load_metadata(&file, ArrowReaderOptions::default())?;
         read_table_with(file, metadata, requests, selection)
     }
+}
+
+/// A whole file's bytes in a buffer that goes back to its thread for the next file once the
+/// last [`Bytes`] over it is dropped.
+///
+/// Why: a fresh `vec![0; length]` per file is zeroed only to be overwritten by the read, and
+/// for the bench's 1000 files of ~32 kB that zeroing (and the allocation) cost ~35 M
+/// instructions, a tenth of reading them. A reused buffer is zeroed once, where it grows;
+/// `Read::read_buf` into uninitialised capacity would avoid even that but is unstable, and a
+/// `take(length).read_to_end` into reserved capacity reads in two pieces. Buffers larger than
+/// [`REUSED_MAX_BYTES`] are not kept, so an odd large file does not stay resident.
+struct ReadBuffer {
+    /// Initialised bytes; the file's are the first `length`.
+    bytes: Vec<u8>,
+    length: usize,
+}
+
+impl ReadBuffer {
+    /// This thread's spare buffer (or a new one), at least `length` bytes long.
+    fn take(length: usize) -> Self {
+        let mut bytes = SPARE_READ_BUFFER
+            .try_with(std::cell::Cell::take)
+            .unwrap_or_default();
+        if bytes.len() < length {
+            bytes.resize(length, 0);
+        }
+        Self { bytes, length }
+    }
+
+    /// The `length` bytes to read the file into (whatever an earlier file left there).
+    fn filled_mut(&mut self) -> &mut [u8] {
+        let length = self.length;
+        &mut self.bytes[..length]
+    }
+}
+
+impl AsRef<[u8]> for ReadBuffer {
+    fn as_ref(&self) -> &[u8] {
+        &self.bytes[..self.length]
+    }
+}
+
+impl Drop for ReadBuffer {
+    fn drop(&mut self) {
+        if self.bytes.len() <= REUSED_MAX_BYTES {
+            let bytes = std::mem::take(&mut self.bytes);
+            // During thread teardown the buffer is simply freed.
+            let _ = SPARE_READ_BUFFER.try_with(|spare| spare.set(bytes));
+        }
+    }
+}
+
+/// Read buffers up to this size are kept for the next file (LeRobot v2 episodes are ~30 kB).
+const REUSED_MAX_BYTES: usize = 1 << 20;
+
+thread_local! {
+    /// The buffer the last whole-file read on this thread returned (see [`ReadBuffer`]).
+    static SPARE_READ_BUFFER: std::cell::Cell<Vec<u8>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
 /// The file's footer and Arrow schema, as [`ParquetRecordBatchReaderBuilder::try_new`] reads
@@ -729,6 +787,47 @@ mod tests {
         };
         let error = append_rows(&ragged, &[0, 1], &mut column).unwrap_err();
         assert!(error.contains("1 values where 2"), "{error}");
+    }
+
+    #[test]
+    fn a_read_buffer_is_reused_and_holds_only_its_file() {
+        let mut first = ReadBuffer::take(10);
+        first.filled_mut().fill(7);
+        let first = Bytes::from_owner(first);
+        let address = first.as_ptr();
+        drop(first);
+        // The next, shorter file gets the same memory, cut to its length.
+        let second = ReadBuffer::take(4);
+        assert_eq!(second.as_ref(), [7; 4]);
+        assert_eq!(second.as_ref().as_ptr(), address);
+        drop(second);
+        // Files read one after another, longest first, read as each does alone.
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+        let mut files: Vec<_> = [
+            "v21/data/chunk-000/episode_000000.parquet",
+            "v21/data/chunk-000/episode_000001.parquet",
+            "v21/data/chunk-000/episode_000002.parquet",
+        ]
+        .iter()
+        .map(|file| root.join(file))
+        .collect();
+        files.sort_by_key(|file| std::cmp::Reverse(std::fs::metadata(file).unwrap().len()));
+        let requests = [
+            Request {
+                name: "observation.state",
+                dims: None,
+            },
+            Request {
+                name: "timestamp",
+                dims: Some(1),
+            },
+        ];
+        for file in &files {
+            let read = read_table(file, &requests, None).unwrap();
+            let alone = arrow_table(Bytes::from(std::fs::read(file).unwrap()), &requests).unwrap();
+            assert_eq!(read.rows, alone.rows, "{}", file.display());
+            assert_eq!(read.columns, alone.columns, "{}", file.display());
+        }
     }
 
     #[test]
