@@ -311,6 +311,11 @@ where
     };
     levels.def = bytes(def)?;
     levels.rep = bytes(rep)?;
+    levels.row_starts = levels
+        .rep
+        .iter()
+        .map(|&level| usize::from(level == 0))
+        .sum();
     Some(())
 }
 
@@ -324,7 +329,12 @@ fn assemble(
     out: &mut Vec<f64>,
     start: usize,
 ) -> Option<()> {
-    let Levels { def, rep, .. } = levels;
+    let Levels {
+        def,
+        rep,
+        row_starts,
+        ..
+    } = levels;
     let values = out.len() - start;
     match plan.shape {
         Shape::Scalar => {
@@ -350,7 +360,7 @@ fn assemble(
             let dense = entries == rows * items
                 && (def.len() == entries || plan.max_def == 0)
                 && values == entries
-                && whole_rows(rep, items);
+                && whole_rows(rep, items, *row_starts);
             if dense {
                 return Some(()); // no nulls and `items` values in every row
             }
@@ -360,18 +370,15 @@ fn assemble(
     }
 }
 
-/// Whether repetition levels `rep` (0 or 1: a list's maximum is 1) are rows of exactly
-/// `items` entries each: 0, 1, 1, ... over and over. That is: a 0 at every `items`-th entry,
-/// and no other 0 (counted as a sum, which vectorises; a compare per row did not).
-fn whole_rows(rep: &[u8], items: usize) -> bool {
+/// Whether repetition levels `rep` (0 or 1: a list's maximum is 1), of which `row_starts` are
+/// 0, are rows of exactly `items` entries each: 0, 1, 1, ... over and over. That is: a 0 at
+/// every `items`-th entry, and no other 0. The zeros are counted where the levels are decoded
+/// ([`Levels::row_starts`]): counting them again here was most of this module's time.
+fn whole_rows(rep: &[u8], items: usize, row_starts: usize) -> bool {
     let rows = rep.len() / items;
     rows * items == rep.len()
+        && row_starts == rows
         && rep.iter().step_by(items).all(|&level| level == 0)
-        && rep
-            .iter()
-            .map(|&level| usize::from(level == 0))
-            .sum::<usize>()
-            == rows
 }
 
 /// The rows of a list column from its levels and its non-null `values`, appended to `out`: a
@@ -622,6 +629,10 @@ mod tests {
                 assert_eq!(bits(&pages_values), bits(&crate_values), "values of {at}");
                 assert_eq!(pages.def, crate_reader.def, "definition levels of {at}");
                 assert_eq!(pages.rep, crate_reader.rep, "repetition levels of {at}");
+                assert_eq!(
+                    pages.row_starts, crate_reader.row_starts,
+                    "rows begun in {at}"
+                );
             }
         }
         (decoded, declined)
@@ -629,7 +640,11 @@ mod tests {
 
     #[test]
     fn whole_rows_are_exactly_items_entries_each() {
-        use super::whole_rows;
+        // With the zeros counted as the decoder counts them.
+        let whole_rows = |rep: &[u8], items| {
+            let row_starts = rep.iter().map(|&level| usize::from(level == 0)).sum();
+            super::whole_rows(rep, items, row_starts)
+        };
         assert!(whole_rows(&[0, 1, 1, 0, 1, 1], 3));
         assert!(whole_rows(&[0, 0, 0], 1));
         assert!(whole_rows(&[], 3));
@@ -640,6 +655,7 @@ mod tests {
             "a row continuing nothing"
         );
         assert!(!whole_rows(&[0, 1, 1, 1], 1));
+        assert!(!whole_rows(&[0, 1, 1, 0, 0, 1], 3), "a row of 1 then 2");
     }
 
     #[test]

@@ -30,6 +30,9 @@ pub(crate) struct Levels {
     pub def: Vec<u8>,
     /// Repetition levels, one per level entry (empty when the column's maximum is 0).
     pub rep: Vec<u8>,
+    /// How many of `rep` are 0, that is how many rows the chunk begins: counted while the
+    /// levels are decoded, so that checking every row's length needs no second pass.
+    pub row_starts: usize,
     /// Dictionary indices of the page being decoded (kept to reuse the allocation).
     indices: Vec<u32>,
     /// The chunk's dictionary, as `f64`.
@@ -60,6 +63,7 @@ pub(crate) fn decode_chunk(
 ) -> Option<()> {
     out.def.clear();
     out.rep.clear();
+    out.row_starts = 0;
     out.dictionary.clear();
     let width = value_width(layout.physical)?;
     let mut has_dictionary = false;
@@ -120,6 +124,10 @@ pub(crate) fn decode_chunk(
         entries_left = entries_left.checked_sub(data.count)?;
         data_page(&data, layout, has_dictionary, out, values)?;
     }
+    if layout.max_rep > 1 {
+        // Deeper nesting than a list: [`data_page`] counted levels at 1, not at 0.
+        out.row_starts = out.rep.iter().map(|&level| usize::from(level == 0)).sum();
+    }
     Some(())
 }
 
@@ -163,7 +171,9 @@ fn data_page(
     values: &mut Vec<f64>,
 ) -> Option<()> {
     if layout.max_rep > 0 {
-        levels(page.rep, layout.max_rep, page.count, &mut out.rep)?;
+        let at_max = levels(page.rep, layout.max_rep, page.count, &mut out.rep)?;
+        // At maximum 1 every level not at the maximum is a row's first.
+        out.row_starts += page.count - at_max;
     }
     let mut present = page.count;
     if layout.max_def > 0 {
