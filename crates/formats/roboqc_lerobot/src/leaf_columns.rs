@@ -17,8 +17,7 @@
 
 use std::sync::Arc;
 
-use arrow_schema::DataType;
-use parquet::arrow::arrow_reader::ArrowReaderMetadata;
+use arrow_schema::{DataType, Schema};
 use parquet::basic::{LogicalType, Repetition, Type as PhysicalType};
 use parquet::column::reader::{ColumnReader, ColumnReaderImpl};
 use parquet::data_type::DataType as ParquetType;
@@ -74,13 +73,15 @@ impl Plan {
 
 /// Reads every request from a whole file, or `None` when some requested column is not a
 /// shape this module reads exactly as the Arrow path does (see the module docs).
+///
+/// `schema` is the file's Arrow schema, as
+/// [`ArrowReaderMetadata`](parquet::arrow::arrow_reader::ArrowReaderMetadata) has it.
 pub(crate) fn read<R: ChunkReader + 'static>(
     reader: &Arc<R>,
-    metadata: &ArrowReaderMetadata,
+    file: &ParquetMetaData,
+    schema: &Schema,
     requests: &[Request<'_>],
 ) -> Option<Table> {
-    let schema = metadata.schema();
-    let file = metadata.metadata();
     let rows: usize = file
         .row_groups()
         .iter()

@@ -11,14 +11,14 @@ use arrow_array::types::{
     UInt16Type, UInt32Type, UInt64Type,
 };
 use arrow_array::{Array, RecordBatch};
-use arrow_schema::DataType;
+use arrow_schema::{DataType, SchemaRef};
 use bytes::{Buf as _, Bytes};
 use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::{
     ArrowReaderMetadata, ArrowReaderOptions, ParquetRecordBatchReaderBuilder,
 };
 use parquet::errors::ParquetError;
-use parquet::file::metadata::{ParquetMetaDataReader, ParquetStatisticsPolicy};
+use parquet::file::metadata::{ParquetMetaData, ParquetMetaDataReader, ParquetStatisticsPolicy};
 use parquet::file::reader::{ChunkReader, Length};
 use parquet::file::statistics::Statistics;
 
@@ -105,12 +105,15 @@ pub(crate) fn read_table(
         let metadata = load_whole_file_metadata(&memory)?;
         // Plain numeric columns go straight from the column readers into `f64`; anything
         // else (or anything unusual about them) is read through Arrow.
-        if let Some(table) =
-            crate::leaf_columns::read(&Arc::new(memory.clone()), &metadata, requests)
-        {
+        if let Some(table) = crate::leaf_columns::read(
+            &Arc::new(memory.clone()),
+            &metadata.footer,
+            &metadata.schema,
+            requests,
+        ) {
             return Ok(table);
         }
-        read_table_with(memory, metadata, requests, selection)
+        read_table_with(memory, metadata.into_arrow()?, requests, selection)
     } else {
         let metadata = load_metadata(&file, ArrowReaderOptions::default())?;
         read_table_with(file, metadata, requests, selection)
@@ -192,10 +195,10 @@ fn load_metadata<R: ChunkReader>(
 /// flatbuffer verification, IPC to Arrow types) cost as much as the rest of the footer.
 ///
 /// The schema decoded from the same parquet schema and the same `ARROW:schema` text is the same
-/// schema, so it is handed back as the supplied schema (which the parquet crate checks against
-/// the file, type by type). Only the schema-level key-value metadata may then be another file's;
-/// nothing here reads it.
-fn load_whole_file_metadata(memory: &InMemory) -> Result<ArrowReaderMetadata, String> {
+/// schema, so it is handed back as it is, and as the supplied schema (which the parquet crate
+/// checks against the file, type by type) if the file is read through Arrow. Only the
+/// schema-level key-value metadata may then be another file's; nothing here reads it.
+fn load_whole_file_metadata(memory: &InMemory) -> Result<WholeFileMetadata, String> {
     let options = ArrowReaderOptions::default();
     // The footer as `ArrowReaderMetadata::load` decodes it.
     let footer = ParquetMetaDataReader::new()
@@ -210,7 +213,10 @@ fn load_whole_file_metadata(memory: &InMemory) -> Result<ArrowReaderMetadata, St
                 // Whole files are read without row selection: nothing looks at a chunk's
                 // min/max or size statistics, and decoding them was a tenth of the footer.
                 .with_column_stats_policy(ParquetStatisticsPolicy::SkipAll)
-                .with_size_stats_policy(ParquetStatisticsPolicy::SkipAll),
+                .with_size_stats_policy(ParquetStatisticsPolicy::SkipAll)
+                // Nor at which encodings its pages use (the parquet crate's readers do not
+                // either: they look at each page).
+                .with_encoding_stats_policy(ParquetStatisticsPolicy::SkipAll),
         ))
         .parse_and_finish(memory)
         .map(Arc::new)
@@ -222,6 +228,7 @@ fn load_whole_file_metadata(memory: &InMemory) -> Result<ArrowReaderMetadata, St
         .and_then(|pair| pair.value.clone());
     let Some(embedded) = embedded else {
         return ArrowReaderMetadata::try_new(footer, options)
+            .map(WholeFileMetadata::from)
             .map_err(|error| format!("not a readable parquet file: {error}"));
     };
     let parquet_schema = file.schema_descr().root_schema_ptr();
@@ -230,13 +237,12 @@ fn load_whole_file_metadata(memory: &InMemory) -> Result<ArrowReaderMetadata, St
         .ok()
         .and_then(|last| last.clone())
         .filter(|last| last.embedded == embedded && *last.parquet_schema == *parquet_schema);
-    if let Some(last) = last
-        && let Ok(metadata) = ArrowReaderMetadata::try_new(
-            Arc::clone(&footer),
-            options.clone().with_schema(Arc::clone(&last.schema)),
-        )
-    {
-        return Ok(metadata);
+    if let Some(last) = last {
+        return Ok(WholeFileMetadata {
+            footer,
+            schema: Arc::clone(&last.schema),
+            arrow: None,
+        });
     }
     let metadata = ArrowReaderMetadata::try_new(footer, options)
         .map_err(|error| format!("not a readable parquet file: {error}"))?;
@@ -247,7 +253,47 @@ fn load_whole_file_metadata(memory: &InMemory) -> Result<ArrowReaderMetadata, St
             schema: Arc::clone(metadata.schema()),
         }));
     }
-    Ok(metadata)
+    Ok(metadata.into())
+}
+
+/// A whole file's footer and Arrow schema, from [`load_whole_file_metadata`].
+///
+/// The Arrow reader's own metadata ([`ArrowReaderMetadata`], which works out how every Arrow
+/// field is read from its parquet leaves) is built only for a file that is read through Arrow:
+/// [`crate::leaf_columns`] needs the footer and the schema alone, and for a schema reused from
+/// the last file building it was ~10 M instructions per 1000 files for nothing.
+struct WholeFileMetadata {
+    footer: Arc<ParquetMetaData>,
+    schema: SchemaRef,
+    /// Already built when the schema was decoded for this file.
+    arrow: Option<ArrowReaderMetadata>,
+}
+
+impl From<ArrowReaderMetadata> for WholeFileMetadata {
+    fn from(arrow: ArrowReaderMetadata) -> Self {
+        Self {
+            footer: Arc::clone(arrow.metadata()),
+            schema: Arc::clone(arrow.schema()),
+            arrow: Some(arrow),
+        }
+    }
+}
+
+impl WholeFileMetadata {
+    /// The Arrow reader's metadata: with the reused schema supplied, or (should the parquet
+    /// crate not accept it for this file) decoded afresh.
+    fn into_arrow(self) -> Result<ArrowReaderMetadata, String> {
+        if let Some(arrow) = self.arrow {
+            return Ok(arrow);
+        }
+        let options = ArrowReaderOptions::default();
+        ArrowReaderMetadata::try_new(
+            Arc::clone(&self.footer),
+            options.clone().with_schema(self.schema),
+        )
+        .or_else(|_| ArrowReaderMetadata::try_new(self.footer, options))
+        .map_err(|error| format!("not a readable parquet file: {error}"))
+    }
 }
 
 /// The footer key under which parquet writers embed the Arrow schema.
@@ -270,7 +316,12 @@ static LAST_ARROW_SCHEMA: Mutex<Option<Arc<DecodedArrowSchema>>> = Mutex::new(No
 pub(crate) fn leaf_table(bytes: Bytes, requests: &[Request<'_>]) -> Option<Table> {
     let memory = InMemory(bytes);
     let metadata = load_whole_file_metadata(&memory).ok()?;
-    crate::leaf_columns::read(&Arc::new(memory), &metadata, requests)
+    crate::leaf_columns::read(
+        &Arc::new(memory),
+        &metadata.footer,
+        &metadata.schema,
+        requests,
+    )
 }
 
 /// A file's bytes read through Arrow only.
@@ -278,7 +329,7 @@ pub(crate) fn leaf_table(bytes: Bytes, requests: &[Request<'_>]) -> Option<Table
 pub(crate) fn arrow_table(bytes: Bytes, requests: &[Request<'_>]) -> Result<Table, String> {
     let memory = InMemory(bytes);
     let metadata = load_whole_file_metadata(&memory)?;
-    read_table_with(memory, metadata, requests, None)
+    read_table_with(memory, metadata.into_arrow()?, requests, None)
 }
 
 /// Files up to this size are read into memory whole (a v2 episode without images is ~30 kB).
@@ -845,6 +896,17 @@ mod tests {
             let memory = InMemory(Bytes::from(std::fs::read(root.join(file)).unwrap()));
             let fresh = ArrowReaderMetadata::load(&memory, ArrowReaderOptions::default()).unwrap();
             let cached = load_whole_file_metadata(&memory).unwrap();
+            assert_eq!(cached.schema.fields(), fresh.schema().fields(), "{file}");
+            assert_eq!(
+                cached.footer.file_metadata().schema_descr().root_schema(),
+                fresh
+                    .metadata()
+                    .file_metadata()
+                    .schema_descr()
+                    .root_schema()
+            );
+            // And as the Arrow reader takes it, when a file is read through Arrow.
+            let cached = cached.into_arrow().unwrap();
             assert_eq!(cached.schema().fields(), fresh.schema().fields(), "{file}");
             assert_eq!(
                 cached
