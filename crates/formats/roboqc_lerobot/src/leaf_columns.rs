@@ -18,15 +18,16 @@
 use std::sync::Arc;
 
 use arrow_schema::{DataType, Schema};
+use bytes::Bytes;
 use parquet::basic::{LogicalType, Repetition, Type as PhysicalType};
 use parquet::column::reader::{ColumnReader, ColumnReaderImpl};
 use parquet::data_type::DataType as ParquetType;
-use parquet::file::metadata::ParquetMetaData;
+use parquet::file::metadata::{ParquetMetaData, RowGroupMetaData};
 use parquet::file::properties::ReaderProperties;
 use parquet::file::reader::{ChunkReader, RowGroupReader as _};
 use parquet::file::serialized_reader::SerializedRowGroupReader;
 
-use crate::pages::{Layout, Levels};
+use crate::pages::{Compression, Layout, Levels};
 use crate::table::{Column, Request, Table};
 
 /// How a column's values sit in the file.
@@ -139,16 +140,28 @@ pub(crate) fn read<R: ChunkReader + 'static>(
             };
             let values = &mut column.values;
             let kept = values.len();
-            // The pages decoded here first, straight into the column; the crate's column
-            // reader for what they decline.
-            let decoded = group_reader
-                .get_column_page_reader(plan.leaf)
-                .ok()
-                .zip(plan.layout(group_rows))
-                .and_then(|(pages, layout)| {
-                    crate::pages::decode_chunk(pages, layout, &mut levels, values)
+            // The chunk's bytes decoded here first, straight into the column; then the crate's
+            // pages decoded here, for a compression not undone here; the crate's column reader
+            // for what the pages decline.
+            let layout = plan.layout(group_rows);
+            let decoded = layout
+                .zip(chunk_bytes(&**reader, file.row_group(group), plan.leaf))
+                .and_then(|(layout, (bytes, compression))| {
+                    crate::pages::decode_chunk_bytes(
+                        &bytes,
+                        compression,
+                        layout,
+                        &mut levels,
+                        values,
+                    )
                 })
-                .and_then(|()| assemble(*plan, group_rows, &levels, values, kept));
+                .and_then(|()| assemble(*plan, group_rows, &levels, values, kept))
+                .or_else(|| {
+                    values.truncate(kept);
+                    let pages = group_reader.get_column_page_reader(plan.leaf).ok()?;
+                    crate::pages::decode_chunk(pages, layout?, &mut levels, values)?;
+                    assemble(*plan, group_rows, &levels, values, kept)
+                });
             if decoded.is_some() {
                 continue;
             }
@@ -162,6 +175,28 @@ pub(crate) fn read<R: ChunkReader + 'static>(
         columns,
         present,
     })
+}
+
+/// One column chunk's bytes (page headers and pages, the footer's byte range as the crate's
+/// page reader takes it) and their compression, when [`crate::pages::decode_chunk_bytes`]
+/// undoes it.
+fn chunk_bytes(
+    reader: &impl ChunkReader,
+    group: &RowGroupMetaData,
+    leaf: usize,
+) -> Option<(Bytes, Compression)> {
+    let column = group.columns().get(leaf)?;
+    let compression = match column.compression() {
+        parquet::basic::Compression::UNCOMPRESSED => Compression::Uncompressed,
+        parquet::basic::Compression::SNAPPY => Compression::Snappy,
+        _ => return None,
+    };
+    let start = column
+        .dictionary_page_offset()
+        .unwrap_or(column.data_page_offset());
+    let length = usize::try_from(column.compressed_size()).ok()?;
+    let bytes = reader.get_bytes(u64::try_from(start).ok()?, length).ok()?;
+    Some((bytes, compression))
 }
 
 /// The plan for the parquet root column `root` (the Arrow field of the same index), if its
@@ -579,7 +614,7 @@ mod tests {
         use parquet::file::reader::RowGroupReader as _;
         use parquet::file::serialized_reader::SerializedRowGroupReader;
 
-        use super::{Levels, plan, read_with_column_reader};
+        use super::{Levels, chunk_bytes, plan, read_with_column_reader};
 
         let reader = Arc::new(bytes.clone());
         let metadata = ArrowReaderMetadata::load(&*reader, ArrowReaderOptions::default()).unwrap();
@@ -604,6 +639,20 @@ mod tests {
                 )
                 .unwrap();
                 let layout = plan.layout(rows).unwrap();
+                // The chunk's bytes read here, where the compression is one undone here.
+                let own = chunk_bytes(&*reader, file.row_group(group), plan.leaf).map(
+                    |(bytes, compression)| {
+                        let (mut levels, mut values) = (Levels::default(), Vec::new());
+                        let ok = crate::pages::decode_chunk_bytes(
+                            &bytes,
+                            compression,
+                            layout,
+                            &mut levels,
+                            &mut values,
+                        );
+                        ok.map(|()| (levels, values))
+                    },
+                );
                 let (mut pages, mut pages_values) = (Levels::default(), Vec::new());
                 let ok = crate::pages::decode_chunk(
                     group_reader.get_column_page_reader(plan.leaf).unwrap(),
@@ -620,13 +669,23 @@ mod tests {
                     &mut crate_values,
                 )
                 .unwrap();
+                let bits = |v: &[f64]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                let at = format!("{} row group {group}", request.name);
+                if let Some(own) = own {
+                    // Declined exactly where the crate's pages are.
+                    assert_eq!(own.is_some(), ok.is_some(), "own page reader on {at}");
+                    if let Some((levels, values)) = own {
+                        assert_eq!(bits(&values), bits(&crate_values), "own values of {at}");
+                        assert_eq!(levels.def, crate_reader.def, "own def levels of {at}");
+                        assert_eq!(levels.rep, crate_reader.rep, "own rep levels of {at}");
+                        assert_eq!(levels.row_starts, crate_reader.row_starts, "{at}");
+                    }
+                }
                 if ok.is_none() {
                     declined += 1;
                     continue;
                 }
                 decoded += 1;
-                let bits = |v: &[f64]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-                let at = format!("{} row group {group}", request.name);
                 assert_eq!(bits(&pages_values), bits(&crate_values), "values of {at}");
                 assert_eq!(pages.def, crate_reader.def, "definition levels of {at}");
                 assert_eq!(pages.rep, crate_reader.rep, "repetition levels of {at}");

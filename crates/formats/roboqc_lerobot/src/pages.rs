@@ -10,15 +10,23 @@
 //! over the repetition levels. Measured with callgrind on the 1000-episode bench, those took
 //! ~200 M instructions, as much as every numeric check together. The crate's own value and
 //! level decoders are public only behind its `experimental` feature (hidden from its docs, no
-//! stability promise). The page reader (page headers, decompression, checksums) stays the
-//! crate's: only the last step, from a page's bytes to numbers, is done here, and it is the
-//! RLE / bit-packed hybrid of the format's `Encodings.md` plus little-endian numbers.
+//! stability promise). Decoding is the RLE / bit-packed hybrid of the format's `Encodings.md`
+//! plus little-endian numbers.
+//!
+//! The pages come from the crate's page reader ([`decode_chunk`]) or, for a chunk in memory
+//! that is uncompressed or Snappy-compressed (pyarrow's default), from the chunk's bytes
+//! ([`decode_chunk_bytes`]): page headers read here (the Thrift compact protocol, a few
+//! fields) and Snappy undone here, because the crate's page reader cost more per LeRobot file
+//! than decoding its values (see [`decode_chunk_bytes`]). The crate checks no page checksums
+//! in this build (its `crc` feature is off), and neither does this module.
 //!
 //! Anything else (`DELTA_*` or `BYTE_STREAM_SPLIT` values, deprecated `BIT_PACKED` levels, a
 //! data page before its dictionary, an index outside the dictionary, a page shorter than its
 //! header says, more level entries than the chunk's rows can hold) answers `None`, and the
 //! caller reads the chunk with the crate's column reader, so an unusual file costs time, never
 //! a different value.
+
+use std::cell::Cell;
 
 use parquet::basic::{Encoding, Type as PhysicalType};
 use parquet::column::page::Page;
@@ -61,31 +69,15 @@ pub(crate) fn decode_chunk(
     out: &mut Levels,
     values: &mut Vec<f64>,
 ) -> Option<()> {
-    out.def.clear();
-    out.rep.clear();
-    out.row_starts = 0;
-    out.dictionary.clear();
-    let width = value_width(layout.physical)?;
-    let mut has_dictionary = false;
-    let mut entries_left = layout.max_entries;
+    let mut state = ChunkState::start(layout, out)?;
     for page in pages {
-        let page = page.ok()?;
-        let data = match &page {
+        match page.ok()? {
             Page::DictionaryPage {
                 buf,
                 num_values,
                 encoding,
                 ..
-            } => {
-                if !matches!(encoding, Encoding::PLAIN | Encoding::PLAIN_DICTIONARY) {
-                    return None;
-                }
-                let count = usize::try_from(*num_values).ok()?;
-                out.dictionary.clear();
-                plain_values(buf, layout.physical, width, count, &mut out.dictionary)?;
-                has_dictionary = true;
-                continue;
-            }
+            } => state.dictionary(&buf, num_values, encoding, out)?,
             Page::DataPage {
                 buf,
                 num_values,
@@ -94,16 +86,15 @@ pub(crate) fn decode_chunk(
                 rep_level_encoding,
                 ..
             } => {
-                // Levels: each a 4-byte length, then that many bytes (absent at maximum 0).
-                let rle = |wanted: bool, encoding| !wanted || encoding == Encoding::RLE;
-                if !rle(layout.max_rep > 0, *rep_level_encoding)
-                    || !rle(layout.max_def > 0, *def_level_encoding)
-                {
-                    return None;
-                }
-                let (rep, rest) = length_prefixed_if(layout.max_rep > 0, buf)?;
-                let (def, rest) = length_prefixed_if(layout.max_def > 0, rest)?;
-                DataPage::new(*num_values, rep, def, rest, *encoding)?
+                let page = DataPage::v1(
+                    &buf,
+                    num_values,
+                    encoding,
+                    def_level_encoding,
+                    rep_level_encoding,
+                    layout,
+                )?;
+                state.data(&page, out, values)?;
             }
             Page::DataPageV2 {
                 buf,
@@ -113,22 +104,82 @@ pub(crate) fn decode_chunk(
                 rep_levels_byte_len,
                 ..
             } => {
-                // Levels: lengths in the header, then repetition, definition, values.
-                let rep_len = usize::try_from(*rep_levels_byte_len).ok()?;
-                let def_len = usize::try_from(*def_levels_byte_len).ok()?;
-                let (rep, rest) = buf.split_at_checked(rep_len)?;
-                let (def, rest) = rest.split_at_checked(def_len)?;
-                DataPage::new(*num_values, rep, def, rest, *encoding)?
+                let page = DataPage::v2(
+                    &buf,
+                    num_values,
+                    encoding,
+                    usize::try_from(def_levels_byte_len).ok()?,
+                    usize::try_from(rep_levels_byte_len).ok()?,
+                )?;
+                state.data(&page, out, values)?;
             }
-        };
-        entries_left = entries_left.checked_sub(data.count)?;
-        data_page(&data, layout, has_dictionary, out, values)?;
+        }
     }
-    if layout.max_rep > 1 {
-        // Deeper nesting than a list: [`data_page`] counted levels at 1, not at 0.
-        out.row_starts = out.rep.iter().map(|&level| usize::from(level == 0)).sum();
-    }
+    state.finish(out);
     Some(())
+}
+
+/// What decoding one chunk has seen so far, page after page.
+struct ChunkState {
+    layout: Layout,
+    /// Bytes per PLAIN value.
+    width: usize,
+    has_dictionary: bool,
+    /// Level entries the rest of the chunk may still hold (see [`Layout::max_entries`]).
+    entries_left: usize,
+}
+
+impl ChunkState {
+    /// Starts a chunk: `out` cleared.
+    fn start(layout: Layout, out: &mut Levels) -> Option<Self> {
+        out.def.clear();
+        out.rep.clear();
+        out.row_starts = 0;
+        out.dictionary.clear();
+        Some(Self {
+            layout,
+            width: value_width(layout.physical)?,
+            has_dictionary: false,
+            entries_left: layout.max_entries,
+        })
+    }
+
+    /// A dictionary page: its PLAIN values become the chunk's dictionary.
+    fn dictionary(
+        &mut self,
+        bytes: &[u8],
+        num_values: u32,
+        encoding: Encoding,
+        out: &mut Levels,
+    ) -> Option<()> {
+        if !matches!(encoding, Encoding::PLAIN | Encoding::PLAIN_DICTIONARY) {
+            return None;
+        }
+        let count = usize::try_from(num_values).ok()?;
+        out.dictionary.clear();
+        plain_values(
+            bytes,
+            self.layout.physical,
+            self.width,
+            count,
+            &mut out.dictionary,
+        )?;
+        self.has_dictionary = true;
+        Some(())
+    }
+
+    /// A data page: its levels appended to `out`, its values to `values`.
+    fn data(&mut self, page: &DataPage<'_>, out: &mut Levels, values: &mut Vec<f64>) -> Option<()> {
+        self.entries_left = self.entries_left.checked_sub(page.count)?;
+        data_page(page, self.layout, self.has_dictionary, out, values)
+    }
+
+    fn finish(self, out: &mut Levels) {
+        if self.layout.max_rep > 1 {
+            // Deeper nesting than a list: [`data_page`] counted levels at 1, not at 0.
+            out.row_starts = out.rep.iter().map(|&level| usize::from(level == 0)).sum();
+        }
+    }
 }
 
 /// One data page's parts, v1 or v2 alike.
@@ -145,13 +196,22 @@ struct DataPage<'a> {
 }
 
 impl<'a> DataPage<'a> {
-    fn new(
+    /// A v1 page's (decompressed) bytes: levels each a 4-byte length, then that many bytes
+    /// (absent at maximum 0), then the values.
+    fn v1(
+        bytes: &'a [u8],
         count: u32,
-        rep: &'a [u8],
-        def: &'a [u8],
-        values: &'a [u8],
         encoding: Encoding,
+        def_encoding: Encoding,
+        rep_encoding: Encoding,
+        layout: Layout,
     ) -> Option<Self> {
+        let rle = |wanted: bool, encoding| !wanted || encoding == Encoding::RLE;
+        if !rle(layout.max_rep > 0, rep_encoding) || !rle(layout.max_def > 0, def_encoding) {
+            return None;
+        }
+        let (rep, rest) = length_prefixed_if(layout.max_rep > 0, bytes)?;
+        let (def, values) = length_prefixed_if(layout.max_def > 0, rest)?;
         Some(Self {
             count: usize::try_from(count).ok()?,
             rep,
@@ -159,6 +219,524 @@ impl<'a> DataPage<'a> {
             values,
             encoding,
         })
+    }
+
+    /// A v2 page's bytes: levels of the lengths its header gives, repetition then definition,
+    /// then the (decompressed) values.
+    fn v2(
+        bytes: &'a [u8],
+        count: u32,
+        encoding: Encoding,
+        def_len: usize,
+        rep_len: usize,
+    ) -> Option<Self> {
+        let (rep, rest) = bytes.split_at_checked(rep_len)?;
+        let (def, values) = rest.split_at_checked(def_len)?;
+        Some(Self {
+            count: usize::try_from(count).ok()?,
+            rep,
+            def,
+            values,
+            encoding,
+        })
+    }
+}
+
+/// The compressions [`decode_chunk_bytes`] undoes itself (pyarrow writes Snappy by default).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Compression {
+    Uncompressed,
+    Snappy,
+}
+
+/// [`decode_chunk`] for a column chunk held in memory (`chunk`: its page headers and pages,
+/// as the footer's byte range gives them), reading the page headers and undoing the
+/// compression here instead of through the parquet crate's page reader.
+///
+/// Why: per LeRobot file, the crate's page reader cost more than decoding the values: a Snappy
+/// codec built per chunk (its compressor's table zeroed, ~2,000 instructions), every
+/// decompressed page zeroed before it is written, a `Page` and a `Bytes` per page. Here the
+/// decompressed page goes into one buffer reused for every page of the thread.
+///
+/// It is at least as strict as the crate: a page header that is not exactly what the crate
+/// would read (a missing or mistyped field, a negative size, a page past the chunk), an index
+/// page, a Snappy stream that is corrupt or not of the header's size, answer `None`, and the
+/// caller reads the chunk through the crate, whose answer (values or error) then stands.
+pub(crate) fn decode_chunk_bytes(
+    chunk: &[u8],
+    compression: Compression,
+    layout: Layout,
+    out: &mut Levels,
+    values: &mut Vec<f64>,
+) -> Option<()> {
+    let mut state = ChunkState::start(layout, out)?;
+    let mut buffer = PAGE_BUFFER.try_with(Cell::take).unwrap_or_default();
+    let decoded = chunk_pages(chunk, compression, &mut state, &mut buffer, out, values);
+    let _ = PAGE_BUFFER.try_with(|spare| spare.set(buffer));
+    decoded?;
+    state.finish(out);
+    Some(())
+}
+
+/// The pages of [`decode_chunk_bytes`], decompressed into `buffer` as needed.
+fn chunk_pages(
+    mut chunk: &[u8],
+    compression: Compression,
+    state: &mut ChunkState,
+    buffer: &mut Vec<u8>,
+    out: &mut Levels,
+    values: &mut Vec<f64>,
+) -> Option<()> {
+    while !chunk.is_empty() {
+        let (header, rest) = PageHeader::read(chunk)?;
+        let (body, rest) = rest.split_at_checked(header.compressed_size)?;
+        chunk = rest;
+        let size = header.uncompressed_size;
+        match header.kind {
+            PageKind::Dictionary {
+                num_values,
+                encoding,
+            } => {
+                let bytes = decompress(body, 0, size, compression, buffer)?;
+                state.dictionary(bytes, num_values, encoding, out)?;
+            }
+            PageKind::DataV1 {
+                num_values,
+                encoding,
+                def_encoding,
+                rep_encoding,
+            } => {
+                let bytes = decompress(body, 0, size, compression, buffer)?;
+                let page = DataPage::v1(
+                    bytes,
+                    num_values,
+                    encoding,
+                    def_encoding,
+                    rep_encoding,
+                    state.layout,
+                )?;
+                state.data(&page, out, values)?;
+            }
+            PageKind::DataV2 {
+                num_values,
+                encoding,
+                def_len,
+                rep_len,
+                is_compressed,
+            } => {
+                // As the crate: levels longer than the page are corrupt, compressed or not.
+                let levels_len = def_len.checked_add(rep_len)?;
+                if levels_len > size {
+                    return None;
+                }
+                let bytes = if is_compressed {
+                    decompress(body, levels_len, size, compression, buffer)?
+                } else {
+                    body
+                };
+                let page = DataPage::v2(bytes, num_values, encoding, def_len, rep_len)?;
+                state.data(&page, out, values)?;
+            }
+        }
+    }
+    Some(())
+}
+
+thread_local! {
+    /// The buffer [`decode_chunk_bytes`] decompresses pages into, kept for the next chunk.
+    static PAGE_BUFFER: Cell<Vec<u8>> = const { Cell::new(Vec::new()) };
+}
+
+/// A page's bytes as the crate's page reader hands them on: `body` itself without
+/// compression, else its first `offset` bytes (a v2 page's levels, never compressed) followed
+/// by the rest decompressed, `size` bytes in all, in `buffer`.
+fn decompress<'a>(
+    body: &'a [u8],
+    offset: usize,
+    size: usize,
+    compression: Compression,
+    buffer: &'a mut Vec<u8>,
+) -> Option<&'a [u8]> {
+    match compression {
+        Compression::Uncompressed => Some(body),
+        Compression::Snappy => {
+            let (levels, compressed) = body.split_at_checked(offset)?;
+            buffer.clear();
+            buffer.reserve(size);
+            buffer.extend_from_slice(levels);
+            // A page of no values may have nothing to decompress.
+            if size > offset {
+                snappy(compressed, size - offset, buffer)?;
+            }
+            Some(buffer.as_slice())
+        }
+    }
+}
+
+/// Appends the Snappy block `input`, which must decompress to exactly `size` bytes, to `out`.
+/// `None` for anything that is not a valid block of that size (the format's
+/// `format_description.txt`): a length header other than `size`, a literal or copy past the
+/// input or past `size`, a copy from before the start or at offset 0, bytes after the end.
+fn snappy(input: &[u8], size: usize, out: &mut Vec<u8>) -> Option<()> {
+    let (length, used) = uleb128(input)?;
+    if usize::try_from(length).ok()? != size {
+        return None;
+    }
+    let start = out.len();
+    let end = start.checked_add(size)?;
+    let mut input = input.get(used..)?;
+    while let Some((&tag, rest)) = input.split_first() {
+        input = rest;
+        let (length, offset) = match tag & 3 {
+            0 => {
+                let mut length = usize::from(tag >> 2);
+                if length >= 60 {
+                    let (bytes, rest) = input.split_at_checked(length - 59)?;
+                    input = rest;
+                    length = bytes
+                        .iter()
+                        .rev()
+                        .fold(0, |value, &byte| (value << 8) | usize::from(byte));
+                }
+                let (literal, rest) = input.split_at_checked(length.checked_add(1)?)?;
+                input = rest;
+                if out.len() + literal.len() > end {
+                    return None;
+                }
+                out.extend_from_slice(literal);
+                continue;
+            }
+            1 => {
+                let (&low, rest) = input.split_first()?;
+                input = rest;
+                (
+                    4 + usize::from((tag >> 2) & 7),
+                    (usize::from(tag >> 5) << 8) | usize::from(low),
+                )
+            }
+            2 => {
+                let (bytes, rest) = input.split_first_chunk::<2>()?;
+                input = rest;
+                (
+                    usize::from(tag >> 2) + 1,
+                    usize::from(u16::from_le_bytes(*bytes)),
+                )
+            }
+            _ => {
+                let (bytes, rest) = input.split_first_chunk::<4>()?;
+                input = rest;
+                (
+                    usize::from(tag >> 2) + 1,
+                    usize::try_from(u32::from_le_bytes(*bytes)).ok()?,
+                )
+            }
+        };
+        // A copy of `length` bytes from `offset` back; it may overlap what it writes (a run),
+        // then it repeats the last `offset` bytes.
+        if offset == 0 || offset > out.len() - start || out.len() + length > end {
+            return None;
+        }
+        let mut from = out.len() - offset;
+        let mut left = length;
+        while left > 0 {
+            let piece = left.min(out.len() - from);
+            out.extend_from_within(from..from + piece);
+            from += piece;
+            left -= piece;
+        }
+    }
+    (out.len() == end).then_some(())
+}
+
+/// What a page header says about its page (the format's `PageHeader`, read as the parquet
+/// crate reads it, without statistics).
+struct PageHeader {
+    uncompressed_size: usize,
+    compressed_size: usize,
+    kind: PageKind,
+}
+
+enum PageKind {
+    Dictionary {
+        num_values: u32,
+        encoding: Encoding,
+    },
+    DataV1 {
+        num_values: u32,
+        encoding: Encoding,
+        def_encoding: Encoding,
+        rep_encoding: Encoding,
+    },
+    DataV2 {
+        num_values: u32,
+        encoding: Encoding,
+        def_len: usize,
+        rep_len: usize,
+        is_compressed: bool,
+    },
+}
+
+/// Thrift compact protocol type codes (the format's `thrift` spec).
+mod thrift_type {
+    pub const TRUE: u8 = 1;
+    pub const FALSE: u8 = 2;
+    pub const I32: u8 = 5;
+    pub const STRUCT: u8 = 12;
+}
+
+impl PageHeader {
+    /// The header at the start of `bytes` and the bytes after it.
+    fn read(bytes: &[u8]) -> Option<(Self, &[u8])> {
+        let mut input = Thrift { bytes };
+        let (mut kind, mut uncompressed, mut compressed) = (None, None, None);
+        let (mut v1, mut dictionary, mut v2) = (None, None, None);
+        input.fields(|input, id, field_type| {
+            match (id, field_type) {
+                (1, thrift_type::I32) => kind = Some(input.i32()?),
+                (2, thrift_type::I32) => uncompressed = Some(input.i32()?),
+                (3, thrift_type::I32) => compressed = Some(input.i32()?),
+                (5, thrift_type::STRUCT) => v1 = Some(DataV1Header::read(input)?),
+                (7, thrift_type::STRUCT) => dictionary = Some(DictionaryHeader::read(input)?),
+                (8, thrift_type::STRUCT) => v2 = Some(DataV2Header::read(input)?),
+                // A known field of another type is the crate's to judge.
+                (1..=3 | 5 | 7 | 8, _) => return None,
+                _ => input.skip(field_type, 0)?,
+            }
+            Some(())
+        })?;
+        let count = |value: i32| u32::try_from(value).ok();
+        let kind = match (kind?, v1, dictionary, v2) {
+            // DATA_PAGE, DICTIONARY_PAGE, DATA_PAGE_V2 with their own headers.
+            (0, Some(v1), _, _) => PageKind::DataV1 {
+                num_values: count(v1.num_values)?,
+                encoding: page_encoding(v1.encoding)?,
+                def_encoding: page_encoding(v1.def_encoding)?,
+                rep_encoding: page_encoding(v1.rep_encoding)?,
+            },
+            (2, _, Some(dictionary), _) => PageKind::Dictionary {
+                num_values: count(dictionary.num_values)?,
+                encoding: page_encoding(dictionary.encoding)?,
+            },
+            (3, _, _, Some(v2)) => PageKind::DataV2 {
+                num_values: count(v2.num_values)?,
+                encoding: page_encoding(v2.encoding)?,
+                def_len: usize::try_from(v2.def_len).ok()?,
+                rep_len: usize::try_from(v2.rep_len).ok()?,
+                is_compressed: v2.is_compressed,
+            },
+            _ => return None,
+        };
+        let header = Self {
+            uncompressed_size: usize::try_from(uncompressed?).ok()?,
+            compressed_size: usize::try_from(compressed?).ok()?,
+            kind,
+        };
+        Some((header, input.bytes))
+    }
+}
+
+/// The format's `DataPageHeader`, statistics skipped.
+struct DataV1Header {
+    num_values: i32,
+    encoding: i32,
+    def_encoding: i32,
+    rep_encoding: i32,
+}
+
+impl DataV1Header {
+    fn read(input: &mut Thrift<'_>) -> Option<Self> {
+        let mut fields = [None; 4];
+        input.fields(|input, id, field_type| {
+            match (id, field_type) {
+                (1..=4, thrift_type::I32) => {
+                    *fields.get_mut(usize::try_from(id - 1).ok()?)? = Some(input.i32()?);
+                }
+                (1..=4, _) => return None,
+                _ => input.skip(field_type, 1)?,
+            }
+            Some(())
+        })?;
+        let [num_values, encoding, def_encoding, rep_encoding] = fields;
+        Some(Self {
+            num_values: num_values?,
+            encoding: encoding?,
+            def_encoding: def_encoding?,
+            rep_encoding: rep_encoding?,
+        })
+    }
+}
+
+/// The format's `DictionaryPageHeader`.
+struct DictionaryHeader {
+    num_values: i32,
+    encoding: i32,
+}
+
+impl DictionaryHeader {
+    fn read(input: &mut Thrift<'_>) -> Option<Self> {
+        let (mut num_values, mut encoding) = (None, None);
+        input.fields(|input, id, field_type| {
+            match (id, field_type) {
+                (1, thrift_type::I32) => num_values = Some(input.i32()?),
+                (2, thrift_type::I32) => encoding = Some(input.i32()?),
+                (3, thrift_type::TRUE | thrift_type::FALSE) => {}
+                (1..=3, _) => return None,
+                _ => input.skip(field_type, 1)?,
+            }
+            Some(())
+        })?;
+        Some(Self {
+            num_values: num_values?,
+            encoding: encoding?,
+        })
+    }
+}
+
+/// The format's `DataPageHeaderV2`, statistics skipped.
+struct DataV2Header {
+    num_values: i32,
+    encoding: i32,
+    def_len: i32,
+    rep_len: i32,
+    is_compressed: bool,
+}
+
+impl DataV2Header {
+    fn read(input: &mut Thrift<'_>) -> Option<Self> {
+        let mut fields = [None; 6];
+        let mut is_compressed = true;
+        input.fields(|input, id, field_type| {
+            match (id, field_type) {
+                (1..=6, thrift_type::I32) => {
+                    *fields.get_mut(usize::try_from(id - 1).ok()?)? = Some(input.i32()?);
+                }
+                (7, thrift_type::TRUE) => is_compressed = true,
+                (7, thrift_type::FALSE) => is_compressed = false,
+                (1..=7, _) => return None,
+                _ => input.skip(field_type, 1)?,
+            }
+            Some(())
+        })?;
+        let [num_values, num_nulls, num_rows, encoding, def_len, rep_len] = fields;
+        // Required, and converted, by the crate although nothing here reads them.
+        u32::try_from(num_nulls?).ok()?;
+        u32::try_from(num_rows?).ok()?;
+        Some(Self {
+            num_values: num_values?,
+            encoding: encoding?,
+            def_len: def_len?,
+            rep_len: rep_len?,
+            is_compressed,
+        })
+    }
+}
+
+/// The encodings a page of this module may declare (others are declined).
+fn page_encoding(code: i32) -> Option<Encoding> {
+    match code {
+        0 => Some(Encoding::PLAIN),
+        2 => Some(Encoding::PLAIN_DICTIONARY),
+        3 => Some(Encoding::RLE),
+        8 => Some(Encoding::RLE_DICTIONARY),
+        _ => None,
+    }
+}
+
+/// Bytes read with the Thrift compact protocol.
+struct Thrift<'a> {
+    bytes: &'a [u8],
+}
+
+impl Thrift<'_> {
+    fn byte(&mut self) -> Option<u8> {
+        let (&byte, rest) = self.bytes.split_first()?;
+        self.bytes = rest;
+        Some(byte)
+    }
+
+    /// An unsigned LEB128 varint of at most 10 bytes.
+    fn varint(&mut self) -> Option<u64> {
+        let mut value = 0u64;
+        for shift in (0..70).step_by(7) {
+            let byte = self.byte()?;
+            value |= u64::from(byte & 0x7f).checked_shl(shift)?;
+            if byte & 0x80 == 0 {
+                return Some(value);
+            }
+        }
+        None
+    }
+
+    /// A zigzag varint that fits an `i32`.
+    fn i32(&mut self) -> Option<i32> {
+        let value = u32::try_from(self.varint()?).ok()?;
+        Some((value >> 1) as i32 ^ -((value & 1) as i32))
+    }
+
+    /// Calls `field` with each field's id and type until the struct's stop byte; `field` reads
+    /// or skips the value.
+    fn fields(&mut self, mut field: impl FnMut(&mut Self, i16, u8) -> Option<()>) -> Option<()> {
+        let mut last = 0i16;
+        loop {
+            let header = self.byte()?;
+            if header == 0 {
+                return Some(());
+            }
+            let field_type = header & 0x0f;
+            let delta = header >> 4;
+            let id = if delta == 0 {
+                i16::try_from(self.i32()?).ok()?
+            } else {
+                last.checked_add(i16::from(delta))?
+            };
+            field(&mut *self, id, field_type)?;
+            last = id;
+        }
+    }
+
+    /// Skips one value of `field_type`, nested at most a few levels (page statistics hold
+    /// flat values: deeper nesting is not a page header).
+    fn skip(&mut self, field_type: u8, depth: u8) -> Option<()> {
+        if depth > 8 {
+            return None;
+        }
+        match field_type {
+            thrift_type::TRUE | thrift_type::FALSE => {}
+            3 => {
+                self.byte()?;
+            }
+            4..=6 => {
+                self.varint()?;
+            }
+            7 => {
+                self.bytes = self.bytes.get(8..)?;
+            }
+            8 => {
+                let length = usize::try_from(self.varint()?).ok()?;
+                self.bytes = self.bytes.get(length..)?;
+            }
+            9 | 10 => {
+                let header = self.byte()?;
+                let mut count = u64::from(header >> 4);
+                if count == 15 {
+                    count = self.varint()?;
+                }
+                let element = header & 0x0f;
+                for _ in 0..count {
+                    // Booleans in lists are one byte each.
+                    if matches!(element, thrift_type::TRUE | thrift_type::FALSE) {
+                        self.byte()?;
+                    } else {
+                        self.skip(element, depth + 1)?;
+                    }
+                }
+            }
+            thrift_type::STRUCT => {
+                self.fields(|input, _, field_type| input.skip(field_type, depth + 1))?;
+            }
+            _ => return None,
+        }
+        Some(())
     }
 }
 
@@ -661,6 +1239,89 @@ mod tests {
             let expected: Vec<u8> = values[..count].iter().map(|&v| v as u8).collect();
             assert_eq!(out, expected, "{count}");
         }
+    }
+
+    #[test]
+    fn snappy_literals_copies_and_runs() {
+        // 14 bytes: literal "abcd", a copy of 4 from 4 back, a run of 6 copied from 1 back.
+        let stream = [
+            14, 0x0c, b'a', b'b', b'c', b'd', 0x01, 0x04, 0x16, 0x01, 0x00,
+        ];
+        // After a prefix (a v2 page's levels), which copies must not reach into.
+        let mut out = vec![9];
+        assert_eq!(snappy(&stream, 14, &mut out), Some(()));
+        assert_eq!(out, b"\x09abcdabcddddddd");
+        // A literal with its length in the next byte.
+        let mut long = vec![100, 0xf0, 99];
+        long.extend(0..100);
+        let mut out = Vec::new();
+        assert_eq!(snappy(&long, 100, &mut out), Some(()));
+        assert_eq!(out, (0..100).collect::<Vec<u8>>());
+    }
+
+    #[test]
+    fn corrupt_snappy_is_declined_not_guessed() {
+        let declined = |stream: &[u8], size| snappy(stream, size, &mut vec![9]).is_none();
+        let good = [
+            14, 0x0c, b'a', b'b', b'c', b'd', 0x01, 0x04, 0x16, 0x01, 0x00,
+        ];
+        assert!(!declined(&good, 14));
+        // Another size than the header's, a stream cut short, bytes past the end.
+        assert!(declined(&good, 13));
+        assert!(declined(&good[..10], 14));
+        assert!(declined(&[good.as_slice(), &[0x00, b'z']].concat(), 14));
+        // A copy from offset 0, and one reaching before the block (into the prefix).
+        assert!(declined(&[5, 0x00, b'a', 0x01, 0x00], 5));
+        assert!(declined(&[5, 0x00, b'a', 0x01, 0x02], 5));
+        // Arbitrary bytes never panic.
+        for seed in 0..3000u32 {
+            let bytes: Vec<u8> = (0..(seed % 29))
+                .map(|i| (seed.wrapping_mul(2_654_435_761).wrapping_add(i * 40_503) >> 7) as u8)
+                .collect();
+            let _ = snappy(&bytes, (seed % 70) as usize, &mut Vec::new());
+            let _ = PageHeader::read(&bytes);
+        }
+    }
+
+    /// A v1 data page header as the Thrift compact protocol writes it: type 0, sizes 100 and
+    /// 50, then the data page header (10 values, `RLE_DICTIONARY`, RLE levels, statistics).
+    const V1_HEADER: [u8; 20] = [
+        0x15, 0x00, 0x15, 0xc8, 0x01, 0x15, 0x64, 0x2c, 0x15, 0x14, 0x15, 0x10, 0x15, 0x06, 0x15,
+        0x06, 0x1c, 0x18, 0x00, 0x00,
+    ];
+
+    #[test]
+    fn page_headers_read_as_the_format_writes_them() {
+        let mut bytes = V1_HEADER.to_vec();
+        bytes.extend([0x00, 0x00, 0xaa]); // end of both structs, then the page
+        let (header, rest) = PageHeader::read(&bytes).unwrap();
+        assert_eq!(rest, [0xaa]);
+        assert_eq!(
+            (header.uncompressed_size, header.compressed_size),
+            (100, 50)
+        );
+        let PageKind::DataV1 {
+            num_values,
+            encoding,
+            def_encoding,
+            rep_encoding,
+        } = header.kind
+        else {
+            panic!("a v1 data page");
+        };
+        assert_eq!(num_values, 10);
+        assert_eq!(encoding, Encoding::RLE_DICTIONARY);
+        assert_eq!((def_encoding, rep_encoding), (Encoding::RLE, Encoding::RLE));
+        // The compressed size as another type, an index page, a missing data page header.
+        let mut mistyped = bytes.clone();
+        mistyped[5] = 0x18;
+        assert!(PageHeader::read(&mistyped).is_none());
+        let mut index = bytes.clone();
+        index[1] = 0x02;
+        assert!(PageHeader::read(&index).is_none());
+        let mut headless = V1_HEADER[..7].to_vec();
+        headless.push(0x00);
+        assert!(PageHeader::read(&headless).is_none());
     }
 
     #[test]
