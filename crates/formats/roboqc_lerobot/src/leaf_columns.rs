@@ -15,6 +15,7 @@
 //! lists, legacy two-level lists, zero rows, a decoding error) [`read`] answers `None` and the
 //! caller reads the whole table through Arrow, so every message and edge case stays that path's.
 
+use std::cell::Cell;
 use std::sync::Arc;
 
 use arrow_schema::{DataType, Schema};
@@ -123,8 +124,33 @@ pub(crate) fn read<R: ChunkReader + 'static>(
         })
         .collect();
 
+    // The level buffers of the last file read on this thread, grown to a LeRobot chunk's
+    // size once instead of from empty for every file.
+    let mut levels = SPARE_LEVELS.try_with(Cell::take).unwrap_or_default();
+    let read = read_groups(reader, file, &plans, &mut columns, &mut levels);
+    let _ = SPARE_LEVELS.try_with(|spare| spare.set(levels));
+    read?;
+    Some(Table {
+        rows,
+        columns,
+        present,
+    })
+}
+
+thread_local! {
+    /// The [`Levels`] the last [`read`] on this thread decoded into, kept for the next file.
+    static SPARE_LEVELS: Cell<Levels> = Cell::new(Levels::default());
+}
+
+/// The planned columns of every row group, appended to `columns`.
+fn read_groups<R: ChunkReader + 'static>(
+    reader: &Arc<R>,
+    file: &ParquetMetaData,
+    plans: &[Option<Plan>],
+    columns: &mut [(String, Result<Column, String>)],
+    levels: &mut Levels,
+) -> Option<()> {
     let properties = Arc::new(ReaderProperties::builder().build());
-    let mut levels = Levels::default();
     for group in 0..file.num_row_groups() {
         let group_rows = usize::try_from(file.row_group(group).num_rows()).ok()?;
         let group_reader = SerializedRowGroupReader::new(
@@ -134,7 +160,7 @@ pub(crate) fn read<R: ChunkReader + 'static>(
             Arc::clone(&properties),
         )
         .ok()?;
-        for (plan, (_, column)) in plans.iter().zip(&mut columns) {
+        for (plan, (_, column)) in plans.iter().zip(columns.iter_mut()) {
             let (Some(plan), Ok(column)) = (plan, column) else {
                 continue;
             };
@@ -151,30 +177,26 @@ pub(crate) fn read<R: ChunkReader + 'static>(
                         &bytes,
                         compression,
                         layout,
-                        &mut levels,
+                        &mut *levels,
                         values,
                     )
                 })
-                .and_then(|()| assemble(*plan, group_rows, &levels, values, kept))
+                .and_then(|()| assemble(*plan, group_rows, levels, values, kept))
                 .or_else(|| {
                     values.truncate(kept);
                     let pages = group_reader.get_column_page_reader(plan.leaf).ok()?;
-                    crate::pages::decode_chunk(pages, layout?, &mut levels, values)?;
-                    assemble(*plan, group_rows, &levels, values, kept)
+                    crate::pages::decode_chunk(pages, layout?, &mut *levels, values)?;
+                    assemble(*plan, group_rows, levels, values, kept)
                 });
             if decoded.is_some() {
                 continue;
             }
             values.truncate(kept);
-            read_with_column_reader(&group_reader, *plan, group_rows, &mut levels, values)?;
-            assemble(*plan, group_rows, &levels, values, kept)?;
+            read_with_column_reader(&group_reader, *plan, group_rows, levels, values)?;
+            assemble(*plan, group_rows, levels, values, kept)?;
         }
     }
-    Some(Table {
-        rows,
-        columns,
-        present,
-    })
+    Some(())
 }
 
 /// One column chunk's bytes (page headers and pages, the footer's byte range as the crate's

@@ -213,10 +213,9 @@ fn load_whole_file_metadata(memory: &InMemory) -> Result<WholeFileMetadata, Stri
                 // Whole files are read without row selection: nothing looks at a chunk's
                 // min/max or size statistics, and decoding them was a tenth of the footer.
                 .with_column_stats_policy(ParquetStatisticsPolicy::SkipAll)
-                .with_size_stats_policy(ParquetStatisticsPolicy::SkipAll)
-                // Nor at which encodings its pages use (the parquet crate's readers do not
-                // either: they look at each page).
-                .with_encoding_stats_policy(ParquetStatisticsPolicy::SkipAll),
+                .with_size_stats_policy(ParquetStatisticsPolicy::SkipAll),
+            // (Encoding statistics are read: skipping them with the crate's generic skip
+            // measured dearer than reading them as a mask.)
         ))
         .parse_and_finish(memory)
         .map(Arc::new)
