@@ -432,16 +432,17 @@ fn snappy(input: &[u8], size: usize, out: &mut Vec<u8>) -> Option<()> {
             }
         };
         // A copy of `length` bytes from `offset` back; it may overlap what it writes (a run),
-        // then it repeats the last `offset` bytes.
+        // then it repeats the last `offset` bytes. Everything from `from` on repeats with
+        // that period, so it is copied from `from` in pieces that double (a run of 64 bytes
+        // with period 7 in 4 copies, not 10).
         if offset == 0 || offset > out.len() - start || out.len() + length > end {
             return None;
         }
-        let mut from = out.len() - offset;
+        let from = out.len() - offset;
         let mut left = length;
         while left > 0 {
             let piece = left.min(out.len() - from);
             out.extend_from_within(from..from + piece);
-            from += piece;
             left -= piece;
         }
     }
@@ -891,16 +892,18 @@ fn levels(bytes: &[u8], max: u8, count: usize, out: &mut Vec<u8>) -> Option<usiz
                 let from = out.len();
                 out.resize(from + take, 0);
                 let slots = &mut out[from..];
-                if bits == 1 {
-                    unpack_bits(packed, slots); // 0 or 1: never above a maximum ≥ 1
+                let here = if bits == 1 {
+                    // 0 or 1: never above the maximum, which is 1.
+                    unpack_bits(packed, slots);
+                    ones(slots)
                 } else {
                     unpack(packed, bits, slots, |value| value as u8);
                     if slots.iter().copied().max().is_some_and(|level| level > max) {
                         return None;
                     }
-                }
-                // Counted as a sum of 0/1, which vectorises (a filtered count does not).
-                let here: usize = slots.iter().map(|&level| usize::from(level == max)).sum();
+                    // Counted as a sum of 0/1, which vectorises (a filtered count does not).
+                    slots.iter().map(|&level| usize::from(level == max)).sum()
+                };
                 at_max += here;
                 left -= take;
             }
@@ -908,6 +911,30 @@ fn levels(bytes: &[u8], max: u8, count: usize, out: &mut Vec<u8>) -> Option<usiz
     }
     debug_assert_eq!(out.len() - start, count);
     Some(at_max)
+}
+
+/// How many of `levels`, each 0 or 1, are 1: eight at a time, as the top byte of a word times
+/// `0x0101_0101_0101_0101` (which adds up the word's bytes, at most 8, without carries).
+///
+/// Why: the repetition levels of a LeRobot list column are 1-bit packed, and comparing and
+/// summing them a byte at a time was most of decoding them (~2.5 of ~3.3 instructions a
+/// level in callgrind).
+fn ones(levels: &[u8]) -> usize {
+    let mut words = levels.chunks_exact(8);
+    let whole: usize = words
+        .by_ref()
+        .map(|eight| {
+            let word =
+                u64::from_le_bytes(eight.try_into().expect("chunks_exact(8) yields 8 bytes"));
+            (word.wrapping_mul(0x0101_0101_0101_0101) >> 56) as usize
+        })
+        .sum();
+    whole
+        + words
+            .remainder()
+            .iter()
+            .map(|&level| usize::from(level))
+            .sum::<usize>()
 }
 
 /// Appends `count` values of the hybrid encoding of `bits`-bit numbers (`bits` ≤ 32) in
@@ -1251,6 +1278,11 @@ mod tests {
         let mut out = vec![9];
         assert_eq!(snappy(&stream, 14, &mut out), Some(()));
         assert_eq!(out, b"\x09abcdabcddddddd");
+        // A run of period 3 longer than twice its period: "xyz" then 61 more.
+        let mut out = Vec::new();
+        let run = [64, 0x08, b'x', b'y', b'z', 0xf2, 0x03, 0x00];
+        assert_eq!(snappy(&run, 64, &mut out), Some(()));
+        assert_eq!(out, b"xyz".repeat(22)[..64]);
         // A literal with its length in the next byte.
         let mut long = vec![100, 0xf0, 99];
         long.extend(0..100);
@@ -1322,6 +1354,17 @@ mod tests {
         let mut headless = V1_HEADER[..7].to_vec();
         headless.push(0x00);
         assert!(PageHeader::read(&headless).is_none());
+    }
+
+    #[test]
+    fn ones_counts_the_ones_of_any_length() {
+        for length in [0, 1, 7, 8, 9, 64, 100, 503] {
+            let levels: Vec<u8> = (0..length).map(|i| u8::from(i * 7 % 3 != 1)).collect();
+            let naive: usize = levels.iter().map(|&level| usize::from(level == 1)).sum();
+            assert_eq!(ones(&levels), naive, "{length}");
+        }
+        assert_eq!(ones(&[1; 8]), 8);
+        assert_eq!(ones(&[1; 4096]), 4096);
     }
 
     #[test]
