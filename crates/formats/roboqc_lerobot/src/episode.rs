@@ -237,17 +237,17 @@ fn wrong_type(feature: &Feature, path: &Path, error: &str) -> ReadIssue {
 
 /// The table's timestamps and frame indices (see [`timestamps_are_nominal`]).
 fn table_timestamps(table: &Table, fps: f64) -> (Timestamps, Option<Vec<i64>>) {
-    let frame_index: Option<Vec<f64>> = table
+    // Borrowed, not copied: only the `i64` frame indices below are kept.
+    let frame_index: Option<&[f64]> = table
         .column("frame_index")
         .and_then(|column| column.as_ref().ok())
-        .map(|column| column.values.clone());
+        .map(|column| column.values.as_slice());
     let timestamps = match table
         .column("timestamp")
         .and_then(|column| column.as_ref().ok())
     {
         Some(column) => {
-            let provenance = if timestamps_are_nominal(&column.values, frame_index.as_deref(), fps)
-            {
+            let provenance = if timestamps_are_nominal(&column.values, frame_index, fps) {
                 TimeProvenance::Nominal
             } else {
                 TimeProvenance::Recorded
@@ -265,11 +265,18 @@ fn table_timestamps(table: &Table, fps: f64) -> (Timestamps, Option<Vec<i64>>) {
 /// information; anything off the grid was measured by someone. Without a `frame_index` column
 /// the row position stands in for it.
 pub(crate) fn timestamps_are_nominal(secs: &[f64], frame_index: Option<&[f64]>, fps: f64) -> bool {
+    let on_grid = |t: f64, frame: f64| (t - frame / fps).abs() <= TOLERANCE_SECS;
+    if let Some(index) = frame_index
+        && index.len() >= secs.len()
+    {
+        // The usual case, a frame index per row, without the per-row lookup below.
+        return secs.iter().zip(index).all(|(&t, &frame)| on_grid(t, frame));
+    }
     secs.iter().enumerate().all(|(row, &t)| {
         let frame = frame_index
             .and_then(|index| index.get(row).copied())
             .unwrap_or(row as f64);
-        (t - frame / fps).abs() <= TOLERANCE_SECS
+        on_grid(t, frame)
     })
 }
 
@@ -576,6 +583,9 @@ mod tests {
         assert!(timestamps_are_nominal(&grid, None, fps));
         let frames: Vec<f64> = (0..100).map(f64::from).collect();
         assert!(timestamps_are_nominal(&grid, Some(&frames), fps));
+        // A frame index shorter than the timestamps: the rows past it stand in for it.
+        assert!(timestamps_are_nominal(&grid, Some(&frames[..50]), fps));
+        assert!(!timestamps_are_nominal(&grid, Some(&frames[1..50]), fps));
         let mut jitter = grid.clone();
         jitter[50] += 0.002;
         assert!(!timestamps_are_nominal(&jitter, Some(&frames), fps));
