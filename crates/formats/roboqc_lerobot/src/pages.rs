@@ -41,8 +41,6 @@ pub(crate) struct Levels {
     /// How many of `rep` are 0, that is how many rows the chunk begins: counted while the
     /// levels are decoded, so that checking every row's length needs no second pass.
     pub row_starts: usize,
-    /// Dictionary indices of the page being decoded (kept to reuse the allocation).
-    indices: Vec<u32>,
     /// The chunk's dictionary, as `f64`.
     dictionary: Vec<f64>,
 }
@@ -811,20 +809,13 @@ fn page_values(
             if bits > 32 {
                 return None;
             }
-            scratch.indices.clear();
-            hybrid(encoded, u32::from(bits), present, &mut scratch.indices)?;
-            let dictionary = &scratch.dictionary;
-            let largest = scratch.indices.iter().copied().max().unwrap_or(0);
-            if largest as usize >= dictionary.len() {
-                return None;
-            }
-            values.extend(
-                scratch
-                    .indices
-                    .iter()
-                    .map(|&index| dictionary[index as usize]),
-            );
-            Some(())
+            dictionary_values(
+                encoded,
+                u32::from(bits),
+                present,
+                &scratch.dictionary,
+                values,
+            )
         }
         _ => None,
     }
@@ -937,8 +928,115 @@ fn ones(levels: &[u8]) -> usize {
             .sum::<usize>()
 }
 
+/// Appends the `dictionary` values of `count` hybrid-encoded indices of `bits` bits (≤ 32) in
+/// `bytes` to `values`; `None` when the runs end before `count` indices or an index is outside
+/// the dictionary (`values` may then hold some of them).
+///
+/// Each index is looked up as it is unpacked, the bit-packed ones eight at a time with the
+/// width a constant ([`lookup_groups`]). Why: unpacking all indices into a vector, finding the
+/// largest, then a checked lookup each cost ~15 instructions a value in callgrind, and these
+/// are the most numerous values of a LeRobot file. [`hybrid`] is the same decoding into
+/// numbers, which the tests hold this to.
+fn dictionary_values(
+    bytes: &[u8],
+    bits: u32,
+    count: usize,
+    dictionary: &[f64],
+    values: &mut Vec<f64>,
+) -> Option<()> {
+    let mut runs = Runs::new(bytes, bits);
+    let mut left = count;
+    while left > 0 {
+        let take = match runs.next()? {
+            Run::Repeat { value, times } => {
+                let take = left.min(times);
+                let value = *dictionary.get(usize::try_from(value).ok()?)?;
+                values.extend(std::iter::repeat_n(value, take));
+                take
+            }
+            Run::Packed {
+                packed,
+                values: held,
+            } => {
+                let take = left.min(held);
+                lookup_packed(packed, bits, take, dictionary, values)?;
+                take
+            }
+        };
+        left -= take;
+    }
+    Some(())
+}
+
+/// Appends the dictionary values of the first `take` indices bit-packed in `packed`.
+fn lookup_packed(
+    packed: &[u8],
+    bits: u32,
+    take: usize,
+    dictionary: &[f64],
+    values: &mut Vec<f64>,
+) -> Option<()> {
+    macro_rules! by_width {
+        ($($width:literal)*) => {
+            match bits {
+                $($width => lookup_groups::<$width>(packed, take, dictionary, values)?,)*
+                _ => 0,
+            }
+        };
+    }
+    let done = by_width!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27
+        28 29 30 31 32);
+    // The rest (groups too near the end to read 8 bytes after them, a last partial group,
+    // width 0) through the general unpacking, 64 at a time: 64 values end on a byte.
+    let width = bits as usize;
+    let mut at = done;
+    let mut indices = [0u32; 64];
+    while at < take {
+        let piece = (take - at).min(64);
+        let slots = &mut indices[..piece];
+        unpack(packed.get(at / 8 * width..)?, bits, slots, |value| {
+            value as u32
+        });
+        for &index in &*slots {
+            values.push(*dictionary.get(index as usize)?);
+        }
+        at += piece;
+    }
+    Some(())
+}
+
+/// [`unpack_groups`] with each index looked up in `dictionary` as it is unpacked: the whole
+/// groups of eight at the start of `packed` (of the first `take` values) that can be read 8
+/// bytes at a time; answers how many values that was, `None` for an index outside.
+fn lookup_groups<const WIDTH: usize>(
+    packed: &[u8],
+    take: usize,
+    dictionary: &[f64],
+    values: &mut Vec<f64>,
+) -> Option<usize> {
+    let mask = u64::MAX >> (64 - WIDTH);
+    let groups = (take / 8).min(packed.len().saturating_sub(8) / WIDTH);
+    values.reserve(groups * 8);
+    for group in 0..groups {
+        let bytes = &packed[group * WIDTH..group * WIDTH + WIDTH + 8];
+        let mut eight = [0.0; 8];
+        for (index, slot) in eight.iter_mut().enumerate() {
+            let bit = index * WIDTH;
+            let word: [u8; 8] = bytes[bit / 8..bit / 8 + 8]
+                .try_into()
+                .expect("a group's slice holds 8 bytes past each value's first");
+            let index = (u64::from_le_bytes(word) >> (bit % 8)) & mask;
+            *slot = *dictionary.get(index as usize)?;
+        }
+        values.extend_from_slice(&eight);
+    }
+    Some(groups * 8)
+}
+
 /// Appends `count` values of the hybrid encoding of `bits`-bit numbers (`bits` ≤ 32) in
-/// `bytes` to `out`; `None` when the runs end before `count` values.
+/// `bytes` to `out`; `None` when the runs end before `count` values. The reference the tests
+/// hold [`dictionary_values`] to.
+#[cfg(test)]
 fn hybrid(bytes: &[u8], bits: u32, count: usize, out: &mut Vec<u32>) -> Option<()> {
     debug_assert!(bits <= 32);
     let mut runs = Runs::new(bytes, bits);
@@ -1063,6 +1161,7 @@ fn unpack<T>(packed: &[u8], bits: u32, out: &mut [T], narrow: impl Fn(u64) -> T)
 /// eight that have 8 readable bytes after them: the shifts and offsets are then constants and
 /// a group unrolls into eight loads. Dictionary indices, the most numerous values of a
 /// LeRobot file, come this way.
+#[cfg(test)]
 fn unpack_indices(packed: &[u8], bits: u32, out: &mut [u32]) {
     macro_rules! by_width {
         ($($width:literal)*) => {
@@ -1082,6 +1181,7 @@ fn unpack_indices(packed: &[u8], bits: u32, out: &mut [u32]) {
 
 /// The whole groups of eight `WIDTH`-bit values at the start of `packed` that can be read
 /// 8 bytes at a time, unpacked into `out`; answers how many values that was.
+#[cfg(test)]
 fn unpack_groups<const WIDTH: usize>(packed: &[u8], out: &mut [u32]) -> usize {
     let mask = u64::MAX >> (64 - WIDTH);
     // The group at byte `base` reads up to byte `base + 7 * WIDTH / 8 + 8 ≤ base + WIDTH + 8`.
@@ -1195,6 +1295,52 @@ mod tests {
                 hybrid(&bytes, bits, count, &mut out).unwrap();
                 assert_eq!(out[1..], values[..count], "{bits} bits, {count} values");
             }
+        }
+    }
+
+    #[test]
+    fn dictionary_values_are_the_decoded_indices_looked_up() {
+        let dictionary: Vec<f64> = (0..300).map(|i| f64::from(i) * 1.5).collect();
+        for bits in 0..=32u32 {
+            let mask = if bits == 0 {
+                0
+            } else {
+                u64::MAX >> (64 - bits)
+            };
+            // A repeated index 7 (3 times, in ceil(bits / 8) bytes), then 200 packed ones.
+            let indices: Vec<u32> = (0..200u64)
+                .map(|i| (((i * 2_654_435_761 + 12_345) & mask) % 300) as u32)
+                .collect();
+            let mut bytes = vec![6];
+            bytes.extend(&7u32.to_le_bytes()[..bits.div_ceil(8) as usize]);
+            if bits > 0 {
+                bytes.extend(packed_run(&indices, bits));
+            }
+            for count in [203, 202, 196, 4, 3, 1] {
+                let mut reference = Vec::new();
+                if hybrid(&bytes, bits, count, &mut reference).is_none() {
+                    assert_eq!(bits, 0, "only width 0 has no packed run");
+                    continue;
+                }
+                let expected: Vec<f64> = reference
+                    .iter()
+                    .map(|&index| dictionary[index as usize])
+                    .collect();
+                let mut out = vec![-1.0];
+                let decoded = dictionary_values(&bytes, bits, count, &dictionary, &mut out);
+                assert_eq!(decoded, Some(()), "{bits} bits, {count}");
+                assert_eq!(out[1..], expected, "{bits} bits, {count}");
+            }
+            // An index past the dictionary, repeated or packed, is declined (at width 0 the
+            // repeated index is 0, stored in no bytes).
+            let past = dictionary_values(&bytes, bits, 1, &dictionary[..7], &mut Vec::new());
+            assert_eq!(past.is_none(), bits > 0, "{bits} bits");
+            let width = bits.max(4);
+            let packed = packed_run(&[8; 16], width);
+            assert_eq!(
+                dictionary_values(&packed, width, 16, &dictionary[..8], &mut Vec::new()),
+                None
+            );
         }
     }
 
