@@ -16,8 +16,9 @@
 //! The pages come from the crate's page reader ([`decode_chunk`]) or, for a chunk in memory
 //! that is uncompressed or Snappy-compressed (pyarrow's default), from the chunk's bytes
 //! ([`decode_chunk_bytes`]): page headers read here (the Thrift compact protocol, a few
-//! fields) and Snappy undone here, because the crate's page reader cost more per LeRobot file
-//! than decoding its values (see [`decode_chunk_bytes`]). The crate checks no page checksums
+//! fields: the crate's own Thrift reader is private to it) and Snappy undone with the `snap`
+//! crate into a buffer reused page after page, because the crate's page reader cost more per
+//! LeRobot file than decoding its values (see [`decode_chunk_bytes`]). The crate checks no page checksums
 //! in this build (its `crc` feature is off), and neither does this module.
 //!
 //! Anything else (`DELTA_*` or `BYTE_STREAM_SPLIT` values, deprecated `BIT_PACKED` levels, a
@@ -347,7 +348,10 @@ thread_local! {
 
 /// A page's bytes as the crate's page reader hands them on: `body` itself without
 /// compression, else its first `offset` bytes (a v2 page's levels, never compressed) followed
-/// by the rest decompressed, `size` bytes in all, in `buffer`.
+/// by the rest decompressed, `size` bytes in all, at the start of `buffer`.
+///
+/// `buffer` only grows (zeroed once, as it grows) and is overwritten page after page: the
+/// parquet crate zeroed every decompressed page before writing it.
 fn decompress<'a>(
     body: &'a [u8],
     offset: usize,
@@ -359,92 +363,30 @@ fn decompress<'a>(
         Compression::Uncompressed => Some(body),
         Compression::Snappy => {
             let (levels, compressed) = body.split_at_checked(offset)?;
-            buffer.clear();
-            buffer.reserve(size);
-            buffer.extend_from_slice(levels);
-            // A page of no values may have nothing to decompress.
-            if size > offset {
-                snappy(compressed, size - offset, buffer)?;
+            if buffer.len() < size {
+                buffer.resize(size, 0);
             }
-            Some(buffer.as_slice())
+            let page = &mut buffer[..size];
+            let (page_levels, page_values) = page.split_at_mut_checked(offset)?;
+            page_levels.copy_from_slice(levels);
+            // A page of no values may have nothing to decompress.
+            if !page_values.is_empty() {
+                snappy(compressed, page_values)?;
+            }
+            Some(&buffer[..size])
         }
     }
 }
 
-/// Appends the Snappy block `input`, which must decompress to exactly `size` bytes, to `out`.
-/// `None` for anything that is not a valid block of that size (the format's
-/// `format_description.txt`): a length header other than `size`, a literal or copy past the
-/// input or past `size`, a copy from before the start or at offset 0, bytes after the end.
-fn snappy(input: &[u8], size: usize, out: &mut Vec<u8>) -> Option<()> {
-    let (length, used) = uleb128(input)?;
-    if usize::try_from(length).ok()? != size {
+/// Undoes the Snappy block `input` into `out`, which it must fill exactly (the page header's
+/// size), with the `snap` crate (the one the parquet crate uses). `None` for anything that is
+/// not a valid block of that size.
+fn snappy(input: &[u8], out: &mut [u8]) -> Option<()> {
+    if snap::raw::decompress_len(input).ok()? != out.len() {
         return None;
     }
-    let start = out.len();
-    let end = start.checked_add(size)?;
-    let mut input = input.get(used..)?;
-    while let Some((&tag, rest)) = input.split_first() {
-        input = rest;
-        let (length, offset) = match tag & 3 {
-            0 => {
-                let mut length = usize::from(tag >> 2);
-                if length >= 60 {
-                    let (bytes, rest) = input.split_at_checked(length - 59)?;
-                    input = rest;
-                    length = bytes
-                        .iter()
-                        .rev()
-                        .fold(0, |value, &byte| (value << 8) | usize::from(byte));
-                }
-                let (literal, rest) = input.split_at_checked(length.checked_add(1)?)?;
-                input = rest;
-                if out.len() + literal.len() > end {
-                    return None;
-                }
-                out.extend_from_slice(literal);
-                continue;
-            }
-            1 => {
-                let (&low, rest) = input.split_first()?;
-                input = rest;
-                (
-                    4 + usize::from((tag >> 2) & 7),
-                    (usize::from(tag >> 5) << 8) | usize::from(low),
-                )
-            }
-            2 => {
-                let (bytes, rest) = input.split_first_chunk::<2>()?;
-                input = rest;
-                (
-                    usize::from(tag >> 2) + 1,
-                    usize::from(u16::from_le_bytes(*bytes)),
-                )
-            }
-            _ => {
-                let (bytes, rest) = input.split_first_chunk::<4>()?;
-                input = rest;
-                (
-                    usize::from(tag >> 2) + 1,
-                    usize::try_from(u32::from_le_bytes(*bytes)).ok()?,
-                )
-            }
-        };
-        // A copy of `length` bytes from `offset` back; it may overlap what it writes (a run),
-        // then it repeats the last `offset` bytes. Everything from `from` on repeats with
-        // that period, so it is copied from `from` in pieces that double (a run of 64 bytes
-        // with period 7 in 4 copies, not 10).
-        if offset == 0 || offset > out.len() - start || out.len() + length > end {
-            return None;
-        }
-        let from = out.len() - offset;
-        let mut left = length;
-        while left > 0 {
-            let piece = left.min(out.len() - from);
-            out.extend_from_within(from..from + piece);
-            left -= piece;
-        }
-    }
-    (out.len() == end).then_some(())
+    let written = snap::raw::Decoder::new().decompress(input, out).ok()?;
+    (written == out.len()).then_some(())
 }
 
 /// What a page header says about its page (the format's `PageHeader`, read as the parquet
@@ -1414,41 +1356,65 @@ mod tests {
         }
     }
 
+    /// `snappy` into a buffer of `size` bytes, or `None`.
+    fn unsnap(stream: &[u8], size: usize) -> Option<Vec<u8>> {
+        let mut out = vec![0xee; size];
+        snappy(stream, &mut out).map(|()| out)
+    }
+
     #[test]
     fn snappy_literals_copies_and_runs() {
         // 14 bytes: literal "abcd", a copy of 4 from 4 back, a run of 6 copied from 1 back.
         let stream = [
             14, 0x0c, b'a', b'b', b'c', b'd', 0x01, 0x04, 0x16, 0x01, 0x00,
         ];
-        // After a prefix (a v2 page's levels), which copies must not reach into.
-        let mut out = vec![9];
-        assert_eq!(snappy(&stream, 14, &mut out), Some(()));
-        assert_eq!(out, b"\x09abcdabcddddddd");
-        // A run of period 3 longer than twice its period: "xyz" then 61 more.
-        let mut out = Vec::new();
-        let run = [64, 0x08, b'x', b'y', b'z', 0xf2, 0x03, 0x00];
-        assert_eq!(snappy(&run, 64, &mut out), Some(()));
-        assert_eq!(out, b"xyz".repeat(22)[..64]);
-        // A literal with its length in the next byte.
-        let mut long = vec![100, 0xf0, 99];
-        long.extend(0..100);
-        let mut out = Vec::new();
-        assert_eq!(snappy(&long, 100, &mut out), Some(()));
-        assert_eq!(out, (0..100).collect::<Vec<u8>>());
+        assert_eq!(unsnap(&stream, 14).unwrap(), b"abcdabcddddddd");
+        // What the snap crate's own encoder writes round-trips.
+        let data: Vec<u8> = (0..5000u32).map(|i| (i % 7 + i / 500) as u8).collect();
+        let compressed = snap::raw::Encoder::new().compress_vec(&data).unwrap();
+        assert!(compressed.len() < data.len() / 4);
+        assert_eq!(unsnap(&compressed, data.len()).unwrap(), data);
+    }
+
+    #[test]
+    fn v2_levels_stay_before_the_decompressed_values() {
+        let values = b"values, values, values";
+        let compressed = snap::raw::Encoder::new().compress_vec(values).unwrap();
+        let body = [b"LEVELS".as_slice(), &compressed].concat();
+        let size = 6 + values.len();
+        // A buffer left longer by an earlier page: only the first `size` bytes are the page.
+        let mut buffer = vec![7; 100];
+        let page = decompress(&body, 6, size, Compression::Snappy, &mut buffer).unwrap();
+        assert_eq!(page, [b"LEVELS".as_slice(), values].concat());
+        // Levels longer than the page, or a page size the block does not fill, decline.
+        let mut buffer = Vec::new();
+        assert!(decompress(&body, 6, 5, Compression::Snappy, &mut buffer).is_none());
+        assert!(decompress(&body, 6, size + 1, Compression::Snappy, &mut buffer).is_none());
+        assert!(
+            decompress(
+                &body,
+                body.len() + 1,
+                size,
+                Compression::Snappy,
+                &mut buffer
+            )
+            .is_none()
+        );
     }
 
     #[test]
     fn corrupt_snappy_is_declined_not_guessed() {
-        let declined = |stream: &[u8], size| snappy(stream, size, &mut vec![9]).is_none();
+        let declined = |stream: &[u8], size| unsnap(stream, size).is_none();
         let good = [
             14, 0x0c, b'a', b'b', b'c', b'd', 0x01, 0x04, 0x16, 0x01, 0x00,
         ];
         assert!(!declined(&good, 14));
         // Another size than the header's, a stream cut short, bytes past the end.
         assert!(declined(&good, 13));
+        assert!(declined(&good, 15));
         assert!(declined(&good[..10], 14));
         assert!(declined(&[good.as_slice(), &[0x00, b'z']].concat(), 14));
-        // A copy from offset 0, and one reaching before the block (into the prefix).
+        // A copy from offset 0, and one reaching before the block.
         assert!(declined(&[5, 0x00, b'a', 0x01, 0x00], 5));
         assert!(declined(&[5, 0x00, b'a', 0x01, 0x02], 5));
         // Arbitrary bytes never panic.
@@ -1456,7 +1422,7 @@ mod tests {
             let bytes: Vec<u8> = (0..(seed % 29))
                 .map(|i| (seed.wrapping_mul(2_654_435_761).wrapping_add(i * 40_503) >> 7) as u8)
                 .collect();
-            let _ = snappy(&bytes, (seed % 70) as usize, &mut Vec::new());
+            let _ = unsnap(&bytes, (seed % 70) as usize);
             let _ = PageHeader::read(&bytes);
         }
     }
