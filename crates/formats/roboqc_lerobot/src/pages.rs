@@ -486,18 +486,8 @@ struct DataV1Header {
 
 impl DataV1Header {
     fn read(input: &mut Thrift<'_>) -> Option<Self> {
-        let mut fields = [None; 4];
-        input.fields(|input, id, field_type| {
-            match (id, field_type) {
-                (1..=4, thrift_type::I32) => {
-                    *fields.get_mut(usize::try_from(id - 1).ok()?)? = Some(input.i32()?);
-                }
-                (1..=4, _) => return None,
-                _ => input.skip(field_type, 1)?,
-            }
-            Some(())
-        })?;
-        let [num_values, encoding, def_encoding, rep_encoding] = fields;
+        let [num_values, encoding, def_encoding, rep_encoding] =
+            input.leading_i32_fields(|input, _, field_type| input.skip(field_type, 1))?;
         Some(Self {
             num_values: num_values?,
             encoding: encoding?,
@@ -544,21 +534,17 @@ struct DataV2Header {
 
 impl DataV2Header {
     fn read(input: &mut Thrift<'_>) -> Option<Self> {
-        let mut fields = [None; 6];
         let mut is_compressed = true;
-        input.fields(|input, id, field_type| {
-            match (id, field_type) {
-                (1..=6, thrift_type::I32) => {
-                    *fields.get_mut(usize::try_from(id - 1).ok()?)? = Some(input.i32()?);
+        let [num_values, num_nulls, num_rows, encoding, def_len, rep_len] = input
+            .leading_i32_fields(|input, id, field_type| {
+                match (id, field_type) {
+                    (7, thrift_type::TRUE) => is_compressed = true,
+                    (7, thrift_type::FALSE) => is_compressed = false,
+                    (7, _) => return None,
+                    _ => input.skip(field_type, 1)?,
                 }
-                (7, thrift_type::TRUE) => is_compressed = true,
-                (7, thrift_type::FALSE) => is_compressed = false,
-                (1..=7, _) => return None,
-                _ => input.skip(field_type, 1)?,
-            }
-            Some(())
-        })?;
-        let [num_values, num_nulls, num_rows, encoding, def_len, rep_len] = fields;
+                Some(())
+            })?;
         // Required, and converted, by the crate although nothing here reads them.
         u32::try_from(num_nulls?).ok()?;
         u32::try_from(num_rows?).ok()?;
@@ -612,6 +598,24 @@ impl Thrift<'_> {
     fn i32(&mut self) -> Option<i32> {
         let value = u32::try_from(self.varint()?).ok()?;
         Some((value >> 1) as i32 ^ -((value & 1) as i32))
+    }
+
+    /// A struct whose fields 1 to `N` are `i32`s (each `None` when absent; another type there
+    /// declines), with every other field handed to `other` to read or skip.
+    fn leading_i32_fields<const N: usize>(
+        &mut self,
+        mut other: impl FnMut(&mut Self, i16, u8) -> Option<()>,
+    ) -> Option<[Option<i32>; N]> {
+        let mut fields = [None; N];
+        self.fields(|input, id, field_type| {
+            match usize::try_from(id).ok().filter(|&id| (1..=N).contains(&id)) {
+                Some(id) if field_type == thrift_type::I32 => fields[id - 1] = Some(input.i32()?),
+                Some(_) => return None,
+                None => other(input, id, field_type)?,
+            }
+            Some(())
+        })?;
+        Some(fields)
     }
 
     /// Calls `field` with each field's id and type until the struct's stop byte; `field` reads
