@@ -126,10 +126,9 @@ pub(crate) fn read<R: ChunkReader + 'static>(
 
     // The level buffers of the last file read on this thread, grown to a LeRobot chunk's
     // size once instead of from empty for every file.
-    let mut levels = SPARE_LEVELS.try_with(Cell::take).unwrap_or_default();
-    let read = read_groups(reader, file, &plans, &mut columns, &mut levels);
-    let _ = SPARE_LEVELS.try_with(|spare| spare.set(levels));
-    read?;
+    crate::spare::with(&SPARE_LEVELS, |levels| {
+        read_groups(reader, file, &plans, &mut columns, levels)
+    })?;
     Some(Table {
         rows,
         columns,

@@ -23,6 +23,7 @@ mod info;
 mod leaf_columns;
 mod meta;
 mod pages;
+mod spare;
 mod stats;
 mod table;
 mod video;

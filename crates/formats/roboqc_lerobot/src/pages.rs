@@ -269,10 +269,9 @@ pub(crate) fn decode_chunk_bytes(
     values: &mut Vec<f64>,
 ) -> Option<()> {
     let mut state = ChunkState::start(layout, out)?;
-    let mut buffer = PAGE_BUFFER.try_with(Cell::take).unwrap_or_default();
-    let decoded = chunk_pages(chunk, compression, &mut state, &mut buffer, out, values);
-    let _ = PAGE_BUFFER.try_with(|spare| spare.set(buffer));
-    decoded?;
+    crate::spare::with(&PAGE_BUFFER, |buffer| {
+        chunk_pages(chunk, compression, &mut state, buffer, out, values)
+    })?;
     state.finish(out);
     Some(())
 }
@@ -583,15 +582,9 @@ impl Thrift<'_> {
 
     /// An unsigned LEB128 varint of at most 10 bytes.
     fn varint(&mut self) -> Option<u64> {
-        let mut value = 0u64;
-        for shift in (0..70).step_by(7) {
-            let byte = self.byte()?;
-            value |= u64::from(byte & 0x7f).checked_shl(shift)?;
-            if byte & 0x80 == 0 {
-                return Some(value);
-            }
-        }
-        None
+        let (value, used) = uleb128::<10>(self.bytes)?;
+        self.bytes = &self.bytes[used..];
+        Some(value)
     }
 
     /// A zigzag varint that fits an `i32`.
@@ -1034,7 +1027,7 @@ impl<'a> Runs<'a> {
     /// The next run; `None` at the end of the bytes or on a malformed run (a truncated
     /// header or body, or a run of zero values, which would never end).
     fn next(&mut self) -> Option<Run<'a>> {
-        let (header, used) = uleb128(self.bytes)?;
+        let (header, used) = uleb128::<5>(self.bytes)?;
         let rest = &self.bytes[used..];
         let length = usize::try_from(header >> 1).ok()?;
         if length == 0 {
@@ -1176,10 +1169,11 @@ const SPREAD: [u64; 256] = {
     table
 };
 
-/// A ULEB128 number and the bytes it took (at most 5: run headers are 32-bit).
-fn uleb128(bytes: &[u8]) -> Option<(u64, usize)> {
+/// A ULEB128 number and the bytes it took, at most `MAX_BYTES` (5 for a run header, which is
+/// 32-bit; 10 for a Thrift varint, 64-bit).
+fn uleb128<const MAX_BYTES: usize>(bytes: &[u8]) -> Option<(u64, usize)> {
     let mut value = 0u64;
-    for (index, &byte) in bytes.iter().enumerate().take(5) {
+    for (index, &byte) in bytes.iter().enumerate().take(MAX_BYTES) {
         value |= u64::from(byte & 0x7f) << (7 * index);
         if byte & 0x80 == 0 {
             return Some((value, index + 1));

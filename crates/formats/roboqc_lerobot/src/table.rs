@@ -138,9 +138,7 @@ struct ReadBuffer {
 impl ReadBuffer {
     /// This thread's spare buffer (or a new one), at least `length` bytes long.
     fn take(length: usize) -> Self {
-        let mut bytes = SPARE_READ_BUFFER
-            .try_with(std::cell::Cell::take)
-            .unwrap_or_default();
+        let mut bytes = crate::spare::take(&SPARE_READ_BUFFER);
         if bytes.len() < length {
             bytes.resize(length, 0);
         }
@@ -163,9 +161,7 @@ impl AsRef<[u8]> for ReadBuffer {
 impl Drop for ReadBuffer {
     fn drop(&mut self) {
         if self.bytes.len() <= REUSED_MAX_BYTES {
-            let bytes = std::mem::take(&mut self.bytes);
-            // During thread teardown the buffer is simply freed.
-            let _ = SPARE_READ_BUFFER.try_with(|spare| spare.set(bytes));
+            crate::spare::give_back(&SPARE_READ_BUFFER, std::mem::take(&mut self.bytes));
         }
     }
 }
