@@ -91,9 +91,6 @@ impl Check for GripperNeverActuated {
     }
 }
 
-/// The smallest and largest finite value of column `dim` of row-major `[rows, dims]` values
-/// (`None` when it has none), folded with `f64::min`/`f64::max` in row order, straight from
-/// the rows: no copy of the column, no vector of its finite values.
 /// The column's finite extremes from the episode's shared measurement, when they are exactly
 /// what [`finite_extremes`] finds: some value is finite and neither extreme is a zero. (Both
 /// take the smallest and largest finite value, but `f64::min` and `f64::max` may return
@@ -105,6 +102,9 @@ fn measured_extremes(column: Option<&FiniteColumn>) -> Option<(f64, f64)> {
         .map(|column| (column.min, column.max))
 }
 
+/// The smallest and largest finite value of column `dim` of row-major `[rows, dims]` values
+/// (`None` when it has none), folded with `f64::min`/`f64::max` in row order, straight from
+/// the rows: no copy of the column, no vector of its finite values.
 fn finite_extremes(values: &[f64], dims: usize, dim: usize) -> Option<(f64, f64)> {
     if dim >= dims {
         return None;
