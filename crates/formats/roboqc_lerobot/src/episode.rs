@@ -63,21 +63,22 @@ pub(crate) fn read(
     // A missing file is told apart only once opening it failed: a `stat` first would cost a
     // path lookup per episode for the rare dataset with a file missing.
     let mut table = read_table(&data_path, &requests, selection).map_err(|message| {
-        if data_path.is_file() {
-            EpisodeReadError {
-                path: data_path.clone(),
-                stream: None,
+        let (message, hint) = if data_path.is_file() {
+            (
                 message,
-                hint: "the file is truncated or is not parquet: download or export this episode again"
-                    .to_owned(),
-            }
+                "the file is truncated or is not parquet: download or export this episode again",
+            )
         } else {
-            EpisodeReadError {
-                path: data_path.clone(),
-                stream: None,
-                message: format!("the data file of episode {} is missing", record.index),
-                hint: "the dataset is incomplete: download it again (data files are often in Git LFS: `git lfs pull`)".to_owned(),
-            }
+            (
+                format!("the data file of episode {} is missing", record.index),
+                "the dataset is incomplete: download it again (data files are often in Git LFS: `git lfs pull`)",
+            )
+        };
+        EpisodeReadError {
+            path: data_path.clone(),
+            stream: None,
+            message,
+            hint: hint.to_owned(),
         }
     })?;
 
