@@ -203,10 +203,10 @@ impl LeRobotDataset {
         };
 
         let (records, tasks) = match info.layout {
-            Layout::V2 => (
-                meta::read_v2(root, &info.ranged_features()),
-                meta::read_v2_tasks(root),
-            ),
+            Layout::V2 => {
+                let tasks = meta::read_v2_tasks(root);
+                (meta::read_v2(root, &info.ranged_features(), &tasks), tasks)
+            }
             Layout::V3 => (meta::read_v3(root), meta::read_v3_tasks(root)),
         };
         let mut records = records.map_err(|(path, message)| LeRobotError::Meta {

@@ -63,16 +63,19 @@ pub(crate) fn is_bookkeeping_key(key: &str) -> bool {
 /// A meta file that could not be read: `(path, message)`.
 pub(crate) type MetaProblem = (PathBuf, String);
 
-/// Reads `meta/episodes.jsonl`, `meta/tasks.jsonl` and, when present,
-/// `meta/episodes_stats.jsonl` (v2.1; v2.0 has only dataset-wide `stats.json`), keeping the
-/// ranges of the `wanted` features only.
-pub(crate) fn read_v2(root: &Path, wanted: &[&str]) -> Result<Vec<EpisodeRecord>, MetaProblem> {
+/// Reads `meta/episodes.jsonl` (a row's `task_index` looked up in `tasks`, from
+/// [`read_v2_tasks`]) and, when present, `meta/episodes_stats.jsonl` (v2.1; v2.0 has only
+/// dataset-wide `stats.json`), keeping the ranges of the `wanted` features only.
+pub(crate) fn read_v2(
+    root: &Path,
+    wanted: &[&str],
+    tasks: &BTreeMap<u64, String>,
+) -> Result<Vec<EpisodeRecord>, MetaProblem> {
     let episodes_path = root.join("meta/episodes.jsonl");
-    let tasks = read_v2_tasks(root);
     // Each line becomes its record on the worker that parsed it: the `Value` trees are built
     // and dropped there, not one after the other on the opening thread.
     let mut records = read_jsonl_with(&episodes_path, |row| {
-        record_of_v2_row(&row, &tasks)
+        record_of_v2_row(&row, tasks)
             .ok_or_else(|| format!("a line has no integer `episode_index`: {row}"))
     })?;
     let stats_path = root.join("meta/episodes_stats.jsonl");
