@@ -18,7 +18,7 @@ use std::time::Instant;
 
 use roboqc_checks::content_sync::motion_window;
 use roboqc_checks::{Runner, Selection, Settings};
-use roboqc_model::{Episode, FrameData, FrameSource, Stream, StreamData, StreamKind, Timestamps};
+use roboqc_model::{Episode, FrameData, FrameSource, Stream, StreamData, Timestamps};
 use roboqc_pixels::{
     DecodeRequest, EpisodeRequest, decode_camera, decode_episode, motion_energy_camera, probe_video,
 };
@@ -26,7 +26,6 @@ use roboqc_pixels::{
 fn camera(name: String, path: &str, count: usize, fps: f64) -> Stream {
     Stream {
         name,
-        kind: StreamKind::Camera,
         timestamps: Timestamps::nominal(count, fps),
         frame_index: None,
         unit: None,

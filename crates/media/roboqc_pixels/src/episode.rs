@@ -199,12 +199,11 @@ pub fn decode_episode_with(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use roboqc_model::{FrameData, StreamKind, Timestamps};
+    use roboqc_model::{FrameData, Timestamps};
 
     fn bag_camera(name: &str, msg_type: &str, encoding: &str, size: (u32, u32)) -> Stream {
         Stream {
             name: name.to_owned(),
-            kind: StreamKind::Camera,
             timestamps: Timestamps::nominal(5, 10.0),
             frame_index: None,
             unit: None,

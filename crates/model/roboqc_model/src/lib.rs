@@ -7,11 +7,13 @@
 //!
 //! This crate does no I/O and knows no file format: readers convert units and conventions at the
 //! boundary, once, and checks never look at files. It also holds the small vocabulary shared by
-//! readers and checks: which stream plays which role ([`StreamRoles`], [`ChannelRef`]), what the
+//! readers and checks: what each column measures ([`ColumnKind`]) and which stream plays which
+//! role ([`StreamRoles`], [`ChannelRef`]), what the
 //! source declared about itself ([`Declared`]) and what went wrong while reading ([`ReadIssue`]).
 
 mod channel;
 mod frames;
+mod kind;
 mod metadata;
 mod pixels;
 mod source;
@@ -28,10 +30,11 @@ pub use pixels::{
 };
 pub use source::{EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
 pub use stream::{
-    FrameData, FrameSource, NumericData, NumericDataError, Stream, StreamData, StreamKind,
+    FrameData, FrameSource, NumericData, NumericDataError, Stream, StreamData,
     TimeProvenance, Timestamps,
 };
-pub use urdf::parse_joint_limits;
+pub use kind::{ColumnKind, JointLimits, Quantity};
+pub use urdf::parse_urdf_limits;
 
 /// Nanoseconds in one second, for the conversions readers do at the boundary.
 pub const NANOS_PER_SEC: f64 = 1e9;
@@ -82,6 +85,22 @@ impl Episode {
             .reduce(f64::max)
     }
 
+    /// Every numeric column, stream by stream.
+    pub fn columns(&self) -> impl Iterator<Item = Column<'_>> {
+        self.numeric_streams().flat_map(|(stream, data)| {
+            data.names()
+                .iter()
+                .enumerate()
+                .map(move |(dim, name)| Column {
+                    stream,
+                    data,
+                    dim,
+                    name,
+                    kind: data.kind(dim),
+                })
+        })
+    }
+
     /// The numeric columns a [`ChannelRef`] points at, as `(stream, data, dims)`.
     pub fn resolve(&self, channel: &ChannelRef) -> Option<(&Stream, &NumericData, Vec<usize>)> {
         let stream = self.stream(&channel.stream)?;
@@ -98,6 +117,33 @@ impl Episode {
             None => (0..numeric.dims()).collect(),
         };
         Some((stream, numeric, dims))
+    }
+}
+
+/// One numeric column of an episode, with what it measures.
+#[derive(Debug, Clone, Copy)]
+pub struct Column<'a> {
+    /// The stream it belongs to.
+    pub stream: &'a Stream,
+    /// The stream's values.
+    pub data: &'a NumericData,
+    /// Its index in the stream.
+    pub dim: usize,
+    /// Its name (`shoulder_pan.pos`, `"3"` when the source names none).
+    pub name: &'a str,
+    /// What it measures.
+    pub kind: ColumnKind,
+}
+
+impl Column<'_> {
+    /// `stream[dim]`, the reference users write in `roboqc.toml`.
+    pub fn reference(&self) -> String {
+        format!("{}[{}]", self.stream.name, self.dim)
+    }
+
+    /// Its values, copied out.
+    pub fn values(&self) -> Vec<f64> {
+        self.data.column(self.dim)
     }
 }
 

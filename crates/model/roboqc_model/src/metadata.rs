@@ -54,9 +54,10 @@ pub struct Declared {
     /// Declared presence of real content per stream (RLDS `episode_metadata/has_image_0`:
     /// `false` means the stream holds placeholders), with the place that declares it.
     pub content: BTreeMap<String, (bool, String)>,
-    /// Joint position limits the dataset itself declares (a URDF it carries, such as a ROS
-    /// bag's `/robot_description`), by joint name; used when roboqc.toml and `--urdf` give none.
-    pub joint_limits: BTreeMap<String, (f64, f64)>,
+    /// Joint limits the dataset itself declares (a URDF it carries, such as a ROS bag's
+    /// `/robot_description`), by quantity and joint name; used where roboqc.toml and `--urdf`
+    /// give none.
+    pub joint_limits: crate::JointLimits,
     /// Where `joint_limits` come from (`/robot_description in the bag`).
     pub joint_limits_source: Option<String>,
 }

@@ -5,44 +5,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use crate::NANOS_PER_SEC;
-
-/// What a stream measures. Readers infer it from each format's conventions.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum StreamKind {
-    /// Camera frames (colour or depth).
-    Camera,
-    /// Commanded action.
-    Action,
-    /// Measured joint positions (robot state).
-    JointPosition,
-    /// Measured joint velocities.
-    JointVelocity,
-    /// Gripper opening or command.
-    Gripper,
-    /// End-effector pose or position.
-    EePose,
-    /// Force / torque / effort.
-    ForceTorque,
-    /// Anything else (rewards, flags, simulator state, …).
-    Other,
-}
-
-impl StreamKind {
-    /// The snake-case name used in reports.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Camera => "camera",
-            Self::Action => "action",
-            Self::JointPosition => "joint_position",
-            Self::JointVelocity => "joint_velocity",
-            Self::Gripper => "gripper",
-            Self::EePose => "ee_pose",
-            Self::ForceTorque => "force_torque",
-            Self::Other => "other",
-        }
-    }
-}
+use crate::kind::ColumnKind;
 
 /// Where a stream's timestamps come from. Only measured timestamps can prove synchronisation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -166,15 +129,14 @@ fn round_to_i64(x: f64) -> i64 {
 pub struct Stream {
     /// The name the source uses (`observation.state`, `obs/robot0_eef_pos`, `/joint_states`).
     pub name: String,
-    /// What it measures.
-    pub kind: StreamKind,
     /// One timestamp per sample.
     pub timestamps: Timestamps,
     /// The source's own frame index per sample, when it stores one (LeRobot `frame_index`).
     pub frame_index: Option<Vec<i64>>,
     /// Physical unit of the values, when the source says (`m`, `rad`, `deg`, `mm`).
     pub unit: Option<String>,
-    /// The values.
+    /// The values; a numeric stream says what each column measures
+    /// ([`NumericData::kinds`]).
     pub data: StreamData,
 }
 
@@ -202,12 +164,13 @@ pub enum StreamData {
     Frames(FrameData),
 }
 
-/// `[T, D]` numbers stored row-major, with a name per column.
+/// `[T, D]` numbers stored row-major, with a name and a [`ColumnKind`] per column.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NumericData {
     dims: usize,
     values: Vec<f64>,
     names: Vec<String>,
+    kinds: Vec<ColumnKind>,
 }
 
 /// Numeric data whose parts do not fit together.
@@ -227,7 +190,9 @@ pub enum NumericDataError {
 }
 
 impl NumericData {
-    /// Builds `[T, D]` data from row-major values. Missing column names become `"0"`, `"1"`, ….
+    /// Builds `[T, D]` data from row-major values. Missing column names become `"0"`, `"1"`, …;
+    /// every column's kind is [`ColumnKind::Other`] until the reader says otherwise
+    /// ([`NumericData::with_kind`], [`NumericData::set_kind`]).
     pub fn new(
         dims: usize,
         values: Vec<f64>,
@@ -251,7 +216,41 @@ impl NumericData {
             dims,
             values,
             names,
+            kinds: vec![ColumnKind::Other; dims],
         })
+    }
+
+    /// The same data with every column of `kind`.
+    #[must_use]
+    pub fn with_kind(mut self, kind: ColumnKind) -> Self {
+        self.kinds.fill(kind);
+        self
+    }
+
+    /// The same data with one kind per column; a list of the wrong length is ignored.
+    #[must_use]
+    pub fn with_kinds(mut self, kinds: Vec<ColumnKind>) -> Self {
+        if kinds.len() == self.dims {
+            self.kinds = kinds;
+        }
+        self
+    }
+
+    /// Sets the kind of column `dim` (ignored beyond the last column).
+    pub fn set_kind(&mut self, dim: usize, kind: ColumnKind) {
+        if let Some(slot) = self.kinds.get_mut(dim) {
+            *slot = kind;
+        }
+    }
+
+    /// Every column's kind, one per dimension.
+    pub fn kinds(&self) -> &[ColumnKind] {
+        &self.kinds
+    }
+
+    /// The kind of column `dim` ([`ColumnKind::Other`] beyond the last column).
+    pub fn kind(&self, dim: usize) -> ColumnKind {
+        self.kinds.get(dim).copied().unwrap_or_default()
     }
 
     /// Number of columns `D`.
@@ -426,6 +425,15 @@ mod tests {
         assert_eq!(data.row(3), None);
         assert_eq!(data.names(), ["0", "1"]);
         assert!(data.column(2).is_empty());
+        assert_eq!(data.kinds(), [ColumnKind::Other; 2]);
+        let mut data = data.with_kind(ColumnKind::JointPosition);
+        data.set_kind(1, ColumnKind::GripperPosition);
+        data.set_kind(9, ColumnKind::JointEffort);
+        assert_eq!(data.kind(0), ColumnKind::JointPosition);
+        assert_eq!(data.kind(1), ColumnKind::GripperPosition);
+        assert_eq!(data.kind(2), ColumnKind::Other);
+        let data = data.with_kinds(vec![ColumnKind::JointVelocity]);
+        assert_eq!(data.kind(0), ColumnKind::JointPosition, "wrong length ignored");
     }
 
     #[test]

@@ -257,14 +257,13 @@ fn group_timelines(episode: &Episode) -> Vec<Timeline<'_>> {
 
 #[cfg(test)]
 mod tests {
-    use roboqc_model::{NumericData, Stream, StreamData, StreamKind, Timestamps};
+    use roboqc_model::{NumericData, Stream, StreamData, Timestamps};
 
     use super::*;
 
     fn stream(name: &str, rows: usize, fps: f64) -> Stream {
         Stream {
             name: name.to_owned(),
-            kind: StreamKind::Action,
             timestamps: Timestamps::nominal(rows, fps),
             frame_index: None,
             unit: None,

@@ -51,7 +51,7 @@ impl<'a> NumericMeasures<'a> {
 
 #[cfg(test)]
 mod tests {
-    use roboqc_model::{Stream, StreamKind, Timestamps};
+    use roboqc_model::{Stream, Timestamps};
 
     use super::*;
 
@@ -59,7 +59,6 @@ mod tests {
         let rows = values.len() / dims;
         Stream {
             name: name.to_owned(),
-            kind: StreamKind::Action,
             timestamps: Timestamps::nominal(rows, 10.0),
             frame_index: None,
             unit: None,

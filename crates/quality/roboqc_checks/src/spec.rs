@@ -651,7 +651,7 @@ impl Settings {
             .map(Path::to_path_buf)
             .or_else(|| spec.dataset.urdf.as_ref().map(|path| base_dir.join(path)));
         if let Some(urdf) = &urdf {
-            limits.extend(joint_limits(urdf)?);
+            limits.extend(joint_limits(urdf)?.position);
         }
         for (name, [low, high]) in &spec.limits {
             limits.insert(name.clone(), (*low, *high));

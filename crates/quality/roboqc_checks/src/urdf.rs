@@ -1,9 +1,9 @@
-//! Joint limits from a URDF: `<joint name=…><limit lower=… upper=…/></joint>`.
+//! Joint limits from a URDF file: `<joint name=…><limit lower=… upper=… velocity=… effort=…/>`.
 //!
 //! Only the limits are read; no URDF crate is needed for that (the available ones pull in a
 //! full kinematics stack), and roxmltree parses the XML.
 
-use std::collections::BTreeMap;
+use roboqc_model::{JointLimits, parse_urdf_limits};
 use std::path::{Path, PathBuf};
 
 /// A URDF that cannot be read.
@@ -27,19 +27,15 @@ pub enum UrdfError {
     },
 }
 
-/// Joint name → `(lower, upper)` for every joint with a `<limit>` that has both bounds and is
-/// not `continuous` (continuous joints have no position limit).
-pub fn joint_limits(path: &Path) -> Result<BTreeMap<String, (f64, f64)>, UrdfError> {
+/// The position, velocity and effort limits of every joint of the URDF at `path`
+/// ([`roboqc_model::parse_urdf_limits`]).
+pub fn joint_limits(path: &Path) -> Result<JointLimits, UrdfError> {
     let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Read {
         path: path.to_owned(),
         source,
     })?;
-    parse_joint_limits(&text).map_err(|source| UrdfError::Xml {
+    parse_urdf_limits(&text).map_err(|source| UrdfError::Xml {
         path: path.to_owned(),
         source,
     })
 }
-
-/// As [`joint_limits`], from XML text (the parser lives in the model, so that readers can
-/// also take limits from a URDF a dataset carries, e.g. a ROS bag's `/robot_description`).
-pub use roboqc_model::parse_joint_limits;

@@ -8,8 +8,8 @@
 //! tools (those live beside each format reader).
 
 use roboqc_model::{
-    ChannelRef, Declared, Episode, EpisodeMetadata, FrameData, FrameSource, NumericData, Stream,
-    StreamData, StreamKind, StreamRoles, TimeProvenance, Timestamps,
+    ChannelRef, ColumnKind, Declared, Episode, EpisodeMetadata, FrameData, FrameSource, NumericData, Stream,
+    StreamData, StreamRoles, TimeProvenance, Timestamps,
 };
 
 /// Joint columns of the built state/action (6 joints + gripper).
@@ -418,23 +418,34 @@ impl EpisodeBuilder {
     /// When a builder method left rows of unequal length (a bug in the testkit).
     pub fn build(self) -> Episode {
         let names = self.names.clone();
-        let table = |name: &str, kind, rows: &[Vec<f64>]| Stream {
+        let table = |name: &str, kinds: Vec<ColumnKind>, rows: &[Vec<f64>]| Stream {
             name: name.to_owned(),
-            kind,
             timestamps: Timestamps::measured(self.table_nanos.clone(), self.table_provenance),
             frame_index: Some(self.frame_index.clone()),
             unit: Some("rad".to_owned()),
             data: StreamData::Numeric(
                 NumericData::new(7, rows.iter().flatten().copied().collect(), names.clone())
-                    .unwrap_or_else(|error| panic!("testkit built ragged rows: {error}")),
+                    .unwrap_or_else(|error| panic!("testkit built ragged rows: {error}"))
+                    .with_kinds(kinds),
             ),
         };
+        // Six joints and a gripper, measured (state) and commanded as absolute targets (action).
+        let state_kinds = [
+            vec![ColumnKind::JointPosition; 6],
+            vec![ColumnKind::GripperPosition],
+        ]
+        .concat();
+        let action_kinds = [
+            vec![ColumnKind::AbsoluteAction; 6],
+            vec![ColumnKind::GripperCommand],
+        ]
+        .concat();
         let mut streams = vec![
-            table("observation.state", StreamKind::JointPosition, &self.state),
-            table("action", StreamKind::Action, &self.action),
+            table("observation.state", state_kinds, &self.state),
+            table("action", action_kinds, &self.action),
         ];
         for (name, values) in &self.series {
-            let mut stream = table(name, StreamKind::Other, &[]);
+            let mut stream = table(name, Vec::new(), &[]);
             stream.unit = None;
             stream.data = StreamData::Numeric(
                 NumericData::new(1, values.clone(), vec![name.clone()])
@@ -454,7 +465,7 @@ impl EpisodeBuilder {
             joint_positions: Some(ChannelRef::whole("observation.state")),
         };
         if let Some(ee) = &self.ee {
-            let mut stream = table("observation.eef_pos", StreamKind::EePose, &[]);
+            let mut stream = table("observation.eef_pos", Vec::new(), &[]);
             stream.unit = Some("m".to_owned());
             stream.data = StreamData::Numeric(
                 NumericData::new(
@@ -462,7 +473,8 @@ impl EpisodeBuilder {
                     ee.iter().flatten().copied().collect(),
                     vec!["x".into(), "y".into(), "z".into()],
                 )
-                .unwrap_or_else(|error| panic!("testkit built ragged rows: {error}")),
+                .unwrap_or_else(|error| panic!("testkit built ragged rows: {error}"))
+                .with_kind(ColumnKind::EePosition),
             );
             streams.push(stream);
             roles.ee_position = Some(ChannelRef::whole("observation.eef_pos"));
@@ -487,7 +499,6 @@ impl EpisodeBuilder {
             };
             streams.push(Stream {
                 name: name.clone(),
-                kind: StreamKind::Camera,
                 timestamps,
                 frame_index: None,
                 unit: None,

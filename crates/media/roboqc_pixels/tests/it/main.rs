@@ -16,7 +16,7 @@ use std::path::PathBuf;
 
 use roboqc_model::{
     ChannelRef, Episode, EpisodeMetadata, FrameData, FrameSource, NumericData, Stream, StreamData,
-    StreamKind, StreamRoles, Timestamps,
+    StreamRoles, Timestamps,
 };
 
 pub(crate) fn fixture(name: &str) -> PathBuf {
@@ -30,7 +30,6 @@ pub(crate) fn fixture(name: &str) -> PathBuf {
 pub(crate) fn camera(name: &str, path: PathBuf, count: usize) -> Stream {
     Stream {
         name: name.to_owned(),
-        kind: StreamKind::Camera,
         timestamps: Timestamps::nominal(count, 30.0),
         frame_index: None,
         unit: None,
@@ -57,8 +56,8 @@ pub(crate) fn episode(cameras: Vec<Stream>, joints: Option<Vec<Vec<f64>>>) -> Ep
         let count = rows.len();
         let data = NumericData::new(dims, rows.into_iter().flatten().collect(), vec![]).unwrap();
         for (name, kind) in [
-            ("observation.state", StreamKind::JointPosition),
-            ("action", StreamKind::Action),
+            ("observation.state"::JointPosition),
+            ("action"::Action),
         ] {
             streams.push(Stream {
                 name: name.to_owned(),

@@ -1,4 +1,4 @@
-use roboqc_model::{NANOS_PER_SEC, StreamKind};
+use roboqc_model::{ColumnKind, NANOS_PER_SEC};
 
 use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
 use crate::finding::{Finding, Severity};
@@ -39,9 +39,9 @@ impl Check for SaturatedSignal {
         let thresholds = &cx.settings.spec.checks.saturated_signal;
         let episode = cx.episode;
         for (stream, data) in episode.numeric_streams() {
-            let self_limited = stream.kind == StreamKind::ForceTorque;
             let nanos = &stream.timestamps.nanos;
             for (dim, name) in data.names().iter().enumerate() {
+                let self_limited = data.kind(dim) == ColumnKind::ForceTorque;
                 let limits = cx.settings.limit_for(&stream.name, dim, name);
                 if limits.is_none() && !self_limited {
                     continue; // nothing to be flat at: no copy of the column needed

@@ -40,7 +40,7 @@ impl Check for ValueOutOfRange {
                 let declared = &cx.episode.declared;
                 let (low, high, from) = match cx.settings.limit_for(&stream.name, dim, name) {
                     Some((low, high)) => (low, high, String::new()),
-                    None => match limit_by_joint_name(&declared.joint_limits, name) {
+                    None => match limit_by_joint_name(&declared.joint_limits.position, name) {
                         Some((low, high)) => (
                             low,
                             high,

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use roboqc_checks::{CheckOutput, Settings, Severity, Spec};
-use roboqc_model::{NumericData, Stream, StreamData, StreamKind, Timestamps};
+use roboqc_model::{NumericData, Stream, StreamData, Timestamps};
 
 use crate::{assert_clean, assert_finding, clean, findings, run, run_with, settings, single};
 
@@ -294,11 +294,14 @@ fn v003_force_sensor_repeating_its_maximum_is_saturated() {
         .collect();
     episode.streams.push(Stream {
         name: "observation.wrench".to_owned(),
-        kind: StreamKind::ForceTorque,
         timestamps: Timestamps::nominal(rows, 30.0),
         frame_index: None,
         unit: Some("N".to_owned()),
-        data: StreamData::Numeric(NumericData::new(1, values, vec!["fz".to_owned()]).unwrap()),
+        data: StreamData::Numeric(
+            NumericData::new(1, values, vec!["fz".to_owned()])
+                .unwrap()
+                .with_kind(roboqc_model::ColumnKind::ForceTorque),
+        ),
     });
     let out = run("V003", episode);
     let finding = single(&out, "V003");
@@ -319,7 +322,7 @@ fn v003_force_sensor_repeating_its_maximum_is_saturated() {
 #[test]
 fn v002_limits_the_dataset_declares_apply_when_the_spec_has_none() {
     let mut episode = clean().state_values(0, 100..110, 3.5).build();
-    episode.declared.joint_limits = roboqc_model::parse_joint_limits(
+    episode.declared.joint_limits = roboqc_model::parse_urdf_limits(
         r#"<robot name="arm"><joint name="joint_1" type="revolute"><limit lower="-3.0" upper="3.0" effort="1" velocity="1"/></joint></robot>"#,
     )
     .unwrap();
