@@ -22,6 +22,7 @@ mod urdf;
 
 pub use channel::{ChannelRef, ChannelRefError};
 pub use frames::{EncodedFrame, FrameReader, FrameVisit, NoFrameReader};
+pub use kind::{ColumnKind, JointLimits, Quantity};
 pub use metadata::{
     Declared, DeclaredShape, EpisodeMetadata, ReadIssue, ReadIssueKind, parse_bool,
 };
@@ -30,10 +31,9 @@ pub use pixels::{
 };
 pub use source::{EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
 pub use stream::{
-    FrameData, FrameSource, NumericData, NumericDataError, Stream, StreamData,
-    TimeProvenance, Timestamps,
+    FrameData, FrameSource, NumericData, NumericDataError, Stream, StreamData, TimeProvenance,
+    Timestamps,
 };
-pub use kind::{ColumnKind, JointLimits, Quantity};
 pub use urdf::parse_urdf_limits;
 
 /// Nanoseconds in one second, for the conversions readers do at the boundary.

@@ -433,7 +433,11 @@ mod tests {
         assert_eq!(data.kind(1), ColumnKind::GripperPosition);
         assert_eq!(data.kind(2), ColumnKind::Other);
         let data = data.with_kinds(vec![ColumnKind::JointVelocity]);
-        assert_eq!(data.kind(0), ColumnKind::JointPosition, "wrong length ignored");
+        assert_eq!(
+            data.kind(0),
+            ColumnKind::JointPosition,
+            "wrong length ignored"
+        );
     }
 
     #[test]

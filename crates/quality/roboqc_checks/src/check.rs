@@ -1,66 +1,23 @@
-//! What a check is: a stable code, a name, a category, its documentation, and a function from
-//! an in-memory episode to findings. Checks never touch files.
+//! What a check is: a stable code, a name, a family, the column kinds it judges, its settings
+//! with their defaults, its documentation, and a function from an in-memory episode (or, for a
+//! dataset-level check, every episode's summary) to findings. Checks never touch files.
+//!
+//! A check is declared in one file with [`declare_check!`] (its description) and
+//! [`check_settings!`] (its `[checks.<name>]` settings); the table in `table.rs` lists it once,
+//! and the registry, the spec's `[checks]` section, `roboqc spec init`'s template and
+//! `roboqc explain` all come from that table.
 
-use std::collections::BTreeMap;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_model::{Column, Episode};
 
-use roboqc_model::Episode;
-use serde::Serialize;
-
-use crate::finding::Finding;
-use crate::score::Component;
+use crate::dataset::EpisodeSummary;
 use crate::spec::Settings;
-
-/// The families checks are grouped in; the first letter of each code.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Category {
-    /// `I`: can the episode be read, does it match what it declares.
-    Integrity,
-    /// `T`: frame completeness, timestamps, synchronisation.
-    Timing,
-    /// `V`: sensor and action values.
-    Values,
-    /// `M`: demonstration quality (motion, gripper, pauses, duration).
-    Motion,
-    /// `A`: labels and instructions.
-    Annotation,
-    /// `P`: decoded pixels (blur, exposure, frozen or moving cameras, depth holes).
-    Pixels,
-}
-
-impl Category {
-    /// The snake-case name.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Integrity => "integrity",
-            Self::Timing => "timing",
-            Self::Values => "values",
-            Self::Motion => "motion",
-            Self::Annotation => "annotation",
-            Self::Pixels => "pixels",
-        }
-    }
-}
-
-/// Static description of a check.
-#[derive(Debug, Serialize)]
-pub struct CheckInfo {
-    /// Stable code, never reused: `T001`.
-    pub code: &'static str,
-    /// The defect it detects, snake case: `dropped_frames`.
-    pub name: &'static str,
-    /// Its family.
-    pub category: Category,
-    /// One line for `roboqc checks`.
-    pub summary: &'static str,
-    /// Full documentation (What it checks / Why it matters / Thresholds / How to fix), the same
-    /// text as the check's rustdoc.
-    pub doc: &'static str,
-}
 
 /// Everything a check may look at for one episode.
 #[derive(Debug, Clone, Copy)]
 pub struct EpisodeContext<'a> {
+    /// The check being run (what it judges: [`EpisodeContext::columns`]).
+    pub check: &'static CheckInfo,
     /// The episode.
     pub episode: &'a Episode,
     /// The resolved settings (thresholds, limits, roles).
@@ -80,62 +37,57 @@ pub struct EpisodeContext<'a> {
     pub timeline_groups: &'a std::sync::OnceLock<Vec<Timeline<'a>>>,
 }
 
-/// What running the checks on one episode produced.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct CheckOutput {
-    /// Findings, in check order.
-    pub findings: Vec<Finding>,
-    /// Score components in [0, 1] that could be computed.
-    pub components: BTreeMap<Component, f64>,
-    /// Components that could not be computed, with the reason.
-    pub unavailable: BTreeMap<Component, String>,
-    /// Named measurements worth storing even when they pass (`max_desync_ms`, `max_jerk`, …).
-    pub metrics: BTreeMap<String, f64>,
-}
-
-impl CheckOutput {
-    /// Records a finding.
-    pub fn push(&mut self, finding: Finding) {
-        self.findings.push(finding);
-    }
-
-    /// Records a score component (the lowest value wins when several checks report one).
-    pub fn component(&mut self, component: Component, score: f64) {
-        let score = score.clamp(0.0, 1.0);
-        self.unavailable.remove(&component);
-        self.components
-            .entry(component)
-            .and_modify(|existing| *existing = existing.min(score))
-            .or_insert(score);
-    }
-
-    /// Records why a component cannot be computed (ignored if another check computed it).
-    pub fn unavailable(&mut self, component: Component, reason: impl Into<String>) {
-        if !self.components.contains_key(&component) {
-            self.unavailable
-                .entry(component)
-                .or_insert_with(|| reason.into());
-        }
-    }
-
-    /// Records a measurement.
-    pub fn metric(&mut self, name: impl Into<String>, value: f64) {
-        if value.is_finite() {
-            self.metrics.insert(name.into(), value);
-        }
+impl<'a> EpisodeContext<'a> {
+    /// The numeric columns of the kinds the running check declared it judges
+    /// ([`CheckInfo::judges`]), stream by stream. A check that judges positions never sees a
+    /// velocity column.
+    pub fn columns(&self) -> impl Iterator<Item = Column<'a>> + use<'a> {
+        let check = self.check;
+        self.episode
+            .columns()
+            .filter(move |column| check.judges(column.kind))
     }
 }
 
-/// A per-episode check.
+/// A check.
 pub trait Check: Send + Sync {
     /// Its static description.
     fn info(&self) -> &'static CheckInfo;
-    /// Runs on one episode, appending to `out`.
-    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput);
+
+    /// Runs on one episode, appending to `out` (checks of [`roboqc_findings::Scope::Episode`]).
+    fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
+        let _ = (cx, out);
+    }
+
+    /// Runs over every episode's summary, after the last episode was read; `outputs[i]` belongs
+    /// to `summaries[i]` (checks of [`roboqc_findings::Scope::Dataset`]).
+    fn run_dataset(
+        &self,
+        summaries: &[EpisodeSummary],
+        settings: &Settings,
+        outputs: &mut [CheckOutput],
+    ) {
+        let _ = (summaries, settings, outputs);
+    }
+
+    /// Says in `out` what is missing because the check was not selected (a score component
+    /// it alone computes).
+    fn not_selected(&self, out: &mut CheckOutput) {
+        let _ = out;
+    }
+}
+
+/// What the table needs of a check type beyond [`Check`]: its settings type.
+pub trait CheckDef: Check + Default + 'static {
+    /// Its `[checks.<name>]` settings ([`crate::settings::NoSettings`] when it has none).
+    type Settings: crate::settings::CheckSettings;
+    /// Its static description.
+    const INFO: CheckInfo;
 }
 
 /// Declares a check: a unit struct whose rustdoc and whose [`CheckInfo::doc`] are the same text,
-/// so `roboqc explain` and the API docs cannot drift apart.
+/// so `roboqc explain` and the API docs cannot drift apart, with the column kinds it judges,
+/// its scope and its settings type.
 macro_rules! declare_check {
     (
         $(#[doc = $doc:expr])*
@@ -143,7 +95,10 @@ macro_rules! declare_check {
             code: $code:literal,
             name: $check:literal,
             category: $category:ident,
-            summary: $summary:literal $(,)?
+            summary: $summary:literal,
+            judges: [$($kind:ident),* $(,)?],
+            scope: $scope:ident,
+            settings: $settings:ty $(,)?
         }
     ) => {
         $(#[doc = $doc])*
@@ -152,13 +107,20 @@ macro_rules! declare_check {
 
         impl $name {
             /// The check's static description.
-            pub const INFO: $crate::check::CheckInfo = $crate::check::CheckInfo {
+            pub const INFO: roboqc_findings::CheckInfo = roboqc_findings::CheckInfo {
                 code: $code,
                 name: $check,
-                category: $crate::check::Category::$category,
+                category: roboqc_findings::Category::$category,
                 summary: $summary,
                 doc: concat!($($doc, "\n"),*),
+                judges: &[$(roboqc_model::ColumnKind::$kind),*],
+                scope: roboqc_findings::Scope::$scope,
             };
+        }
+
+        impl $crate::check::CheckDef for $name {
+            type Settings = $settings;
+            const INFO: roboqc_findings::CheckInfo = $name::INFO;
         }
     };
 }
@@ -285,6 +247,7 @@ mod tests {
         let numeric = crate::measures::NumericMeasures::new(&episode);
         let groups = std::sync::OnceLock::new();
         let cx = EpisodeContext {
+            check: &crate::checks::DroppedFrames::INFO,
             episode: &episode,
             settings: &settings,
             pixels: None,

@@ -2,13 +2,15 @@
 //! summaries so the episodes themselves never have to be held in memory together.
 
 use roboqc_model::Episode;
+
+use crate::settings::check_settings;
 use serde::Serialize;
 
-use crate::check::CheckOutput;
 use crate::measures::NumericMeasures;
-use crate::score::Component;
 use crate::series::{FiniteColumn, column_blocks, finite_columns};
 use crate::spec::Settings;
+use roboqc_findings::CheckOutput;
+use roboqc_findings::score::Component;
 
 /// Running moments of one column (mergeable, Chan et al.'s parallel variance).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -231,6 +233,14 @@ impl EpisodeSummary {
             duration_secs,
             action,
         }
+    }
+}
+
+check_settings! {
+    /// `[checks.action_normality]`: the score component for action outliers.
+    pub struct ActionNormalitySettings {
+        /// Values beyond this many dataset standard deviations from the dataset mean are outliers.
+        sigma: f64 = 3.0,
     }
 }
 

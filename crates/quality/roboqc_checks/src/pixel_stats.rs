@@ -540,7 +540,7 @@ pub(crate) fn camera_range(
     camera: &str,
     start: usize,
     end: usize,
-) -> crate::finding::FrameRange {
+) -> roboqc_findings::FrameRange {
     let nanos = cx
         .episode
         .stream(camera)

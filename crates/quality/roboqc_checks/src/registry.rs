@@ -1,69 +1,26 @@
-//! The list of checks, `--select` / `--ignore`, and the runner that applies them.
+//! `--select` / `--ignore`, and the runner that applies the selected checks of the table.
 
-use roboqc_model::{Episode, EpisodePixels, EpisodeReadError};
-use serde::Serialize;
+use roboqc_findings::score::Component;
+use roboqc_findings::{CheckInfo, CheckOutput, Scope};
+use roboqc_model::{ColumnKind, Episode, EpisodePixels, EpisodeReadError, StreamData};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext};
-use crate::checks::{
-    CameraActionDesync, DroppedFrames, DuplicateFrameIndex, EpisodeDurationOutOfRange,
-    ExcessiveJerk, GripperNeverActuated, IdleSegments, IrregularTimestamps, MetadataMismatch,
-    MissingAnnotation, MissingFrameIndex, NonFiniteValues, NonMonotonicTimestamps, SaturatedSignal,
-    UnreadableEpisode, ValueOutOfRange,
-};
+use crate::check::{Check, EpisodeContext};
+use crate::checks::UnreadableEpisode;
 use crate::dataset::{EpisodeSummary, action_normality};
-use crate::finding::{Finding, Severity};
 use crate::measures::NumericMeasures;
-use crate::score::Component;
 use crate::spec::Settings;
-
-/// The per-episode checks, in report order.
-fn episode_checks() -> Vec<Box<dyn Check>> {
-    vec![
-        Box::new(UnreadableEpisode),
-        Box::new(MetadataMismatch),
-        Box::new(crate::checks::EpisodeStepFlags),
-        Box::new(crate::checks::RewardDiscountInconsistent),
-        Box::new(crate::checks::ContentFlagMismatch),
-        Box::new(DroppedFrames),
-        Box::new(DuplicateFrameIndex),
-        Box::new(MissingFrameIndex),
-        Box::new(NonMonotonicTimestamps),
-        Box::new(IrregularTimestamps),
-        Box::new(CameraActionDesync),
-        Box::new(crate::checks::TopicRate),
-        Box::new(crate::checks::FrozenTimestamps),
-        Box::new(crate::checks::OutOfOrderReceipt),
-        Box::new(crate::checks::StampLatency),
-        Box::new(NonFiniteValues),
-        Box::new(ValueOutOfRange),
-        Box::new(SaturatedSignal),
-        Box::new(ExcessiveJerk),
-        Box::new(GripperNeverActuated),
-        Box::new(IdleSegments),
-        Box::new(MissingAnnotation),
-        Box::new(crate::checks::UndecodableFrames),
-        Box::new(crate::checks::BlackFrames),
-        Box::new(crate::checks::FrozenCamera),
-        Box::new(crate::checks::BlurryFrames),
-        Box::new(crate::checks::BadExposure),
-        Box::new(crate::checks::CameraMotion),
-        Box::new(crate::checks::DepthHoles),
-    ]
-}
+use crate::table::CHECKS;
 
 /// Every check's description, sorted by code.
 pub fn all_checks() -> Vec<&'static CheckInfo> {
-    let mut infos: Vec<&'static CheckInfo> = episode_checks().iter().map(|c| c.info()).collect();
-    infos.push(EpisodeDurationOutOfRange::info());
+    let mut infos: Vec<&'static CheckInfo> = CHECKS.iter().map(|entry| entry.info).collect();
     infos.sort_by_key(|info| info.code);
     infos
 }
 
 /// A check by code or name (case-insensitive).
 pub fn find_check(key: &str) -> Option<&'static CheckInfo> {
-    all_checks()
-        .into_iter()
-        .find(|info| info.code.eq_ignore_ascii_case(key) || info.name.eq_ignore_ascii_case(key))
+    crate::table::entry(key).map(|entry| entry.info)
 }
 
 /// A `--select`/`--ignore` entry that matches no check.
@@ -123,43 +80,13 @@ fn matches(entry: &str, info: &CheckInfo) -> bool {
                 .starts_with(&entry.to_ascii_uppercase()))
 }
 
-/// An episode's verdict: the worst severity among its findings (info counts as pass).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Verdict {
-    /// Nothing at warn or above.
-    Pass,
-    /// Something at warn, nothing at fail.
-    Warn,
-    /// Something at fail.
-    Fail,
-}
-
-impl Verdict {
-    /// From an episode's findings.
-    pub fn of(findings: &[Finding]) -> Self {
-        match findings.iter().map(|f| f.severity).max() {
-            Some(Severity::Fail) => Self::Fail,
-            Some(Severity::Warn) => Self::Warn,
-            _ => Self::Pass,
-        }
-    }
-
-    /// `pass`, `warn` or `fail`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Pass => "pass",
-            Self::Warn => "warn",
-            Self::Fail => "fail",
-        }
-    }
-}
-
 /// Runs the selected checks with one spec.
 pub struct Runner {
     settings: Settings,
     selection: Selection,
-    checks: Vec<Box<dyn Check>>,
+    checks: Vec<&'static dyn Check>,
+    dataset_checks: Vec<&'static dyn Check>,
+    not_selected: Vec<&'static dyn Check>,
 }
 
 impl std::fmt::Debug for Runner {
@@ -175,14 +102,24 @@ impl std::fmt::Debug for Runner {
 impl Runner {
     /// A runner for the given settings and selection.
     pub fn new(settings: Settings, selection: Selection) -> Self {
-        let checks = episode_checks()
-            .into_iter()
-            .filter(|c| selection.enabled(c.info()))
-            .collect();
+        let mut checks = Vec::new();
+        let mut dataset_checks = Vec::new();
+        let mut not_selected = Vec::new();
+        for entry in CHECKS {
+            if !selection.enabled(entry.info) {
+                not_selected.push(entry.check);
+            } else if entry.info.scope == Scope::Dataset {
+                dataset_checks.push(entry.check);
+            } else {
+                checks.push(entry.check);
+            }
+        }
         Self {
             settings,
             selection,
             checks,
+            dataset_checks,
+            not_selected,
         }
     }
 
@@ -216,7 +153,8 @@ impl Runner {
         let measures = pixels.map(crate::pixel_stats::PixelMeasures::new);
         let numeric = NumericMeasures::new(episode);
         let timeline_groups = std::sync::OnceLock::new();
-        let cx = EpisodeContext {
+        let base = EpisodeContext {
+            check: &UnreadableEpisode::INFO,
             episode,
             settings: &self.settings,
             pixels,
@@ -226,6 +164,10 @@ impl Runner {
         };
         let mut out = CheckOutput::default();
         for check in &self.checks {
+            let cx = EpisodeContext {
+                check: check.info(),
+                ..base
+            };
             check.run(&cx, &mut out);
         }
         out.unavailable(
@@ -260,26 +202,17 @@ impl Runner {
             .filter_map(|(s, o)| s.clone().map(|s| (s, o)))
             .unzip();
         let mut scratch: Vec<CheckOutput> = vec![CheckOutput::default(); present.len()];
-        if self.selection.enabled(EpisodeDurationOutOfRange::info()) {
-            EpisodeDurationOutOfRange::run_dataset(&present, &self.settings, &mut scratch);
-        } else {
+        for check in &self.dataset_checks {
+            check.run_dataset(&present, &self.settings, &mut scratch);
+        }
+        for check in &self.not_selected {
             for out in &mut scratch {
-                out.unavailable(
-                    Component::Duration,
-                    "episode_duration_out_of_range is not selected",
-                );
+                check.not_selected(out);
             }
         }
         action_normality(&present, &self.settings, &mut scratch);
         for (target, extra) in selected.iter_mut().zip(scratch) {
-            target.findings.extend(extra.findings);
-            for (component, score) in extra.components {
-                target.component(component, score);
-            }
-            for (component, reason) in extra.unavailable {
-                target.unavailable(component, reason);
-            }
-            target.metrics.extend(extra.metrics);
+            target.merge(extra);
         }
     }
 
@@ -297,6 +230,9 @@ impl Runner {
         if let Some(joints) = &roles.joint_positions {
             episode.roles.joint_positions = Some(joints.clone());
         }
+        for (channel, kind) in &self.settings.kinds {
+            set_kinds(episode, channel, *kind);
+        }
         for (field, key) in &self.settings.spec.metadata {
             if let Some(value) = episode.meta.extra.get(key).cloned() {
                 episode.meta.apply_key(field, &value);
@@ -305,28 +241,31 @@ impl Runner {
     }
 }
 
+/// Sets the kind of the columns `channel` names (`[kinds]` in roboqc.toml); a stream the
+/// episode lacks, or columns beyond its width, are left alone.
+fn set_kinds(episode: &mut Episode, channel: &roboqc_model::ChannelRef, kind: ColumnKind) {
+    let Some(stream) = episode
+        .streams
+        .iter_mut()
+        .find(|s| s.name == channel.stream)
+    else {
+        return;
+    };
+    let StreamData::Numeric(data) = &mut stream.data else {
+        return;
+    };
+    let dims: Vec<usize> = match &channel.dims {
+        Some(dims) => dims.clone(),
+        None => (0..data.dims()).collect(),
+    };
+    for dim in dims {
+        data.set_kind(dim, kind);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn codes_and_names_are_unique() {
-        let infos = all_checks();
-        let mut codes: Vec<&str> = infos.iter().map(|i| i.code).collect();
-        let mut names: Vec<&str> = infos.iter().map(|i| i.name).collect();
-        codes.dedup();
-        names.sort_unstable();
-        names.dedup();
-        assert_eq!(codes.len(), infos.len());
-        assert_eq!(names.len(), infos.len());
-        for info in infos {
-            assert!(
-                info.doc.contains("**How to fix.**"),
-                "{} lacks a How to fix section",
-                info.code
-            );
-        }
-    }
 
     #[test]
     fn selection_by_code_prefix_and_name() {

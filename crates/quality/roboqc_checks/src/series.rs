@@ -4,7 +4,7 @@
 
 use roboqc_model::NANOS_PER_SEC;
 
-use crate::finding::FrameRange;
+use roboqc_findings::FrameRange;
 
 /// The finite values, copied into one allocation of the right size (collecting a filter grows
 /// the vector step by step, which cost more than the selection that follows).

@@ -2,23 +2,33 @@
 //!
 //! Two layers, as in ruff and uv: [`Spec`] is the file as written (every field optional through
 //! serde defaults, unknown keys rejected so a typo never silently does nothing), and
-//! [`Settings`] is the spec resolved against the files it names (the URDF's joint limits, parsed
-//! channel references) plus its hash, which every result carries. The defaults are the
-//! thresholds of the two guides this project grew from; `roboqc spec init` prints
-//! [`SPEC_TEMPLATE`], and a test keeps that template equal to [`Spec::default`].
+//! [`Settings`] is the spec resolved against the files it names (the URDF's position, velocity
+//! and effort limits, parsed channel references and kind overrides) plus its hash, which every
+//! result carries. Each check's `[checks.<name>]` settings live in the check's own file; the
+//! check table gathers them into [`ChecksSpec`]. The defaults are the thresholds of the two
+//! guides this project grew from; `roboqc spec init` prints [`spec_template`], and a test keeps
+//! that template equal to [`Spec::default`].
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use roboqc_model::{ChannelRef, ChannelRefError};
+use roboqc_model::{ChannelRef, ChannelRefError, Column, ColumnKind, JointLimits, Quantity};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::score::Weights;
 use crate::urdf::{UrdfError, joint_limits};
+use roboqc_findings::score::Weights;
 
-/// The commented default spec printed by `roboqc spec init`.
-pub const SPEC_TEMPLATE: &str = include_str!("spec_template.toml");
+pub use crate::table::ChecksSpec;
+
+/// The hand-written part of the template: every section but `[checks]`.
+const TEMPLATE_HEAD: &str = include_str!("spec_template.toml");
+
+/// The commented default spec printed by `roboqc spec init`: the sections above `[checks]`,
+/// then the `[checks]` sections generated from the check table ([`crate::table`]).
+pub fn spec_template() -> String {
+    format!("{TEMPLATE_HEAD}\n{}", crate::table::checks_template())
+}
 
 /// A spec that cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -72,8 +82,14 @@ pub struct Spec {
     pub streams: StreamsSpec,
     /// `[metadata]`: metadata field → the key your dataset uses for it.
     pub metadata: BTreeMap<String, String>,
-    /// `[limits]`: valid `[min, max]` per joint/column name or `stream[i]` reference.
-    pub limits: BTreeMap<String, [f64; 2]>,
+    /// `[limits]`: valid `[min, max]` per joint position (by joint name) or per column
+    /// (`stream[i]`), and `[limits.position]`, `[limits.velocity]`, `[limits.effort]` tables of
+    /// per-joint bounds for each quantity.
+    pub limits: BTreeMap<String, LimitEntry>,
+    /// `[kinds]`: what a column measures, overriding what the reader inferred
+    /// (`"observation.state[0:6]" = "joint_position"`).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub kinds: BTreeMap<String, String>,
     /// `[tasks."<task>"]`: per-task expectations.
     pub tasks: BTreeMap<String, TaskSpec>,
     /// `[score]`: composite score weights.
@@ -84,6 +100,17 @@ pub struct Spec {
     pub rates: BTreeMap<String, f64>,
     /// `[pixels]`: how many frames the pixel checks decode.
     pub pixels: PixelsSpec,
+}
+
+/// One entry of `[limits]`: the `[min, max]` of a joint position or a `stream[i]` column, or
+/// (under the keys `position`, `velocity`, `effort`) a table of per-joint bounds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum LimitEntry {
+    /// `shoulder_pan = [-3.14, 3.14]` or `"observation.state[6]" = [0.0, 100.0]`.
+    Bounds([f64; 2]),
+    /// `[limits.velocity]` with `shoulder_pan = [-2.0, 2.0]` under it.
+    Table(BTreeMap<String, [f64; 2]>),
 }
 
 /// `[pixels]`: frame sampling for the pixel checks (`P`) and content-based sync.
@@ -163,439 +190,19 @@ pub struct ScoreSpec {
     pub weights: Weights,
 }
 
-/// `[checks]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ChecksSpec {
-    /// Codes, code prefixes or names to run (`ALL`, `T`, `T001`, `dropped_frames`).
-    pub select: Vec<String>,
-    /// Codes, prefixes or names not to run.
-    pub ignore: Vec<String>,
-    /// Lowest severity that makes `roboqc check` exit 1: `info`, `warn` or `fail`.
-    pub fail_on: String,
-    /// Thresholds per check.
-    pub dropped_frames: DroppedFrames,
-    /// Thresholds per check.
-    pub irregular_timestamps: IrregularTimestamps,
-    /// Thresholds per check.
-    pub camera_action_desync: CameraActionDesync,
-    /// Thresholds per check.
-    pub value_out_of_range: ValueOutOfRange,
-    /// Thresholds per check.
-    pub saturated_signal: SaturatedSignal,
-    /// Thresholds per check.
-    pub episode_duration_out_of_range: EpisodeDuration,
-    /// Thresholds per check.
-    pub excessive_jerk: ExcessiveJerk,
-    /// Thresholds per check.
-    pub gripper_never_actuated: GripperNeverActuated,
-    /// Thresholds per check.
-    pub idle_segments: IdleSegments,
-    /// Thresholds per check.
-    pub missing_annotation: MissingAnnotation,
-    /// Thresholds per check.
-    pub metadata_mismatch: MetadataMismatch,
-    /// Thresholds for the action-normality score component.
-    pub action_normality: ActionNormality,
-    /// Thresholds per check.
-    pub reward_discount_inconsistent: RewardDiscountInconsistent,
-    /// Thresholds per check.
-    pub content_flag_mismatch: ContentFlagMismatch,
-    /// Thresholds per check.
-    pub topic_rate: TopicRate,
-    /// Thresholds per check.
-    pub frozen_timestamps: FrozenTimestamps,
-    /// Thresholds per check.
-    pub out_of_order_receipt: OutOfOrderReceipt,
-    /// Thresholds per check.
-    pub stamp_latency: StampLatency,
-    /// Thresholds per check.
-    pub undecodable_frames: UndecodableFrames,
-    /// Thresholds per check.
-    pub black_frames: BlackFrames,
-    /// Thresholds per check.
-    pub frozen_camera: FrozenCamera,
-    /// Thresholds per check.
-    pub blurry_frames: BlurryFrames,
-    /// Thresholds per check.
-    pub bad_exposure: BadExposure,
-    /// Thresholds per check.
-    pub camera_motion: CameraMotion,
-    /// Thresholds per check.
-    pub depth_holes: DepthHoles,
-}
-
-impl Default for ChecksSpec {
-    fn default() -> Self {
-        Self {
-            select: vec!["ALL".to_owned()],
-            ignore: Vec::new(),
-            fail_on: "fail".to_owned(),
-            dropped_frames: DroppedFrames::default(),
-            irregular_timestamps: IrregularTimestamps::default(),
-            camera_action_desync: CameraActionDesync::default(),
-            value_out_of_range: ValueOutOfRange::default(),
-            saturated_signal: SaturatedSignal::default(),
-            episode_duration_out_of_range: EpisodeDuration::default(),
-            excessive_jerk: ExcessiveJerk::default(),
-            gripper_never_actuated: GripperNeverActuated::default(),
-            idle_segments: IdleSegments::default(),
-            missing_annotation: MissingAnnotation::default(),
-            metadata_mismatch: MetadataMismatch::default(),
-            action_normality: ActionNormality::default(),
-            reward_discount_inconsistent: RewardDiscountInconsistent::default(),
-            content_flag_mismatch: ContentFlagMismatch::default(),
-            topic_rate: TopicRate::default(),
-            frozen_timestamps: FrozenTimestamps::default(),
-            out_of_order_receipt: OutOfOrderReceipt::default(),
-            stamp_latency: StampLatency::default(),
-            undecodable_frames: UndecodableFrames::default(),
-            black_frames: BlackFrames::default(),
-            frozen_camera: FrozenCamera::default(),
-            blurry_frames: BlurryFrames::default(),
-            bad_exposure: BadExposure::default(),
-            camera_motion: CameraMotion::default(),
-            depth_holes: DepthHoles::default(),
-        }
-    }
-}
-
-/// Defines a thresholds struct with serde defaults that are also its `Default`.
-macro_rules! thresholds {
-    ($(#[doc = $doc:expr])* $name:ident { $($(#[doc = $fdoc:expr])* $field:ident : $ty:ty = $default:expr),* $(,)? }) => {
-        $(#[doc = $doc])*
-        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-        #[serde(default, deny_unknown_fields)]
-        pub struct $name { $($(#[doc = $fdoc])* pub $field: $ty),* }
-        impl Default for $name {
-            fn default() -> Self { Self { $($field: $default),* } }
-        }
-    };
-}
-
-thresholds!(
-    /// `[checks.dropped_frames]`: fraction of expected camera frames missing.
-    DroppedFrames {
-        /// Warn above this fraction.
-        warn: f64 = 0.01,
-        /// Fail above this fraction (the pipeline guide: > 2% missing fails).
-        fail: f64 = 0.02,
-    }
-);
-
-thresholds!(
-    /// `[checks.irregular_timestamps]`.
-    IrregularTimestamps {
-        /// Warn when the largest deviation from the sample grid exceeds this fraction of a period.
-        jitter_warn: f64 = 0.25,
-        /// Fail above this fraction of a period.
-        jitter_fail: f64 = 0.5,
-        /// A step longer than this many periods is a gap.
-        gap_periods: f64 = 1.5,
-        /// Fail when gaps add up to more than this fraction of the episode.
-        gap_fail_fraction: f64 = 0.02,
-    }
-);
-
-thresholds!(
-    /// `[checks.camera_action_desync]`: nearest-action distance per camera frame.
-    CameraActionDesync {
-        /// Warn above this many ms. Unset: 10 ms, or 100 ms / control rate when that is
-        /// lower (the evaluation guide: < 10 ms at 10 Hz control, < 5 ms at 20 Hz).
-        warn_ms: Option<f64> = None,
-        /// Fail above this many ms. Unset: twice the warn threshold, at most 20 ms (the
-        /// pipeline guide: 20+ ms is problematic).
-        fail_ms: Option<f64> = None,
-        /// Share of frames whose offset has the median's sign for the offset to count as constant.
-        constant_sign_share: f64 = 0.9,
-        /// Camera and action stamps this many seconds apart, consistently, are on different
-        /// clocks (reported as such, not judged as desync).
-        clock_offset_secs: f64 = 1.0,
-    }
-);
-
-thresholds!(
-    /// `[checks.value_out_of_range]`.
-    ValueOutOfRange {
-        /// Excess beyond a limit, as a fraction of the limit span, up to which it is only a warning.
-        warn_margin: f64 = 0.02,
-    }
-);
-
-thresholds!(
-    /// `[checks.saturated_signal]`: flat at the edge of the valid range.
-    SaturatedSignal {
-        /// Warn when flat at a limit for longer than this, seconds.
-        warn_secs: f64 = 0.5,
-        /// Fail when longer than this, seconds.
-        fail_secs: f64 = 2.0,
-        /// Distance to the edge that still counts as "at" it, as a fraction of the span.
-        tolerance: f64 = 0.001,
-    }
-);
-
-thresholds!(
-    /// `[checks.episode_duration_out_of_range]`: duration / expected duration.
-    EpisodeDuration {
-        /// Fail below this ratio (the pipeline guide: 0.5×).
-        fail_below: f64 = 0.5,
-        /// Fail above this ratio (the pipeline guide: 3×).
-        fail_above: f64 = 3.0,
-        /// Warn below this ratio.
-        warn_below: f64 = 0.67,
-        /// Warn above this ratio.
-        warn_above: f64 = 2.0,
-        /// Episodes of a task needed before its median serves as the expectation.
-        min_episodes_for_median: u64 = 3,
-    }
-);
-
-thresholds!(
-    /// `[checks.excessive_jerk]`.
-    ExcessiveJerk {
-        /// End-effector jerk that warns, m/s³.
-        warn_m_per_s3: f64 = 5.0,
-        /// End-effector jerk that fails, m/s³ (the pipeline guide: < 10 m/s³).
-        fail_m_per_s3: f64 = 10.0,
-        /// Smoothing window of the Savitzky–Golay jerk estimate, seconds.
-        window_secs: f64 = 0.3,
-        /// A joint sample this far from its rolling median, as a share of the joint's range of
-        /// motion in the episode, is a teleop glitch.
-        glitch_fraction: f64 = 0.1,
-        /// Width of the rolling median for glitches, seconds.
-        glitch_window_secs: f64 = 0.2,
-        /// Fail when spikes cover more than this fraction of the episode.
-        spike_fail_fraction: f64 = 0.05,
-    }
-);
-
-thresholds!(
-    /// `[checks.gripper_never_actuated]`.
-    GripperNeverActuated {
-        /// Minimum travel, as a fraction of the channel's limit span (when limits are known).
-        min_travel_fraction: f64 = 0.05,
-        /// Minimum travel in the channel's own units (when no limits are known).
-        min_travel: f64 = 0.005,
-    }
-);
-
-thresholds!(
-    /// `[checks.idle_segments]`.
-    IdleSegments {
-        /// Below this fraction of the episode's 95th-percentile speed counts as idle.
-        speed_fraction: f64 = 0.05,
-        /// Idle at the start or end longer than this warns, seconds.
-        edge_warn_secs: f64 = 1.0,
-        /// A pause in the middle longer than this warns, seconds.
-        pause_warn_secs: f64 = 3.0,
-        /// Fail when idle time exceeds this fraction of the episode.
-        fail_fraction: f64 = 0.6,
-    }
-);
-
-thresholds!(
-    /// `[checks.missing_annotation]`.
-    MissingAnnotation {
-        /// Task / instruction texts that count as missing (compared case-insensitively, trimmed).
-        placeholders: Vec<String> = ["", "todo", "tbd", "none", "null", "nan", "test", "n/a", "na", "task", "default", "placeholder", "xxx", "..."].iter().map(|s| (*s).to_owned()).collect(),
-        /// Fail (not warn) when the task or instruction is missing.
-        task_required: bool = false,
-        /// Require a success label on every episode.
-        require_success: bool = false,
-    }
-);
-
-thresholds!(
-    /// `[checks.metadata_mismatch]`.
-    MetadataMismatch {
-        /// Relative tolerance when comparing declared and actual min/max.
-        range_tolerance: f64 = 1e-3,
-        /// Relative tolerance when comparing declared and measured rates.
-        fps_tolerance: f64 = 0.02,
-    }
-);
-
-thresholds!(
-    /// `[checks.reward_discount_inconsistent]`.
-    RewardDiscountInconsistent {
-        /// Smallest valid discount.
-        discount_min: f64 = 0.0,
-        /// Largest valid discount.
-        discount_max: f64 = 1.0,
-        /// Severity of a terminal step whose discount is not 0: `info`, `warn`, `fail` or `off`.
-        terminal_discount: String = "warn".to_owned(),
-    }
-);
-
-thresholds!(
-    /// `[checks.content_flag_mismatch]`.
-    ContentFlagMismatch {
-        /// A stream declared absent (`has_image_1 = false`) may hold at most this many distinct
-        /// frames or values (a placeholder).
-        placeholder_max_distinct: usize = 1,
-    }
-);
-
-thresholds!(
-    /// `[checks.topic_rate]`: effective rate per stream vs `[rates]` or its median period.
-    TopicRate {
-        /// Warn when the effective rate deviates by more than this fraction.
-        warn_fraction: f64 = 0.05,
-        /// Fail above this fraction.
-        fail_fraction: f64 = 0.2,
-        /// A step longer than this many expected periods is a gap.
-        gap_periods: f64 = 1.5,
-        /// Gaps listed with their times in a finding.
-        max_listed_gaps: usize = 5,
-    }
-);
-
-thresholds!(
-    /// `[checks.frozen_timestamps]`.
-    FrozenTimestamps {
-        /// This many consecutive samples with one capture stamp (while receipt advances) fail.
-        fail_run: usize = 3,
-    }
-);
-
-thresholds!(
-    /// `[checks.out_of_order_receipt]`.
-    OutOfOrderReceipt {
-        /// Fail when receipt times go backwards in more than this fraction of the samples.
-        fail_fraction: f64 = 0.01,
-    }
-);
-
-thresholds!(
-    /// `[checks.stamp_latency]`: capture→receipt latency, judged on its p95.
-    StampLatency {
-        /// Warn above this p95, ms.
-        warn_ms: f64 = 50.0,
-        /// Fail above this p95, ms.
-        fail_ms: f64 = 200.0,
-        /// A median latency beyond this many seconds …
-        clock_offset_secs: f64 = 1.0,
-        /// … with a p5–p95 spread within this many ms is a clock offset, not latency …
-        clock_spread_ms: f64 = 50.0,
-        /// … and so is one whose spread is within this fraction of the offset (sim time drifting
-        /// against wall time over a recording).
-        clock_spread_fraction: f64 = 0.1,
-    }
-);
-
-thresholds!(
-    /// `[checks.action_normality]`: the score component for action outliers.
-    ActionNormality {
-        /// Values beyond this many dataset standard deviations from the dataset mean are outliers.
-        sigma: f64 = 3.0,
-    }
-);
-
-thresholds!(
-    /// `[checks.undecodable_frames]`: requested camera frames that do not decode.
-    UndecodableFrames {
-        /// Warn above this fraction of the requested frames (0: any).
-        warn_fraction: f64 = 0.0,
-        /// Fail above this fraction (the pipeline guide: > 2% missing frames fails).
-        fail_fraction: f64 = 0.02,
-    }
-);
-
-thresholds!(
-    /// `[checks.black_frames]`: dark and featureless frames.
-    BlackFrames {
-        /// A frame is black at or below this mean luma (0–255)...
-        max_mean: f64 = 10.0,
-        /// ... and at or below this spread (99th − 1st percentile of luma).
-        max_spread: f64 = 12.0,
-        /// Warn above this fraction of judged frames (0: any).
-        warn_fraction: f64 = 0.0,
-        /// Fail above this fraction.
-        fail_fraction: f64 = 0.1,
-    }
-);
-
-thresholds!(
-    /// `[checks.frozen_camera]`: identical consecutive frames.
-    FrozenCamera {
-        /// Neighbouring frames are identical when at most this fraction of their pixels differs
-        /// by more than 2 grey levels.
-        max_changed_fraction: f64 = 0.001,
-        /// Warn for a run spanning at least this many frames.
-        warn_frames: usize = 8,
-        /// Fail for a run of at least this many seconds.
-        fail_secs: f64 = 1.0,
-        /// A still image counts only while the robot moves: its speed above this share of its
-        /// 95th-percentile speed for at least half of the run (a still scene looks still).
-        moving_speed_fraction: f64 = 0.2,
-    }
-);
-
-thresholds!(
-    /// `[checks.blurry_frames]`: variance of the Laplacian.
-    BlurryFrames {
-        /// A frame is blurry below this Laplacian variance (8-bit luma, at most 640 px wide).
-        min_laplacian_variance: f64 = 25.0,
-        /// Frames narrower than this (working pixels) are not judged.
-        min_width_px: u32 = 128,
-        /// Warn above this fraction of judged frames.
-        warn_fraction: f64 = 0.2,
-        /// Fail above this fraction.
-        fail_fraction: f64 = 0.5,
-    }
-);
-
-thresholds!(
-    /// `[checks.bad_exposure]`: luma histogram.
-    BadExposure {
-        /// Too dark below this mean luma.
-        min_mean: f64 = 40.0,
-        /// Too bright above this mean luma.
-        max_mean: f64 = 215.0,
-        /// Flat below this spread (99th − 1st percentile).
-        min_spread: f64 = 40.0,
-        /// Clipped when more than this fraction of pixels sits at 0–2 or at 253–255.
-        max_clipped_fraction: f64 = 0.25,
-        /// Warn above this fraction of judged frames.
-        warn_fraction: f64 = 0.2,
-        /// Fail above this fraction.
-        fail_fraction: f64 = 0.5,
-    }
-);
-
-thresholds!(
-    /// `[checks.camera_motion]`: global motion of fixed cameras.
-    CameraMotion {
-        /// A pair of frames moves when its global shift is at least this many working pixels...
-        min_shift_px: f64 = 2.0,
-        /// ... and at least this share of textured blocks agrees on it.
-        min_agreement: f64 = 0.6,
-        /// Warn above this fraction of measured pairs.
-        warn_fraction: f64 = 0.3,
-        /// Fail above this fraction.
-        fail_fraction: f64 = 0.6,
-        /// Cameras whose name contains one of these ride on the robot: measured, not judged.
-        moving_mounts: Vec<String> = ["wrist", "hand", "gripper", "eef", "eye_in_hand", "arm"].iter().map(|s| (*s).to_owned()).collect(),
-    }
-);
-
-thresholds!(
-    /// `[checks.depth_holes]`: invalid depth pixels.
-    DepthHoles {
-        /// Warn above this mean fraction of invalid pixels.
-        warn_fraction: f64 = 0.1,
-        /// Fail above this fraction.
-        fail_fraction: f64 = 0.3,
-    }
-);
-
 /// The spec resolved for use: limits from the URDF merged in, channel references parsed, hashed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
     /// The spec as written (after defaults).
     pub spec: Spec,
-    /// Joint/column limits: from `[limits]`, then from the URDF for names not given there.
-    pub limits: BTreeMap<String, (f64, f64)>,
+    /// Joint limits by quantity and joint name: from `[limits]`, then from the URDF for joints
+    /// not given there.
+    pub limits: JointLimits,
+    /// Limits of single columns, by `stream[i]` reference (`[limits]` keys with a `[`): they
+    /// bound that column whatever its kind.
+    pub column_limits: BTreeMap<String, (f64, f64)>,
+    /// Parsed `[kinds]` overrides, in key order.
+    pub kinds: Vec<(ChannelRef, ColumnKind)>,
     /// Parsed role overrides.
     pub roles: RoleOverrides,
     /// Hex SHA-256 of the resolved settings (spec and limits), carried by every result.
@@ -646,16 +253,24 @@ impl Settings {
         source: Option<PathBuf>,
     ) -> Result<Self, SpecError> {
         validate(&spec)?;
-        let mut limits: BTreeMap<String, (f64, f64)> = BTreeMap::new();
+        let (mut limits, column_limits) = spec_limits(&spec.limits);
         let urdf = urdf_override
             .map(Path::to_path_buf)
             .or_else(|| spec.dataset.urdf.as_ref().map(|path| base_dir.join(path)));
         if let Some(urdf) = &urdf {
-            limits.extend(joint_limits(urdf)?.position);
+            limits.fill_from(&joint_limits(urdf)?);
         }
-        for (name, [low, high]) in &spec.limits {
-            limits.insert(name.clone(), (*low, *high));
-        }
+        let kinds = spec
+            .kinds
+            .iter()
+            .map(|(channel, kind)| {
+                let channel = ChannelRef::parse(channel).map_err(|source| SpecError::Channel {
+                    key: format!("[kinds] {channel}"),
+                    source,
+                })?;
+                Ok((channel, parse_kind(kind)?))
+            })
+            .collect::<Result<Vec<_>, SpecError>>()?;
         let parse = |key: &str, text: &str| {
             ChannelRef::parse(text).map_err(|source| SpecError::Channel {
                 key: key.to_owned(),
@@ -692,6 +307,8 @@ impl Settings {
         Ok(Self {
             spec,
             limits,
+            column_limits,
+            kinds,
             roles,
             hash,
             source,
@@ -701,26 +318,81 @@ impl Settings {
     /// The built-in defaults.
     pub fn defaults() -> Self {
         let spec = Spec::default();
-        let hash = hash_of(&spec, &BTreeMap::new());
+        let hash = hash_of(&spec, &JointLimits::default());
         Self {
             spec,
-            limits: BTreeMap::new(),
+            limits: JointLimits::default(),
+            column_limits: BTreeMap::new(),
+            kinds: Vec::new(),
             roles: RoleOverrides::default(),
             hash,
             source: None,
         }
     }
 
-    /// The limits for a column, looked up by `stream[i]`, then the column name, then the column
-    /// name without a `.pos`/`_pos`/`.position` suffix (LeRobot writes `shoulder_pan.pos` for the
-    /// URDF joint `shoulder_pan`).
+    /// The limits of a column: a `stream[i]` entry of `[limits]` first (it bounds that column
+    /// whatever its kind), else the joint limits of the quantity the column's kind measures,
+    /// matched by joint name ([`JointLimits::lookup`]). A velocity column is only ever compared
+    /// with velocity limits: the quantity comes from its kind.
     ///
     /// Checks ask this for every column of every episode, so the `stream[i]` key is found
     /// without formatting it (a `format!` per column was a tenth of some checks' cost).
-    pub fn limit_for(&self, stream: &str, dim: usize, name: &str) -> Option<(f64, f64)> {
-        limit_by_reference(&self.limits, stream, dim)
-            .or_else(|| limit_by_joint_name(&self.limits, name))
+    pub fn limit_for(&self, column: &Column<'_>) -> Option<(f64, f64)> {
+        self.limit_of(&column.stream.name, column.dim, column.name, column.kind)
     }
+
+    /// [`Settings::limit_for`] from a column's parts.
+    pub fn limit_of(
+        &self,
+        stream: &str,
+        dim: usize,
+        name: &str,
+        kind: ColumnKind,
+    ) -> Option<(f64, f64)> {
+        limit_by_reference(&self.column_limits, stream, dim).or_else(|| {
+            kind.limited_quantity()
+                .and_then(|quantity| self.limits.lookup(quantity, name))
+        })
+    }
+}
+
+/// `[limits]` split into joint limits by quantity (bare joint names are positions) and
+/// `stream[i]` column limits.
+fn spec_limits(
+    entries: &BTreeMap<String, LimitEntry>,
+) -> (JointLimits, BTreeMap<String, (f64, f64)>) {
+    let mut joints = JointLimits::default();
+    let mut columns = BTreeMap::new();
+    for (key, entry) in entries {
+        match entry {
+            LimitEntry::Bounds([low, high]) if key.contains('[') => {
+                columns.insert(key.clone(), (*low, *high));
+            }
+            LimitEntry::Bounds([low, high]) => {
+                joints.position.insert(key.clone(), (*low, *high));
+            }
+            LimitEntry::Table(table) => {
+                let Some(quantity) = Quantity::ALL.into_iter().find(|q| q.as_str() == key) else {
+                    continue; // refused by `validate`
+                };
+                for (joint, [low, high]) in table {
+                    joints.of_mut(quantity).insert(joint.clone(), (*low, *high));
+                }
+            }
+        }
+    }
+    (joints, columns)
+}
+
+fn parse_kind(text: &str) -> Result<ColumnKind, SpecError> {
+    ColumnKind::parse(text).ok_or_else(|| SpecError::Invalid {
+        key: "kinds".to_owned(),
+        value: text.to_owned(),
+        reason: format!(
+            "is not a column kind; use one of {}",
+            ColumnKind::ALL.map(ColumnKind::as_str).join(", ")
+        ),
+    })
 }
 
 /// The limits under the key `format!("{stream}[{dim}]")`, found without building it: keys that
@@ -754,30 +426,13 @@ fn is_reference(key: &str, stream: &str, dim: usize) -> bool {
         })
 }
 
-/// A joint's limits by column name, also without a `.pos`/`_pos`/`.position` suffix (LeRobot
-/// writes `shoulder_pan.pos` for the URDF joint `shoulder_pan`).
-pub fn limit_by_joint_name(
-    limits: &BTreeMap<String, (f64, f64)>,
-    name: &str,
-) -> Option<(f64, f64)> {
-    limits
-        .get(name)
-        .or_else(|| {
-            [".pos", "_pos", ".position", "_position"]
-                .iter()
-                .find_map(|suffix| name.strip_suffix(suffix))
-                .and_then(|base| limits.get(base))
-        })
-        .copied()
-}
-
 fn validate(spec: &Spec) -> Result<(), SpecError> {
     let invalid = |key: &str, value: String, reason: &str| SpecError::Invalid {
         key: key.to_owned(),
         value,
         reason: reason.to_owned(),
     };
-    if crate::finding::Severity::parse(&spec.checks.fail_on).is_none() {
+    if roboqc_findings::Severity::parse(&spec.checks.fail_on).is_none() {
         return Err(invalid(
             "checks.fail_on",
             spec.checks.fail_on.clone(),
@@ -811,7 +466,7 @@ fn validate(spec: &Spec) -> Result<(), SpecError> {
         }
     }
     let terminal = &spec.checks.reward_discount_inconsistent.terminal_discount;
-    if !terminal.eq_ignore_ascii_case("off") && crate::finding::Severity::parse(terminal).is_none()
+    if !terminal.eq_ignore_ascii_case("off") && roboqc_findings::Severity::parse(terminal).is_none()
     {
         return Err(invalid(
             "checks.reward_discount_inconsistent.terminal_discount",
@@ -819,23 +474,42 @@ fn validate(spec: &Spec) -> Result<(), SpecError> {
             "must be \"info\", \"warn\", \"fail\" or \"off\"",
         ));
     }
-    for (name, [low, high]) in &spec.limits {
+    let bounds_ok = |key: &str, [low, high]: [f64; 2]| {
         if low >= high || low.is_nan() || high.is_nan() {
-            return Err(invalid(
-                &format!("limits.{name}"),
+            Err(invalid(
+                key,
                 format!("[{low}, {high}]"),
                 "the lower limit must be below the upper one",
-            ));
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    for (name, entry) in &spec.limits {
+        match entry {
+            LimitEntry::Bounds(bounds) => bounds_ok(&format!("limits.{name}"), *bounds)?,
+            LimitEntry::Table(table) => {
+                if !Quantity::ALL.iter().any(|q| q.as_str() == name) {
+                    return Err(invalid(
+                        &format!("limits.{name}"),
+                        "a table".to_owned(),
+                        "only [limits.position], [limits.velocity] and [limits.effort] hold tables; a joint's limits are `joint = [min, max]`",
+                    ));
+                }
+                for (joint, bounds) in table {
+                    bounds_ok(&format!("limits.{name}.{joint}"), *bounds)?;
+                }
+            }
         }
     }
     spec.score
         .weights
         .validate()
-        .map_err(|reason| invalid("score.weights", String::new(), &reason))?;
+        .map_err(|reason| invalid("score.weights", String::new(), &reason.to_string()))?;
     Ok(())
 }
 
-fn hash_of(spec: &Spec, limits: &BTreeMap<String, (f64, f64)>) -> String {
+fn hash_of(spec: &Spec, limits: &JointLimits) -> String {
     // serde_json over BTreeMaps and structs is deterministic: same settings, same hash.
     let text = serde_json::to_string(&(spec, limits)).unwrap_or_default();
     let digest = Sha256::digest(text.as_bytes());
@@ -852,7 +526,7 @@ mod tests {
 
     #[test]
     fn template_is_the_defaults() {
-        let parsed = Spec::from_toml(SPEC_TEMPLATE, Path::new("template")).unwrap();
+        let parsed = Spec::from_toml(&spec_template(), Path::new("template")).unwrap();
         assert_eq!(parsed, Spec::default());
     }
 
@@ -868,6 +542,34 @@ mod tests {
         assert!(error.contains("dropped_frame"), "{error}");
     }
 
+    /// A one-row stream of `names` with `kinds`, for limit lookups.
+    fn stream(name: &str, names: &[&str], kinds: &[ColumnKind]) -> roboqc_model::Stream {
+        roboqc_model::Stream {
+            name: name.to_owned(),
+            timestamps: roboqc_model::Timestamps::nominal(1, 30.0),
+            frame_index: None,
+            unit: None,
+            data: roboqc_model::StreamData::Numeric(
+                roboqc_model::NumericData::new(
+                    names.len(),
+                    vec![0.0; names.len()],
+                    names.iter().map(|n| (*n).to_owned()).collect(),
+                )
+                .unwrap()
+                .with_kinds(kinds.to_vec()),
+            ),
+        }
+    }
+
+    fn limit(settings: &Settings, stream: &roboqc_model::Stream, dim: usize) -> Option<(f64, f64)> {
+        let episode = roboqc_model::Episode {
+            streams: vec![stream.clone()],
+            ..roboqc_model::Episode::default()
+        };
+        let column = episode.columns().nth(dim).unwrap();
+        settings.limit_for(&column)
+    }
+
     #[test]
     fn limits_match_lerobot_suffixes_and_refs() {
         let spec = Spec::from_toml(
@@ -876,15 +578,61 @@ mod tests {
         )
         .unwrap();
         let settings = Settings::resolve(spec, Path::new("."), None, None).unwrap();
-        assert_eq!(
-            settings.limit_for("observation.state", 0, "shoulder_pan.pos"),
-            Some((-1.0, 1.0))
+        let state = stream(
+            "observation.state",
+            &["shoulder_pan.pos", "elbow", "2", "3", "4", "gripper.pos"],
+            &[ColumnKind::JointPosition; 6],
         );
+        assert_eq!(limit(&settings, &state, 0), Some((-1.0, 1.0)));
+        assert_eq!(limit(&settings, &state, 5), Some((0.0, 100.0)));
+        assert_eq!(limit(&settings, &state, 1), None);
+    }
+
+    #[test]
+    fn each_kind_meets_the_limits_of_its_quantity() {
+        let spec = Spec::from_toml(
+            "[limits]\nshoulder = [-1.0, 1.0]\n[limits.velocity]\nshoulder = [-2.0, 2.0]\n[limits.effort]\nshoulder = [-30.0, 30.0]\n",
+            Path::new("x"),
+        )
+        .unwrap();
+        let settings = Settings::resolve(spec, Path::new("."), None, None).unwrap();
+        let position = stream("pos", &["shoulder"], &[ColumnKind::JointPosition]);
+        let velocity = stream("vel", &["shoulder"], &[ColumnKind::JointVelocity]);
+        let effort = stream("eff", &["shoulder"], &[ColumnKind::JointEffort]);
+        let other = stream("x", &["shoulder"], &[ColumnKind::Other]);
+        assert_eq!(limit(&settings, &position, 0), Some((-1.0, 1.0)));
+        assert_eq!(limit(&settings, &velocity, 0), Some((-2.0, 2.0)));
+        assert_eq!(limit(&settings, &effort, 0), Some((-30.0, 30.0)));
+        assert_eq!(limit(&settings, &other, 0), None);
+        // Only the three quantities hold tables.
+        let spec =
+            Spec::from_toml("[limits.speed]\nshoulder = [-1.0, 1.0]\n", Path::new("x")).unwrap();
+        let error = Settings::resolve(spec, Path::new("."), None, None)
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("limits.speed"), "{error}");
+    }
+
+    #[test]
+    fn kinds_are_parsed_and_unknown_kinds_named() {
+        let spec = Spec::from_toml(
+            "[kinds]\n\"observation.state[0:2]\" = \"joint_velocity\"\n",
+            Path::new("x"),
+        )
+        .unwrap();
+        let settings = Settings::resolve(spec, Path::new("."), None, None).unwrap();
         assert_eq!(
-            settings.limit_for("observation.state", 5, "gripper.pos"),
-            Some((0.0, 100.0))
+            settings.kinds,
+            vec![(
+                ChannelRef::columns("observation.state", vec![0, 1]),
+                ColumnKind::JointVelocity
+            )]
         );
-        assert_eq!(settings.limit_for("observation.state", 1, "elbow"), None);
+        let spec = Spec::from_toml("[kinds]\naction = \"speed\"\n", Path::new("x")).unwrap();
+        let error = Settings::resolve(spec, Path::new("."), None, None)
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("joint_velocity"), "{error}");
     }
 
     #[test]

@@ -260,7 +260,7 @@ fn replace_findings_and_metrics(
                 opt_text(finding.stream.as_deref()),
                 Value::Real(finding.value.filter(|v| v.is_finite())),
                 Value::Real(finding.threshold.filter(|v| v.is_finite())),
-                opt_text(finding.unit),
+                opt_text(finding.unit.as_deref()),
                 Value::Real(finding.range.as_ref().map(|r| r.start_secs)),
                 Value::Real(finding.range.as_ref().map(|r| r.end_secs)),
                 Value::text(&finding.message),

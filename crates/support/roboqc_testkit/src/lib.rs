@@ -8,8 +8,8 @@
 //! tools (those live beside each format reader).
 
 use roboqc_model::{
-    ChannelRef, ColumnKind, Declared, Episode, EpisodeMetadata, FrameData, FrameSource, NumericData, Stream,
-    StreamData, StreamRoles, TimeProvenance, Timestamps,
+    ChannelRef, ColumnKind, Declared, Episode, EpisodeMetadata, FrameData, FrameSource,
+    NumericData, Stream, StreamData, StreamRoles, TimeProvenance, Timestamps,
 };
 
 /// Joint columns of the built state/action (6 joints + gripper).

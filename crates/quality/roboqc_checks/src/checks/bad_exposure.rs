@@ -1,8 +1,10 @@
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::pixel_stats::{Exposure, camera_range, sample_note};
-use crate::score::{Component, zone_score};
 use crate::series::median;
+use crate::settings::check_settings;
+use roboqc_findings::score::{Component, zone_score};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Per colour camera, the exposure of each decoded frame from its luma
@@ -27,6 +29,27 @@ declare_check! {
         name: "bad_exposure",
         category: Pixels,
         summary: "frames too dark, too bright, flat, or clipped at 0/255",
+        judges: [],
+        scope: Episode,
+        settings: BadExposureSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.bad_exposure]`: luma histogram.
+    pub struct BadExposureSettings {
+        /// Too dark below this mean luma.
+        min_mean: f64 = 40.0,
+        /// Too bright above this mean luma.
+        max_mean: f64 = 215.0,
+        /// Flat below this spread (99th − 1st percentile).
+        min_spread: f64 = 40.0,
+        /// Clipped when more than this fraction of pixels sits at 0–2 or at 253–255.
+        max_clipped_fraction: f64 = 0.25,
+        /// Warn above this fraction of judged frames.
+        warn_fraction: f64 = 0.2,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.5,
     }
 }
 

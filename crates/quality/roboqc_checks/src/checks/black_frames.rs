@@ -1,7 +1,9 @@
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::pixel_stats::{camera_range, sample_note};
-use crate::score::{Component, zone_score};
+use crate::settings::check_settings;
+use roboqc_findings::score::{Component, zone_score};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Per colour camera, the decoded frames that are black: mean luma at or
@@ -24,6 +26,23 @@ declare_check! {
         name: "black_frames",
         category: Pixels,
         summary: "black, featureless frames (lens cap, dead camera)",
+        judges: [],
+        scope: Episode,
+        settings: BlackFramesSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.black_frames]`: dark and featureless frames.
+    pub struct BlackFramesSettings {
+        /// A frame is black at or below this mean luma (0–255)...
+        max_mean: f64 = 10.0,
+        /// ... and at or below this spread (99th − 1st percentile of luma).
+        max_spread: f64 = 12.0,
+        /// Warn above this fraction of judged frames (0: any).
+        warn_fraction: f64 = 0.0,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.1,
     }
 }
 

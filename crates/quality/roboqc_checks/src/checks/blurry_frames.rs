@@ -1,10 +1,12 @@
 use rayon::prelude::*;
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::pixel_stats::{camera_range, laplacian_variance, sample_note};
-use crate::score::{Component, zone_score};
 use crate::series::median;
+use crate::settings::check_settings;
+use roboqc_findings::score::{Component, zone_score};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Per colour camera, the sharpness of each decoded frame as the
@@ -31,6 +33,23 @@ declare_check! {
         name: "blurry_frames",
         category: Pixels,
         summary: "frames whose Laplacian variance says defocus or motion blur",
+        judges: [],
+        scope: Episode,
+        settings: BlurryFramesSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.blurry_frames]`: variance of the Laplacian.
+    pub struct BlurryFramesSettings {
+        /// A frame is blurry below this Laplacian variance (8-bit luma, at most 640 px wide).
+        min_laplacian_variance: f64 = 25.0,
+        /// Frames narrower than this (working pixels) are not judged.
+        min_width_px: u32 = 128,
+        /// Warn above this fraction of judged frames.
+        warn_fraction: f64 = 0.2,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.5,
     }
 }
 

@@ -1,9 +1,11 @@
 use roboqc_model::TimeProvenance;
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
-use crate::score::{Component, zone_score};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::{median, nearest_offsets};
+use crate::settings::check_settings;
+use roboqc_findings::score::{Component, zone_score};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** For every camera frame, the distance to the nearest action timestamp:
@@ -35,6 +37,26 @@ declare_check! {
         name: "camera_action_desync",
         category: Timing,
         summary: "camera frame vs nearest action timestamp (constant offset vs jitter)",
+        judges: [],
+        scope: Episode,
+        settings: CameraActionDesyncSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.camera_action_desync]`: nearest-action distance per camera frame.
+    pub struct CameraActionDesyncSettings {
+        /// Warn above this many ms. Unset: 10 ms, or 100 ms / control rate when that is
+        /// lower (the evaluation guide: < 10 ms at 10 Hz control, < 5 ms at 20 Hz).
+        warn_ms: Option<f64> = None,
+        /// Fail above this many ms. Unset: twice the warn threshold, at most 20 ms (the
+        /// pipeline guide: 20+ ms is problematic).
+        fail_ms: Option<f64> = None,
+        /// Share of frames whose offset has the median's sign for the offset to count as constant.
+        constant_sign_share: f64 = 0.9,
+        /// Camera and action stamps this many seconds apart, consistently, are on different
+        /// clocks (reported as such, not judged as desync).
+        clock_offset_secs: f64 = 1.0,
     }
 }
 

@@ -1,8 +1,10 @@
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::pixel_stats::{camera_range, consecutive_pairs, global_motions, sample_note};
-use crate::score::{Component, zone_score};
 use crate::series::median;
+use crate::settings::check_settings;
+use roboqc_findings::score::{Component, zone_score};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Per colour camera that should be fixed, the global (whole-image)
@@ -31,6 +33,25 @@ declare_check! {
         name: "camera_motion",
         category: Pixels,
         summary: "global image motion of a fixed camera (loose or moving mount)",
+        judges: [],
+        scope: Episode,
+        settings: CameraMotionSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.camera_motion]`: global motion of fixed cameras.
+    pub struct CameraMotionSettings {
+        /// A pair of frames moves when its global shift is at least this many working pixels...
+        min_shift_px: f64 = 2.0,
+        /// ... and at least this share of textured blocks agrees on it.
+        min_agreement: f64 = 0.6,
+        /// Warn above this fraction of measured pairs.
+        warn_fraction: f64 = 0.3,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.6,
+        /// Cameras whose name contains one of these ride on the robot: measured, not judged.
+        moving_mounts: Vec<String> = ["wrist", "hand", "gripper", "eef", "eye_in_hand", "arm"].iter().map(|s| (*s).to_owned()).collect(),
     }
 }
 

@@ -1,7 +1,9 @@
 use roboqc_model::{FrameSource, Stream, StreamData};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** What the source declares about whether a stream holds real content
@@ -31,6 +33,18 @@ declare_check! {
         name: "content_flag_mismatch",
         category: Integrity,
         summary: "has_* flags (declared content) vs what the stream holds",
+        judges: [],
+        scope: Episode,
+        settings: ContentFlagMismatchSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.content_flag_mismatch]`.
+    pub struct ContentFlagMismatchSettings {
+        /// A stream declared absent (`has_image_1 = false`) may hold at most this many distinct
+        /// frames or values (a placeholder).
+        placeholder_max_distinct: usize = 1,
     }
 }
 

@@ -1,9 +1,11 @@
 use roboqc_model::FrameImage;
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::pixel_stats::{camera_range, sample_note};
-use crate::score::{Component, zone_score};
+use crate::settings::check_settings;
+use roboqc_findings::score::{Component, zone_score};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Per depth camera, the fraction of invalid pixels in each decoded
@@ -27,6 +29,19 @@ declare_check! {
         name: "depth_holes",
         category: Pixels,
         summary: "fraction of invalid pixels in depth frames",
+        judges: [],
+        scope: Episode,
+        settings: DepthHolesSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.depth_holes]`: invalid depth pixels.
+    pub struct DepthHolesSettings {
+        /// Warn above this mean fraction of invalid pixels.
+        warn_fraction: f64 = 0.1,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.3,
     }
 }
 

@@ -1,7 +1,9 @@
 use roboqc_model::{FrameSource, Stream, StreamData, TimeProvenance};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Per camera, the frames present against the frames the episode's
@@ -22,6 +24,19 @@ declare_check! {
         name: "dropped_frames",
         category: Timing,
         summary: "camera frames present vs duration × fps",
+        judges: [],
+        scope: Episode,
+        settings: DroppedFramesSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.dropped_frames]`: fraction of expected camera frames missing.
+    pub struct DroppedFramesSettings {
+        /// Warn above this fraction.
+        warn: f64 = 0.01,
+        /// Fail above this fraction (the pipeline guide: > 2% missing fails).
+        fail: f64 = 0.02,
     }
 }
 

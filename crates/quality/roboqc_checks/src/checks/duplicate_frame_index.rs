@@ -1,8 +1,9 @@
 use std::collections::BTreeMap;
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::frame_range;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** That no `frame_index` value appears twice in a stream's table.
@@ -19,6 +20,9 @@ declare_check! {
         name: "duplicate_frame_index",
         category: Timing,
         summary: "frame_index values that appear more than once",
+        judges: [],
+        scope: Episode,
+        settings: crate::settings::NoSettings,
     }
 }
 

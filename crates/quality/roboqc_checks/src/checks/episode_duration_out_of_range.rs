@@ -1,11 +1,13 @@
 use std::collections::BTreeMap;
 
-use crate::check::{CheckInfo, CheckOutput, declare_check};
+use crate::check::{Check, declare_check};
 use crate::dataset::EpisodeSummary;
-use crate::finding::{Finding, Severity};
-use crate::score::Component;
 use crate::series::median;
+use crate::settings::check_settings;
 use crate::spec::Settings;
+use roboqc_findings::score::Component;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Each episode's duration against its task's expected duration:
@@ -27,12 +29,42 @@ declare_check! {
         name: "episode_duration_out_of_range",
         category: Motion,
         summary: "duration outside [0.5×, 3×] of the task's expected duration",
+        judges: [],
+        scope: Dataset,
+        settings: EpisodeDurationOutOfRangeSettings,
     }
 }
 
-impl EpisodeDurationOutOfRange {
-    /// Runs over every episode's summary; `outputs[i]` belongs to `summaries[i]`.
-    pub fn run_dataset(
+check_settings! {
+    /// `[checks.episode_duration_out_of_range]`: duration / expected duration.
+    pub struct EpisodeDurationOutOfRangeSettings {
+        /// Fail below this ratio (the pipeline guide: 0.5×).
+        fail_below: f64 = 0.5,
+        /// Fail above this ratio (the pipeline guide: 3×).
+        fail_above: f64 = 3.0,
+        /// Warn below this ratio.
+        warn_below: f64 = 0.67,
+        /// Warn above this ratio.
+        warn_above: f64 = 2.0,
+        /// Episodes of a task needed before its median serves as the expectation.
+        min_episodes_for_median: u64 = 3,
+    }
+}
+
+impl Check for EpisodeDurationOutOfRange {
+    fn info(&self) -> &'static CheckInfo {
+        &Self::INFO
+    }
+
+    fn not_selected(&self, out: &mut CheckOutput) {
+        out.unavailable(
+            Component::Duration,
+            "episode_duration_out_of_range is not selected",
+        );
+    }
+
+    fn run_dataset(
+        &self,
         summaries: &[EpisodeSummary],
         settings: &Settings,
         outputs: &mut [CheckOutput],
@@ -128,10 +160,5 @@ impl EpisodeDurationOutOfRange {
                 .hint(hint),
             );
         }
-    }
-
-    /// Its static description.
-    pub fn info() -> &'static CheckInfo {
-        &Self::INFO
     }
 }

@@ -1,8 +1,9 @@
 use roboqc_model::{Episode, StreamData};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::frame_range;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** The RLDS step flags, read from the numeric streams named exactly
@@ -28,6 +29,9 @@ declare_check! {
         name: "episode_step_flags",
         category: Integrity,
         summary: "RLDS is_first / is_last / is_terminal on the right steps",
+        judges: [],
+        scope: Episode,
+        settings: crate::settings::NoSettings,
     }
 }
 

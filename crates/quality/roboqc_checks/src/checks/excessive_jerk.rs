@@ -1,9 +1,11 @@
 use roboqc_model::{NANOS_PER_SEC, Stream};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
-use crate::score::{Component, zone_score};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::{FiniteColumn, frame_range, median, percentile_pair, runs, savgol_jerk};
+use crate::settings::check_settings;
+use roboqc_findings::score::{Component, zone_score};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** The jerk (third derivative of position) of the end-effector
@@ -34,6 +36,28 @@ declare_check! {
         name: "excessive_jerk",
         category: Motion,
         summary: "end-effector jerk (m/s³) or joint-trajectory teleop glitches",
+        judges: [],
+        scope: Episode,
+        settings: ExcessiveJerkSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.excessive_jerk]`.
+    pub struct ExcessiveJerkSettings {
+        /// End-effector jerk that warns, m/s³.
+        warn_m_per_s3: f64 = 5.0,
+        /// End-effector jerk that fails, m/s³ (the pipeline guide: < 10 m/s³).
+        fail_m_per_s3: f64 = 10.0,
+        /// Smoothing window of the Savitzky–Golay jerk estimate, seconds.
+        window_secs: f64 = 0.3,
+        /// A joint sample this far from its rolling median, as a share of the joint's range of
+        /// motion in the episode, is a teleop glitch.
+        glitch_fraction: f64 = 0.1,
+        /// Width of the rolling median for glitches, seconds.
+        glitch_window_secs: f64 = 0.2,
+        /// Fail when spikes cover more than this fraction of the episode.
+        spike_fail_fraction: f64 = 0.05,
     }
 }
 

@@ -1,9 +1,11 @@
 use rayon::prelude::*;
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::pixel_stats::{camera_range, camera_span_secs, changed_fraction, sample_note};
-use crate::score::{Component, zone_score};
+use crate::settings::check_settings;
+use roboqc_findings::score::{Component, zone_score};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Per colour camera, runs of decoded frames that are identical or
@@ -33,6 +35,25 @@ declare_check! {
         name: "frozen_camera",
         category: Pixels,
         summary: "runs of identical consecutive frames (stalled camera stream)",
+        judges: [],
+        scope: Episode,
+        settings: FrozenCameraSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.frozen_camera]`: identical consecutive frames.
+    pub struct FrozenCameraSettings {
+        /// Neighbouring frames are identical when at most this fraction of their pixels differs
+        /// by more than 2 grey levels.
+        max_changed_fraction: f64 = 0.001,
+        /// Warn for a run spanning at least this many frames.
+        warn_frames: usize = 8,
+        /// Fail for a run of at least this many seconds.
+        fail_secs: f64 = 1.0,
+        /// A still image counts only while the robot moves: its speed above this share of its
+        /// 95th-percentile speed for at least half of the run (a still scene looks still).
+        moving_speed_fraction: f64 = 0.2,
     }
 }
 

@@ -1,8 +1,10 @@
 use roboqc_model::{NANOS_PER_SEC, TimeProvenance};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::{frame_range, runs};
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Streams that keep a receipt time (ROS bag `log_time`) beside their
@@ -27,6 +29,17 @@ declare_check! {
         name: "frozen_timestamps",
         category: Timing,
         summary: "capture stamps that stop advancing while receipt times advance",
+        judges: [],
+        scope: Episode,
+        settings: FrozenTimestampsSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.frozen_timestamps]`.
+    pub struct FrozenTimestampsSettings {
+        /// This many consecutive samples with one capture stamp (while receipt advances) fail.
+        fail_run: usize = 3,
     }
 }
 

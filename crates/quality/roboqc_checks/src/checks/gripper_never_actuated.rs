@@ -1,6 +1,8 @@
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::FiniteColumn;
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** That every gripper channel moves during the episode: its travel
@@ -22,6 +24,19 @@ declare_check! {
         name: "gripper_never_actuated",
         category: Motion,
         summary: "the gripper never opens or closes",
+        judges: [],
+        scope: Episode,
+        settings: GripperNeverActuatedSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.gripper_never_actuated]`.
+    pub struct GripperNeverActuatedSettings {
+        /// Minimum travel, as a fraction of the channel's limit span (when limits are known).
+        min_travel_fraction: f64 = 0.05,
+        /// Minimum travel in the channel's own units (when no limits are known).
+        min_travel: f64 = 0.005,
     }
 }
 
@@ -59,7 +74,12 @@ impl Check for GripperNeverActuated {
                 };
                 let travel = high - low;
                 let name = data.names().get(dim).map_or("?", String::as_str);
-                let (required, basis) = match cx.settings.limit_for(&stream.name, dim, name) {
+                // The role says this column is a gripper, whatever kind the reader gave it.
+                let kind = match data.kind(dim) {
+                    roboqc_model::ColumnKind::Other => roboqc_model::ColumnKind::GripperPosition,
+                    kind => kind,
+                };
+                let (required, basis) = match cx.settings.limit_of(&stream.name, dim, name, kind) {
                     Some((l, h)) => (
                         thresholds.min_travel_fraction * (h - l),
                         format!(

@@ -1,6 +1,8 @@
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::{FiniteColumn, frame_range, percentile, row_blocks, runs};
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Stretches where the robot does not move: dead time at the start and
@@ -23,6 +25,23 @@ declare_check! {
         name: "idle_segments",
         category: Motion,
         summary: "dead time at start/end and long pauses, with a trim range",
+        judges: [],
+        scope: Episode,
+        settings: IdleSegmentsSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.idle_segments]`.
+    pub struct IdleSegmentsSettings {
+        /// Below this fraction of the episode's 95th-percentile speed counts as idle.
+        speed_fraction: f64 = 0.05,
+        /// Idle at the start or end longer than this warns, seconds.
+        edge_warn_secs: f64 = 1.0,
+        /// A pause in the middle longer than this warns, seconds.
+        pause_warn_secs: f64 = 3.0,
+        /// Fail when idle time exceeds this fraction of the episode.
+        fail_fraction: f64 = 0.6,
     }
 }
 

@@ -1,8 +1,10 @@
 use roboqc_model::NANOS_PER_SEC;
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::{frame_range, is_sorted, median, percentile, steps};
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** How far measured timestamps stray from the stream's nominal grid
@@ -25,6 +27,23 @@ declare_check! {
         name: "irregular_timestamps",
         category: Timing,
         summary: "jitter and gaps against the nominal fps grid",
+        judges: [],
+        scope: Episode,
+        settings: IrregularTimestampsSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.irregular_timestamps]`.
+    pub struct IrregularTimestampsSettings {
+        /// Warn when the largest deviation from the sample grid exceeds this fraction of a period.
+        jitter_warn: f64 = 0.25,
+        /// Fail above this fraction of a period.
+        jitter_fail: f64 = 0.5,
+        /// A step longer than this many periods is a gap.
+        gap_periods: f64 = 1.5,
+        /// Fail when gaps add up to more than this fraction of the episode.
+        gap_fail_fraction: f64 = 0.02,
     }
 }
 

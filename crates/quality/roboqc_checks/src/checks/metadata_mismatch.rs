@@ -1,8 +1,10 @@
 use roboqc_model::{NANOS_PER_SEC, StreamData};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::{median, steps};
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** What the dataset's metadata declares against what the episode holds:
@@ -25,6 +27,19 @@ declare_check! {
         name: "metadata_mismatch",
         category: Integrity,
         summary: "declared counts, shapes, ranges and fps vs the data",
+        judges: [],
+        scope: Episode,
+        settings: MetadataMismatchSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.metadata_mismatch]`.
+    pub struct MetadataMismatchSettings {
+        /// Relative tolerance when comparing declared and actual min/max.
+        range_tolerance: f64 = 1e-3,
+        /// Relative tolerance when comparing declared and measured rates.
+        fps_tolerance: f64 = 0.02,
     }
 }
 

@@ -1,6 +1,8 @@
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
-use crate::score::Component;
+use crate::check::{Check, EpisodeContext, declare_check};
+use crate::settings::check_settings;
+use roboqc_findings::score::Component;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** That the episode's task and language instruction are present and are
@@ -21,6 +23,21 @@ declare_check! {
         name: "missing_annotation",
         category: Annotation,
         summary: "empty or placeholder task / instruction, missing success label",
+        judges: [],
+        scope: Episode,
+        settings: MissingAnnotationSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.missing_annotation]`.
+    pub struct MissingAnnotationSettings {
+        /// Task / instruction texts that count as missing (compared case-insensitively, trimmed).
+        placeholders: Vec<String> = ["", "todo", "tbd", "none", "null", "nan", "test", "n/a", "na", "task", "default", "placeholder", "xxx", "..."].iter().map(|s| (*s).to_owned()).collect(),
+        /// Fail (not warn) when the task or instruction is missing.
+        task_required: bool = false,
+        /// Require a success label on every episode.
+        require_success: bool = false,
     }
 }
 

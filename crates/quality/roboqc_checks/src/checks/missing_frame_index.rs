@@ -1,7 +1,8 @@
 use std::borrow::Cow;
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** That a stream's `frame_index` runs 0, 1, 2, … without holes.
@@ -18,6 +19,9 @@ declare_check! {
         name: "missing_frame_index",
         category: Timing,
         summary: "holes in the frame_index sequence",
+        judges: [],
+        scope: Episode,
+        settings: crate::settings::NoSettings,
     }
 }
 

@@ -1,6 +1,7 @@
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::frame_range;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** NaN and ±Inf in every column of every numeric stream, with the first
@@ -18,6 +19,9 @@ declare_check! {
         name: "non_finite_values",
         category: Values,
         summary: "NaN or Inf in any numeric channel",
+        judges: [JointPosition, JointVelocity, JointEffort, GripperPosition, GripperCommand, EePosition, EeOrientation, AbsoluteAction, DeltaAction, ForceTorque, Other],
+        scope: Episode,
+        settings: crate::settings::NoSettings,
     }
 }
 

@@ -1,6 +1,7 @@
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::{frame_range, steps};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** That each stream's timestamps never go backwards, and how often two
@@ -19,6 +20,9 @@ declare_check! {
         name: "non_monotonic_timestamps",
         category: Timing,
         summary: "timestamps that go backwards or repeat",
+        judges: [],
+        scope: Episode,
+        settings: crate::settings::NoSettings,
     }
 }
 

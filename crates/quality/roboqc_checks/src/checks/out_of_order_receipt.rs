@@ -1,6 +1,8 @@
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::{frame_range, steps};
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Streams that keep receipt times (ROS bag `log_time`) beside their
@@ -24,6 +26,17 @@ declare_check! {
         name: "out_of_order_receipt",
         category: Timing,
         summary: "receipt (log) times that go backwards",
+        judges: [],
+        scope: Episode,
+        settings: OutOfOrderReceiptSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.out_of_order_receipt]`.
+    pub struct OutOfOrderReceiptSettings {
+        /// Fail when receipt times go backwards in more than this fraction of the samples.
+        fail_fraction: f64 = 0.01,
     }
 }
 

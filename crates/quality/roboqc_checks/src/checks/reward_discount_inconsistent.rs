@@ -1,9 +1,11 @@
 use roboqc_model::{Episode, StreamData};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::checks::episode_step_flags::flag;
-use crate::finding::{Finding, Severity};
 use crate::series::frame_range;
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** The numeric streams named `reward` and `discount` (the RLDS step
@@ -33,6 +35,21 @@ declare_check! {
         name: "reward_discount_inconsistent",
         category: Integrity,
         summary: "reward / discount vs their declared dtype, discount range, terminal discount",
+        judges: [],
+        scope: Episode,
+        settings: RewardDiscountInconsistentSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.reward_discount_inconsistent]`.
+    pub struct RewardDiscountInconsistentSettings {
+        /// Smallest valid discount.
+        discount_min: f64 = 0.0,
+        /// Largest valid discount.
+        discount_max: f64 = 1.0,
+        /// Severity of a terminal step whose discount is not 0: `info`, `warn`, `fail` or `off`.
+        terminal_discount: String = "warn".to_owned(),
     }
 }
 

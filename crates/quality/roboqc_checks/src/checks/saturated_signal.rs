@@ -1,16 +1,19 @@
 use roboqc_model::{ColumnKind, NANOS_PER_SEC};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::{frame_range, runs};
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Runs where a column sits flat at the edge of its valid range for longer
-    /// than a set time: at a known limit (from `[limits]` or the URDF), or, for force/torque
-    /// streams without limits, exactly constant at the column's own extreme (a saturated sensor
-    /// repeats its maximum reading). Other columns need limits: a teleoperated arm that holds
-    /// still at the far end of its motion is not clipping, so observed extremes alone would
-    /// raise false alarms.
+    /// than a set time: at a known limit of the quantity its kind measures (from `[limits]` or the
+    /// URDF, as for `value_out_of_range`), or, for force/torque columns without limits, exactly
+    /// constant at the column's own extreme (a saturated sensor repeats its maximum reading).
+    /// Other columns need limits: a teleoperated arm that holds still at the far end of its
+    /// motion is not clipping, so observed extremes alone would raise false alarms. Gripper
+    /// columns are not judged: a gripper resting fully open or fully closed is what grippers do.
     ///
     /// **Why it matters.** Action clipping is the evaluation guide's second most damaging defect:
     /// flat regions teach the policy to stop at the workspace boundary. A saturated force sensor
@@ -27,6 +30,21 @@ declare_check! {
         name: "saturated_signal",
         category: Values,
         summary: "flat at the range edge (clipping, force saturation)",
+        judges: [JointPosition, JointVelocity, JointEffort, EePosition, EeOrientation, AbsoluteAction, DeltaAction, ForceTorque, Other],
+        scope: Episode,
+        settings: SaturatedSignalSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.saturated_signal]`: flat at the edge of the valid range.
+    pub struct SaturatedSignalSettings {
+        /// Warn when flat at a limit for longer than this, seconds.
+        warn_secs: f64 = 0.5,
+        /// Fail when longer than this, seconds.
+        fail_secs: f64 = 2.0,
+        /// Distance to the edge that still counts as "at" it, as a fraction of the span.
+        tolerance: f64 = 0.001,
     }
 }
 
@@ -37,16 +55,16 @@ impl Check for SaturatedSignal {
 
     fn run(&self, cx: &EpisodeContext<'_>, out: &mut CheckOutput) {
         let thresholds = &cx.settings.spec.checks.saturated_signal;
-        let episode = cx.episode;
-        for (stream, data) in episode.numeric_streams() {
+        for column_ref in cx.columns() {
+            let (stream, dim, name) = (column_ref.stream, column_ref.dim, column_ref.name);
             let nanos = &stream.timestamps.nanos;
-            for (dim, name) in data.names().iter().enumerate() {
-                let self_limited = data.kind(dim) == ColumnKind::ForceTorque;
-                let limits = cx.settings.limit_for(&stream.name, dim, name);
+            {
+                let self_limited = column_ref.kind == ColumnKind::ForceTorque;
+                let limits = cx.settings.limit_for(&column_ref);
                 if limits.is_none() && !self_limited {
                     continue; // nothing to be flat at: no copy of the column needed
                 }
-                let column = data.column(dim);
+                let column = column_ref.values();
                 let (low, high, source) = match limits {
                     Some((low, high)) => (low, high, "limit"),
                     None if self_limited => {

@@ -1,8 +1,10 @@
 use roboqc_model::{NANOS_PER_SEC, Stream, TimeProvenance};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::{median, percentile};
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** For every stream with both a capture stamp (`header.stamp`) and a
@@ -32,6 +34,26 @@ declare_check! {
         name: "stamp_latency",
         category: Timing,
         summary: "capture→receipt latency per stream (p50/p95/max); clock offsets told apart",
+        judges: [],
+        scope: Episode,
+        settings: StampLatencySettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.stamp_latency]`: capture→receipt latency, judged on its p95.
+    pub struct StampLatencySettings {
+        /// Warn above this p95, ms.
+        warn_ms: f64 = 50.0,
+        /// Fail above this p95, ms.
+        fail_ms: f64 = 200.0,
+        /// A median latency beyond this many seconds …
+        clock_offset_secs: f64 = 1.0,
+        /// … with a p5–p95 spread within this many ms is a clock offset, not latency …
+        clock_spread_ms: f64 = 50.0,
+        /// … and so is one whose spread is within this fraction of the offset (sim time drifting
+        /// against wall time over a recording).
+        clock_spread_fraction: f64 = 0.1,
     }
 }
 

@@ -1,8 +1,10 @@
 use roboqc_model::NANOS_PER_SEC;
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::series::{frame_range, is_sorted, median, steps};
+use crate::settings::check_settings;
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** For every stream (ROS topic) whose timestamps are measured, the
@@ -32,6 +34,23 @@ declare_check! {
         name: "topic_rate",
         category: Timing,
         summary: "effective rate per stream vs expected, gaps with their times",
+        judges: [],
+        scope: Episode,
+        settings: TopicRateSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.topic_rate]`: effective rate per stream vs `[rates]` or its median period.
+    pub struct TopicRateSettings {
+        /// Warn when the effective rate deviates by more than this fraction.
+        warn_fraction: f64 = 0.05,
+        /// Fail above this fraction.
+        fail_fraction: f64 = 0.2,
+        /// A step longer than this many expected periods is a gap.
+        gap_periods: f64 = 1.5,
+        /// Gaps listed with their times in a finding.
+        max_listed_gaps: usize = 5,
     }
 }
 
@@ -121,11 +140,7 @@ impl Check for TopicRate {
 }
 
 /// `; 2 gaps longer than 1.5 periods, at 3.30 s (+233 ms), 7.10 s (+100 ms)`.
-fn describe_gaps(
-    nanos: &[i64],
-    gaps: &[(usize, i64)],
-    thresholds: &crate::spec::TopicRate,
-) -> String {
+fn describe_gaps(nanos: &[i64], gaps: &[(usize, i64)], thresholds: &TopicRateSettings) -> String {
     let origin = nanos.first().copied().unwrap_or(0);
     let listed: Vec<String> = gaps
         .iter()

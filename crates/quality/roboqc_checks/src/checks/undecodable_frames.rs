@@ -1,9 +1,11 @@
 use roboqc_model::{FrameSource, StreamData};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
 use crate::pixel_stats::camera_range;
-use crate::score::{Component, zone_score};
+use crate::settings::check_settings;
+use roboqc_findings::score::{Component, zone_score};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Per camera, whether the frames roboqc asked for could be decoded: a
@@ -30,6 +32,19 @@ declare_check! {
         name: "undecodable_frames",
         category: Pixels,
         summary: "camera frames (or whole videos) that cannot be decoded",
+        judges: [],
+        scope: Episode,
+        settings: UndecodableFramesSettings,
+    }
+}
+
+check_settings! {
+    /// `[checks.undecodable_frames]`: requested camera frames that do not decode.
+    pub struct UndecodableFramesSettings {
+        /// Warn above this fraction of the requested frames (0: any).
+        warn_fraction: f64 = 0.0,
+        /// Fail above this fraction (the pipeline guide: > 2% missing frames fails).
+        fail_fraction: f64 = 0.02,
     }
 }
 

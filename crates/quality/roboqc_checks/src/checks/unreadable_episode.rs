@@ -1,7 +1,8 @@
 use roboqc_model::{EpisodeReadError, ReadIssue};
 
-use crate::check::{Check, CheckInfo, CheckOutput, EpisodeContext, declare_check};
-use crate::finding::{Finding, Severity};
+use crate::check::{Check, EpisodeContext, declare_check};
+use roboqc_findings::{CheckInfo, CheckOutput};
+use roboqc_findings::{Finding, Severity};
 
 declare_check! {
     /// **What it checks.** Whether the episode could be read: a corrupt or truncated file, a
@@ -20,6 +21,9 @@ declare_check! {
         name: "unreadable_episode",
         category: Integrity,
         summary: "corrupt/truncated file, missing video or stream, wrong dtype, empty episode",
+        judges: [],
+        scope: Episode,
+        settings: crate::settings::NoSettings,
     }
 }
 

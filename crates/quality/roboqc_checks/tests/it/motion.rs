@@ -42,7 +42,7 @@ fn m001_end_effector_glitch_fails() {
     let finding = single(&out, "M001");
     assert_eq!(finding.severity, Severity::Fail, "{finding:#?}");
     assert_eq!(finding.stream.as_deref(), Some(EE));
-    assert_eq!(finding.unit, Some("m/s^3"));
+    assert_eq!(finding.unit.as_deref(), Some("m/s^3"));
     assert_eq!(finding.value, Some(out.metrics["max_jerk_m_per_s3"]));
     assert!(finding.value.unwrap() > 10.0);
     let row = finding.range.unwrap().start_frame;
@@ -137,7 +137,7 @@ fn m001_one_joint_glitch_warns_and_many_fail() {
     let finding = single(&long, "M001");
     assert_eq!(finding.severity, Severity::Warn, "{finding:#?}");
     assert_eq!(finding.stream.as_deref(), Some("observation.state[1]"));
-    assert_eq!(finding.unit, Some("ratio"));
+    assert_eq!(finding.unit.as_deref(), Some("ratio"));
     let fraction = finding.value.unwrap();
     assert!(fraction > 0.0 && fraction <= 0.05, "{fraction}");
     let range = finding.range.unwrap();

@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use roboqc_checks::{
-    Runner, SPEC_TEMPLATE, Selection, SelectionError, Settings, Spec, all_checks, find_check,
+    Runner, Selection, SelectionError, Settings, Spec, all_checks, find_check, spec_template,
 };
 
 use crate::clean;
@@ -94,7 +94,7 @@ fn find_check_by_code_or_name() {
 
 #[test]
 fn spec_template_round_trips_to_the_defaults() {
-    let parsed = Spec::from_toml(SPEC_TEMPLATE, Path::new("roboqc.toml")).unwrap();
+    let parsed = Spec::from_toml(&spec_template(), Path::new("roboqc.toml")).unwrap();
     assert_eq!(parsed, Spec::default());
     let resolved = Settings::resolve(parsed, Path::new("."), None, None).unwrap();
     assert_eq!(resolved, Settings::defaults());

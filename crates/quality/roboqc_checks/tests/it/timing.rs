@@ -201,7 +201,7 @@ fn t005_jitter_beyond_half_a_period_fails() {
         let out = displaced(fraction);
         let jitter: Vec<_> = findings(&out, "T005")
             .into_iter()
-            .filter(|f| f.unit == Some("period fraction"))
+            .filter(|f| f.unit.as_deref() == Some("period fraction"))
             .collect();
         assert_eq!(jitter.len(), 1, "{fraction}: {:#?}", out.findings);
         assert_finding(
@@ -225,7 +225,7 @@ fn t005_random_jitter_warns() {
     // Opposite extremes on consecutive rows also make steps of 1.6 periods: gaps. The jitter:
     let jitter: Vec<_> = findings(&out, "T005")
         .into_iter()
-        .filter(|f| f.unit == Some("period fraction"))
+        .filter(|f| f.unit.as_deref() == Some("period fraction"))
         .collect();
     assert_eq!(jitter.len(), 1, "{:#?}", out.findings);
     let finding = jitter[0];
@@ -288,13 +288,15 @@ fn t005_gaps_warn_then_fail_beyond_two_percent() {
         displaced(0.49)
             .findings
             .iter()
-            .all(|f| f.unit != Some("ratio"))
+            .all(|f| f.unit.as_deref() != Some("ratio"))
     );
     let period = 1e9 / 30.0;
     let long_step = t005(clean().shift_table_time(150..301, (0.51 * period) as i64));
     let gaps: Vec<_> = findings(&long_step, "T005")
         .into_iter()
-        .filter(|f| f.unit == Some("ratio") && f.stream.as_deref() == Some("observation.state"))
+        .filter(|f| {
+            f.unit.as_deref() == Some("ratio") && f.stream.as_deref() == Some("observation.state")
+        })
         .collect();
     assert_eq!(gaps.len(), 1, "{:#?}", long_step.findings);
     assert_eq!(gaps[0].severity, Severity::Warn);

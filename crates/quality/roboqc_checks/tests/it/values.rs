@@ -164,8 +164,8 @@ fn v002_urdf_limits_from_the_spec_and_from_the_command_line() {
     let spec =
         Spec::from_toml("[dataset]\nurdf = \"arm.urdf\"\n", Path::new("roboqc.toml")).unwrap();
     let from_spec = Settings::resolve(spec, &dir, None, None).unwrap();
-    assert_eq!(from_spec.limits.get("joint_1"), Some(&(-1.0, 1.0)));
-    assert!(!from_spec.limits.contains_key("joint_2"));
+    assert_eq!(from_spec.limits.position.get("joint_1"), Some(&(-1.0, 1.0)));
+    assert!(!from_spec.limits.position.contains_key("joint_2"));
     let from_flag = Settings::resolve(
         Spec::default(),
         Path::new("."),
@@ -196,7 +196,7 @@ fn v002_urdf_limits_from_the_spec_and_from_the_command_line() {
     )
     .unwrap();
     let both = Settings::resolve(spec, &dir, None, None).unwrap();
-    assert_eq!(both.limits.get("joint_1"), Some(&(-2.0, 2.0)));
+    assert_eq!(both.limits.position.get("joint_1"), Some(&(-2.0, 2.0)));
     let missing = Settings::resolve(
         Spec::default(),
         Path::new("."),
@@ -347,4 +347,164 @@ fn v002_limits_the_dataset_declares_apply_when_the_spec_has_none() {
     // roboqc.toml wins over what the dataset declares.
     let out = run_with(limits("joint_1 = [-4.0, 4.0]"), "V002", declared);
     assert_clean(&out, "V002");
+}
+
+/// A stream of `kind` on the table's timeline, with `joint_1` moving at `values`.
+fn joint_stream(name: &str, kind: roboqc_model::ColumnKind, values: Vec<f64>) -> Stream {
+    let rows = values.len();
+    Stream {
+        name: name.to_owned(),
+        timestamps: Timestamps::nominal(rows, 30.0),
+        frame_index: None,
+        unit: None,
+        data: StreamData::Numeric(
+            NumericData::new(1, values, vec!["joint_1".to_owned()])
+                .unwrap()
+                .with_kind(kind),
+        ),
+    }
+}
+
+#[test]
+fn v002_velocity_and_effort_columns_never_meet_position_limits() {
+    use roboqc_model::ColumnKind;
+    // joint_1: position within [-1, 1] (URDF), velocity within ±1 rad/s, effort within ±1 N·m.
+    let dir = urdf_dir("v002_kinds");
+    let urdf = Settings::resolve(
+        Spec::default(),
+        Path::new("."),
+        Some(&dir.join("arm.urdf")),
+        None,
+    )
+    .unwrap();
+    assert_eq!(urdf.limits.velocity.get("joint_1"), Some(&(-1.0, 1.0)));
+    // A velocity of 0.8 rad/s and an effort of 0.9 N·m are inside their own limits, and a
+    // position of 0.8 too: nothing to report.
+    let mut episode = clean().build();
+    episode.streams.push(joint_stream(
+        "velocity",
+        ColumnKind::JointVelocity,
+        vec![0.8; 301],
+    ));
+    episode.streams.push(joint_stream(
+        "effort",
+        ColumnKind::JointEffort,
+        vec![0.9; 301],
+    ));
+    assert_clean(&run_with(urdf.clone(), "V002", episode), "V002");
+    // Position limits of [-0.5, 0.5] in roboqc.toml: a velocity of 0.8 is not a position.
+    let tight = settings("[limits]\njoint_1 = [-0.5, 0.5]\n");
+    let mut episode = clean().build();
+    episode.streams.push(joint_stream(
+        "velocity",
+        ColumnKind::JointVelocity,
+        vec![0.8; 301],
+    ));
+    episode.streams.push(joint_stream(
+        "effort",
+        ColumnKind::JointEffort,
+        vec![0.9; 301],
+    ));
+    let out = run_with(tight, "V002", episode);
+    assert!(
+        findings(&out, "V002")
+            .iter()
+            .all(|f| !matches!(f.stream.as_deref(), Some("velocity[0]" | "effort[0]"))),
+        "{:#?}",
+        out.findings
+    );
+}
+
+#[test]
+fn v002_velocity_limits_apply_to_velocities() {
+    use roboqc_model::ColumnKind;
+    let dir = urdf_dir("v002_velocity");
+    let urdf = Settings::resolve(
+        Spec::default(),
+        Path::new("."),
+        Some(&dir.join("arm.urdf")),
+        None,
+    )
+    .unwrap();
+    // 1.5 rad/s for rows 100–109 on a joint limited to 1 rad/s by the URDF's velocity="1".
+    let mut values = vec![0.2; 301];
+    values[100..110].fill(1.5);
+    let mut episode = clean().build();
+    episode.streams.push(joint_stream(
+        "velocity",
+        ColumnKind::JointVelocity,
+        values.clone(),
+    ));
+    let out = run_with(urdf, "V002", episode);
+    let finding = single(&out, "V002");
+    assert_finding(finding, Severity::Fail, Some("velocity[0]"), 0.5, 1e-9);
+    assert!(
+        finding.message.contains("velocity limits"),
+        "{}",
+        finding.message
+    );
+    // The spec's [limits.velocity] wins over the URDF.
+    let loose = settings("[limits.velocity]\njoint_1 = [-2.0, 2.0]\n");
+    let mut episode = clean().build();
+    episode.streams.push(joint_stream(
+        "velocity",
+        ColumnKind::JointVelocity,
+        values.clone(),
+    ));
+    assert_clean(&run_with(loose, "V002", episode), "V002");
+    // [limits.effort] bounds efforts only.
+    let effort = settings("[limits.effort]\njoint_1 = [-1.0, 1.0]\n");
+    let mut episode = clean().build();
+    episode.streams.push(joint_stream(
+        "velocity",
+        ColumnKind::JointVelocity,
+        values.clone(),
+    ));
+    episode
+        .streams
+        .push(joint_stream("effort", ColumnKind::JointEffort, values));
+    let out = run_with(effort, "V002", episode);
+    assert_eq!(single(&out, "V002").stream.as_deref(), Some("effort[0]"));
+}
+
+#[test]
+fn kinds_in_the_spec_override_the_readers() {
+    // The reader took the column for a position; the spec says it is a velocity.
+    let mut episode = clean().build();
+    episode.streams.push(joint_stream(
+        "joint_rates",
+        roboqc_model::ColumnKind::JointPosition,
+        vec![0.8; 301],
+    ));
+    let spec = "[limits]\njoint_1 = [-0.5, 0.5]\n[kinds]\n\"joint_rates\" = \"joint_velocity\"\n";
+    let out = run_with(settings(spec), "V002", episode.clone());
+    assert!(
+        findings(&out, "V002")
+            .iter()
+            .all(|f| f.stream.as_deref() != Some("joint_rates[0]")),
+        "{:#?}",
+        out.findings
+    );
+    let out = run_with(
+        settings("[limits]\njoint_1 = [-0.5, 0.5]\n"),
+        "V002",
+        episode,
+    );
+    assert!(
+        findings(&out, "V002")
+            .iter()
+            .any(|f| f.stream.as_deref() == Some("joint_rates[0]"))
+    );
+}
+
+#[test]
+fn v003_a_gripper_resting_at_its_limit_is_not_saturated() {
+    // The gripper column (index 6) rests fully closed at its limit for most of the episode.
+    let episode = clean().state_values(6, 0..301, 0.0).build();
+    let out = run_with(
+        settings("[limits]\ngripper = [0.0, 0.04]\n"),
+        "V003",
+        episode,
+    );
+    assert_clean(&out, "V003");
 }

@@ -96,16 +96,28 @@ impl Weights {
         }
     }
 
-    pub(crate) fn validate(&self) -> Result<(), String> {
+    /// Why these weights cannot be used, if they cannot.
+    pub fn validate(&self) -> Result<(), WeightsError> {
         let all: Vec<f64> = Component::ALL.iter().map(|c| self.of(*c)).collect();
         if all.iter().any(|w| !w.is_finite() || *w < 0.0) {
-            return Err("weights must be finite and not negative".to_owned());
+            return Err(WeightsError::Negative);
         }
         if all.iter().sum::<f64>() <= 0.0 {
-            return Err("at least one weight must be positive".to_owned());
+            return Err(WeightsError::AllZero);
         }
         Ok(())
     }
+}
+
+/// Score weights that cannot be used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum WeightsError {
+    /// A weight is negative, infinite or NaN.
+    #[error("weights must be finite and not negative")]
+    Negative,
+    /// Every weight is zero.
+    #[error("at least one weight must be positive")]
+    AllZero,
 }
 
 /// The composite: weighted mean over the available components, or `None` when none is.

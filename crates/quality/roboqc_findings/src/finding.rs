@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use crate::check::CheckInfo;
+use crate::check_info::CheckInfo;
 
 /// How bad a finding is. Ordered: `Info < Warn < Fail`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -79,7 +79,7 @@ pub struct Finding {
     /// The threshold it was compared with (the one it crossed, or the fail threshold).
     pub threshold: Option<f64>,
     /// Unit of `value` and `threshold` (`ratio`, `ms`, `s`, `m/s^3`, `count`, …).
-    pub unit: Option<&'static str>,
+    pub unit: Option<String>,
     /// Where in the episode.
     pub range: Option<FrameRange>,
     /// What was found, with the numbers.
@@ -113,12 +113,13 @@ impl Finding {
         self
     }
 
-    /// Sets the measured value, the threshold and their unit.
+    /// Sets the measured value, the threshold and their unit (the column's own unit where the
+    /// value is in it: `rad`, `m`).
     #[must_use]
-    pub fn measured(mut self, value: f64, threshold: Option<f64>, unit: &'static str) -> Self {
+    pub fn measured(mut self, value: f64, threshold: Option<f64>, unit: impl Into<String>) -> Self {
         self.value = Some(value);
         self.threshold = threshold;
-        self.unit = Some(unit);
+        self.unit = Some(unit.into());
         self
     }
 
