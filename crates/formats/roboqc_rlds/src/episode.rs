@@ -12,11 +12,12 @@ use std::path::Path;
 
 use roboqc_model::{
     ChannelRef, Declared, DeclaredShape, Episode, EpisodeMetadata, FrameData, FrameSource,
-    NumericData, ReadIssue, ReadIssueKind, Stream, StreamData, StreamKind, StreamRoles, Timestamps,
+    NumericData, ReadIssue, ReadIssueKind, Stream, StreamData, StreamRoles, Timestamps,
 };
 
 use crate::example::{Example, Kind};
 use crate::features::{FeatureClass, FeatureSpec, FeatureTree};
+use crate::kinds;
 use crate::tfrecord::RecordSpan;
 
 /// Everything about the dataset an episode needs to be built.
@@ -237,9 +238,15 @@ impl Builder<'_> {
         let Ok(data) = NumericData::new(dims, values, Vec::new()) else {
             return;
         };
+        let description = spec.and_then(|s| s.description.as_deref());
+        let data = data.with_kinds(kinds::column_kinds(
+            self.cx.dataset,
+            name,
+            dims,
+            description,
+        ));
         self.streams.push(Stream {
             name: name.to_owned(),
-            kind: numeric_kind(name),
             timestamps: Timestamps::nominal(steps, self.cx.fps),
             frame_index: None,
             unit: None,
@@ -332,7 +339,6 @@ impl Builder<'_> {
             });
         self.streams.push(Stream {
             name: name.to_owned(),
-            kind: StreamKind::Camera,
             timestamps: Timestamps::nominal(values.len(), self.cx.fps),
             frame_index: None,
             unit: None,
@@ -424,24 +430,21 @@ impl Builder<'_> {
                 .unwrap_or(what);
             self.declared.content.insert(stream, declaration);
         }
-        let roles = StreamRoles {
-            action: self
-                .streams
+        let numeric = || {
+            self.streams
                 .iter()
-                .find(|s| s.kind == StreamKind::Action)
-                .map(|s| ChannelRef::whole(&s.name)),
-            joint_positions: self
-                .streams
-                .iter()
-                .find(|s| s.kind == StreamKind::JointPosition)
-                .map(|s| ChannelRef::whole(&s.name)),
-            ee_position: None,
-            grippers: self
-                .streams
-                .iter()
-                .filter(|s| s.kind == StreamKind::Gripper)
+                .filter(|s| matches!(s.data, StreamData::Numeric(_)))
+        };
+        let with_role = |role| {
+            numeric()
+                .filter(move |s| stream_role(&s.name) == Some(role))
                 .map(|s| ChannelRef::whole(&s.name))
-                .collect(),
+        };
+        let roles = StreamRoles {
+            action: with_role(Role::Action).next(),
+            joint_positions: with_role(Role::JointPositions).next(),
+            ee_position: None,
+            grippers: with_role(Role::Gripper).collect(),
         };
         Episode {
             meta: self.meta,
@@ -453,31 +456,39 @@ impl Builder<'_> {
     }
 }
 
-/// What a numeric step feature measures, from the names RLDS datasets use.
-fn numeric_kind(name: &str) -> StreamKind {
+/// A role a whole numeric stream plays in the checks ([`StreamRoles`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Role {
+    Action,
+    JointPositions,
+    Gripper,
+}
+
+/// The role of a numeric step feature, from the names RLDS datasets use. What each column
+/// measures is [`kinds::column_kinds`]'s business; this only picks the streams the checks
+/// look at first, and a name that matches an earlier rule (a velocity, an end-effector pose,
+/// a force) plays no role even if it also says `joint` or `state`.
+fn stream_role(name: &str) -> Option<Role> {
     let last = name.rsplit('/').next().unwrap_or(name).to_ascii_lowercase();
     if name == "action" || last == "action" || last == "actions" {
-        StreamKind::Action
+        Some(Role::Action)
     } else if last.contains("gripper") {
-        StreamKind::Gripper
-    } else if last.contains("vel") {
-        StreamKind::JointVelocity
-    } else if last.contains("eef")
+        Some(Role::Gripper)
+    } else if last.contains("vel")
+        || last.contains("eef")
         || last.contains("ee_pos")
         || last.contains("tcp")
         || last.contains("cartesian")
-    {
-        StreamKind::EePose
-    } else if last.contains("force")
+        || last.contains("force")
         || last.contains("torque")
         || last.contains("wrench")
         || last.contains("effort")
     {
-        StreamKind::ForceTorque
+        None
     } else if last == "state" || last.contains("joint") || last == "qpos" || last == "proprio" {
-        StreamKind::JointPosition
+        Some(Role::JointPositions)
     } else {
-        StreamKind::Other
+        None
     }
 }
 
@@ -529,20 +540,22 @@ mod tests {
     use super::*;
 
     #[test]
-    fn kinds_from_names() {
-        assert_eq!(numeric_kind("action"), StreamKind::Action);
-        assert_eq!(numeric_kind("observation/state"), StreamKind::JointPosition);
+    fn roles_from_names() {
+        assert_eq!(stream_role("action"), Some(Role::Action));
+        assert_eq!(stream_role("observation/state"), Some(Role::JointPositions));
         assert_eq!(
-            numeric_kind("observation/gripper_position"),
-            StreamKind::Gripper
+            stream_role("observation/joint_pos"),
+            Some(Role::JointPositions)
         );
         assert_eq!(
-            numeric_kind("observation/joint_vel"),
-            StreamKind::JointVelocity
+            stream_role("observation/gripper_position"),
+            Some(Role::Gripper)
         );
-        assert_eq!(numeric_kind("observation/eef_pose"), StreamKind::EePose);
-        assert_eq!(numeric_kind("reward"), StreamKind::Other);
-        assert_eq!(numeric_kind("is_first"), StreamKind::Other);
+        assert_eq!(stream_role("observation/joint_vel"), None);
+        assert_eq!(stream_role("observation/eef_pose"), None);
+        assert_eq!(stream_role("observation/joint_effort"), None);
+        assert_eq!(stream_role("reward"), None);
+        assert_eq!(stream_role("is_first"), None);
     }
 
     #[test]

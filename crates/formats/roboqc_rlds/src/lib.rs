@@ -5,8 +5,11 @@
 //! levels up), indexes every shard's records by reading only their 12-byte headers, and decodes
 //! one `tf.train.Example` record into one episode on demand. Each `steps/…` feature becomes a
 //! stream named as RLDS names it inside a step (`action`, `observation/state`, `is_first`,
-//! `reward`, …; shapes from `features.json`), each encoded image feature a camera stream whose
-//! frames are referenced, not decoded; `steps/language_instruction` and `episode_metadata/*`
+//! `reward`, …; shapes from `features.json`) whose columns get a kind (joint position,
+//! end-effector pose, delta action, gripper command, …) from the RLDS / Open-X conventions
+//! (`kinds.rs`: a known dataset's layout, else the feature's description when its counts add up,
+//! else its name and size), each encoded image feature a camera stream whose frames are
+//! referenced, not decoded; `steps/language_instruction` and `episode_metadata/*`
 //! become episode metadata, and the `has_*` flags are kept as [`Declared::content`].
 //! Both TFRecord CRCs are verified: a damaged header, a truncated shard or a missing shard
 //! becomes an entry whose read fails with an [`EpisodeReadError`] naming the shard, record
@@ -30,6 +33,7 @@ mod episode;
 mod example;
 mod features;
 mod frames;
+mod kinds;
 mod tfrecord;
 
 use std::path::{Path, PathBuf};

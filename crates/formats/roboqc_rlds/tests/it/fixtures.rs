@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use roboqc_model::{
-    Episode, FrameSource, NumericData, ReadIssueKind, ReadOptions, StreamData, StreamKind,
+    ColumnKind, Episode, FrameSource, NumericData, ReadIssueKind, ReadOptions, StreamData,
     TimeProvenance,
 };
 use roboqc_rlds::{RldsDataset, RldsError};
@@ -53,13 +53,11 @@ fn clean_episode_streams_metadata_and_declarations() {
     let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
     assert!(episode.read_issues.is_empty(), "{:?}", episode.read_issues);
     let state = episode.stream("observation/state").unwrap();
-    assert_eq!(state.kind, StreamKind::JointPosition);
     assert_eq!(state.timestamps.provenance, TimeProvenance::Nominal);
     assert_eq!(state.timestamps.nanos[1], 100_000_000, "default 10 Hz");
     let data = numeric(&episode, "observation/state");
     assert_eq!((data.rows(), data.dims()), (6, 4));
     assert!((data.row(1).unwrap()[2] - 0.1).abs() < 1e-6);
-    assert_eq!(episode.stream("action").unwrap().kind, StreamKind::Action);
     assert_eq!(episode.roles.action.as_ref().unwrap().stream, "action");
     assert_eq!(
         episode.roles.joint_positions.as_ref().unwrap().stream,
@@ -138,6 +136,35 @@ fn clean_episode_streams_metadata_and_declarations() {
         val.meta.language_instruction.as_deref(),
         Some("stack the blocks")
     );
+}
+
+#[test]
+fn clean_column_kinds_follow_the_descriptions() {
+    use ColumnKind::{DeltaAction, GripperCommand, GripperPosition, JointPosition, Other};
+    let dataset = open("clean");
+    for entry in dataset.entries() {
+        let episode = dataset.read_episode(entry).unwrap();
+        // features.json: "Robot state: 3 joint angles, 1 gripper opening." and "Robot action:
+        // 3 joint velocities, 1 gripper command.", whose counts add up to the 4 columns.
+        assert_eq!(
+            numeric(&episode, "observation/state").kinds(),
+            [JointPosition, JointPosition, JointPosition, GripperPosition]
+        );
+        assert_eq!(
+            numeric(&episode, "action").kinds(),
+            [DeltaAction, DeltaAction, DeltaAction, GripperCommand]
+        );
+        for signal in ["is_first", "is_last", "is_terminal", "reward", "discount"] {
+            assert_eq!(numeric(&episode, signal).kinds(), [Other], "{signal}");
+        }
+        // The roles are the whole streams, as before the kinds.
+        assert_eq!(episode.roles.action.as_ref().unwrap().stream, "action");
+        assert_eq!(
+            episode.roles.joint_positions.as_ref().unwrap().stream,
+            "observation/state"
+        );
+        assert!(episode.roles.grippers.is_empty());
+    }
 }
 
 #[test]

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use roboqc_checks::{Runner, Selection, Settings, Severity};
-use roboqc_model::{FrameSource, ReadOptions, StreamData, StreamKind, TimeProvenance};
+use roboqc_model::{ColumnKind, Episode, FrameSource, ReadOptions, StreamData, TimeProvenance};
 use roboqc_rlds::RldsDataset;
 
 fn real_dir() -> Option<PathBuf> {
@@ -41,7 +41,6 @@ fn octo_bridge_debug_reads_all_50_episodes() {
             episode.read_issues
         );
         let state = episode.stream("observation/state").unwrap();
-        assert_eq!(state.kind, StreamKind::JointPosition);
         assert_eq!(state.len(), 10);
         assert_eq!(state.timestamps.provenance, TimeProvenance::Nominal);
         let StreamData::Numeric(action) = &episode.stream("action").unwrap().data else {
@@ -103,6 +102,80 @@ fn octo_bridge_debug_reads_all_50_episodes() {
         is_first.column(0),
         [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     );
+}
+
+fn kinds<'a>(episode: &'a Episode, name: &str) -> &'a [ColumnKind] {
+    match &episode.stream(name).unwrap().data {
+        StreamData::Numeric(data) => data.kinds(),
+        StreamData::Frames(_) => panic!("{name} is not numeric"),
+    }
+}
+
+#[test]
+fn octo_bridge_debug_column_kinds() {
+    use ColumnKind::{
+        DeltaAction, EeOrientation, EePosition, GripperCommand, GripperPosition, Other,
+    };
+    let Some(dir) = real_dir() else {
+        return;
+    };
+    let dataset =
+        RldsDataset::open(&dir.join("octo_bridge_debug"), &ReadOptions::default()).unwrap();
+    for entry in dataset.entries() {
+        let episode = dataset.read_episode(entry).unwrap();
+        // Bridge's state is the end-effector pose (xyz in m, roll-pitch-yaw) and the gripper,
+        // its action an end-effector delta and a gripper command (Octo's `POS_EULER` state and
+        // `EEF_POS` action for `bridge_dataset`). Its features.json keeps the RLDS template's
+        // descriptions (10 columns listed for 7), which are not followed.
+        assert_eq!(
+            kinds(&episode, "observation/state"),
+            [
+                EePosition,
+                EePosition,
+                EePosition,
+                EeOrientation,
+                EeOrientation,
+                EeOrientation,
+                GripperPosition
+            ],
+            "{}",
+            entry.id
+        );
+        assert_eq!(
+            kinds(&episode, "action"),
+            [
+                DeltaAction,
+                DeltaAction,
+                DeltaAction,
+                DeltaAction,
+                DeltaAction,
+                DeltaAction,
+                GripperCommand
+            ],
+            "{}",
+            entry.id
+        );
+        for other in [
+            "is_first",
+            "is_last",
+            "is_terminal",
+            "reward",
+            "discount",
+            "language_embedding",
+        ] {
+            let kinds = kinds(&episode, other);
+            assert!(
+                !kinds.is_empty() && kinds.iter().all(|k| *k == Other),
+                "{other}"
+            );
+        }
+        // The roles are still chosen by stream name, as before the column kinds.
+        assert_eq!(episode.roles.action.as_ref().unwrap().stream, "action");
+        assert_eq!(
+            episode.roles.joint_positions.as_ref().unwrap().stream,
+            "observation/state"
+        );
+    }
 }
 
 #[test]
