@@ -3,7 +3,6 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use rayon::prelude::*;
 use roboqc_checks::score::{Component, Weights, composite};
 use roboqc_checks::{CheckOutput, Finding, Severity, Verdict};
 use serde::Serialize;
@@ -261,91 +260,16 @@ impl Report {
             .max()
     }
 
-    /// JSON, pretty-printed, with a final newline: the same text as
-    /// `serde_json::to_string_pretty(self)` and a `\n`.
-    ///
-    /// The episodes are serialised on rayon's threads and spliced into the rest of the report:
-    /// a 1000-episode report is ~900 kB of JSON, which took ~3 ms on one core after every
-    /// episode had been checked. (`serde_json`'s `RawValue` would splice them too, but it parses
-    /// each text again to validate it.)
+    /// JSON, pretty-printed (`serde_json::to_string_pretty`), with a final newline.
     pub fn to_json(&self) -> String {
-        match self.to_json_bytes() {
-            Ok(mut out) => {
-                out.push(b'\n');
-                String::from_utf8(out).unwrap_or_else(|error| bug(&error))
+        match serde_json::to_string_pretty(self) {
+            Ok(mut text) => {
+                text.push('\n');
+                text
             }
             Err(error) => bug(&error),
         }
     }
-
-    fn to_json_bytes(&self) -> serde_json::Result<Vec<u8>> {
-        if self.episodes.is_empty() {
-            return serde_json::to_vec_pretty(self);
-        }
-        let episodes = self
-            .episodes
-            .par_iter()
-            .with_max_len(16)
-            .map(|episode| {
-                // Sized for a typical episode (~0.9 kB): growing from empty copied it twice.
-                let mut text = Vec::with_capacity(1024);
-                serde_json::to_writer_pretty(&mut text, episode)?;
-                Ok(indented(&text, EPISODE_INDENT))
-            })
-            .collect::<serde_json::Result<Vec<Vec<u8>>>>()?;
-        // Everything but the episodes, whose empty list marks where they go. The marker cannot
-        // occur elsewhere: a JSON string holds no raw newline.
-        let shell = serde_json::to_vec_pretty(&self.without_episodes())?;
-        let marker: &[u8] = b"\n  \"episodes\": []";
-        let at = shell
-            .windows(marker.len())
-            .position(|window| window == marker)
-            .map(|at| at + marker.len() - 1)
-            .ok_or_else(|| serde::ser::Error::custom("the episodes' place is not in the report"))?;
-        let length = shell.len() + episodes.iter().map(|e| e.len() + 2).sum::<usize>() + 8;
-        let mut out = Vec::with_capacity(length);
-        out.extend_from_slice(&shell[..at]);
-        out.push(b'\n');
-        for (i, episode) in episodes.iter().enumerate() {
-            if i > 0 {
-                out.extend_from_slice(b",\n");
-            }
-            out.extend_from_slice(episode);
-        }
-        out.extend_from_slice(b"\n  ");
-        out.extend_from_slice(&shell[at..]);
-        Ok(out)
-    }
-
-    /// A copy of everything but the episodes (which are the bulk of a report).
-    fn without_episodes(&self) -> Self {
-        Self {
-            schema_version: self.schema_version,
-            roboqc_version: self.roboqc_version.clone(),
-            spec_hash: self.spec_hash.clone(),
-            spec_path: self.spec_path.clone(),
-            dataset: self.dataset.clone(),
-            episodes: Vec::new(),
-            summary: self.summary.clone(),
-        }
-    }
-}
-
-/// An episode of the report sits at depth 2 (report → `episodes` → episode), 2 spaces a level.
-const EPISODE_INDENT: &[u8] = b"    ";
-
-/// `text` (pretty JSON at depth 0) with `indent` before every line, as at a deeper depth.
-fn indented(text: &[u8], indent: &[u8]) -> Vec<u8> {
-    // Pretty JSON lines are tens of bytes: a quarter more is room for the indents.
-    let mut out = Vec::with_capacity(text.len() + text.len() / 4 + indent.len());
-    for (i, line) in text.split(|&b| b == b'\n').enumerate() {
-        if i > 0 {
-            out.push(b'\n');
-        }
-        out.extend_from_slice(indent);
-        out.extend_from_slice(line);
-    }
-    out
 }
 
 /// The JSON that stands for a report that failed to serialise (a bug in roboqc).
@@ -407,7 +331,7 @@ mod tests {
             spec_hash: "abc".to_owned(),
             spec_path: None,
             dataset: DatasetInfo {
-                // A path holding the splice marker's text: it must stay where it is.
+                // Quotes and a key's text inside a string.
                 path: PathBuf::from("/data/\"episodes\": []"),
                 format: "lerobot".to_owned(),
                 format_version: "v2.1".to_owned(),
@@ -419,24 +343,23 @@ mod tests {
     }
 
     #[test]
-    fn to_json_is_serde_jsons_pretty_text() {
+    fn to_json_is_valid_json_and_serde_jsons_pretty_text() {
         for episodes in [
             vec![],
             vec![episode(0, 0)],
             (0..40).map(|i| episode(i, (i % 4) as usize)).collect(),
         ] {
             let report = report(episodes);
-            let expected = serde_json::to_string_pretty(&report).unwrap() + "\n";
-            assert_eq!(report.to_json(), expected);
+            let text = report.to_json();
+            assert_eq!(text, serde_json::to_string_pretty(&report).unwrap() + "\n");
+            // It parses back to what the report is (NaN becomes null).
+            let parsed: serde_json::Value = serde_json::from_str(&text).unwrap();
+            assert_eq!(parsed, serde_json::to_value(&report).unwrap());
+            assert_eq!(
+                parsed["episodes"].as_array().unwrap().len(),
+                report.episodes.len()
+            );
+            assert!(text.ends_with("}\n") && !text.ends_with("\n\n"));
         }
-    }
-
-    #[test]
-    fn indented_prefixes_every_line() {
-        assert_eq!(
-            indented(b"{\n  \"a\": 1\n}", b"    "),
-            b"    {\n      \"a\": 1\n    }"
-        );
-        assert_eq!(indented(b"[]", b"  "), b"  []");
     }
 }
