@@ -1,0 +1,286 @@
+//! Snapshot tests of the report's three renderings (terminal table, Markdown, JSON) for one small
+//! report built here: a passing, a warned, a failing and an unreadable episode, with hints,
+//! frame ranges, measured values against thresholds, metrics and score components, and a fixed
+//! run time so that the snapshots do not move. Review changes with `cargo insta review`.
+
+#![expect(
+    clippy::float_cmp,
+    reason = "the report rounds its numbers, and the tests compare them exactly"
+)]
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use roboqc_checks::score::{Component, Weights};
+use roboqc_checks::{CheckOutput, Finding, FrameRange, Severity, Verdict};
+use roboqc_model::EpisodeEntry;
+use roboqc_report::{
+    DatasetInfo, EpisodeReport, Report, SCHEMA_VERSION, Summary, render_markdown, render_terminal,
+};
+
+/// A finding as a check writes it; the rest is filled in per case.
+fn finding(code: &'static str, check: &'static str, severity: Severity, message: &str) -> Finding {
+    Finding {
+        code,
+        check,
+        severity,
+        stream: None,
+        value: None,
+        threshold: None,
+        unit: None,
+        range: None,
+        message: message.to_owned(),
+        hint: String::new(),
+    }
+}
+
+fn entry(index: u64) -> EpisodeEntry {
+    EpisodeEntry {
+        index,
+        id: format!("episode_{index:06}"),
+        task: None,
+        declared_length: Some(300),
+        file: PathBuf::from(format!("data/chunk-000/episode_{index:06}.parquet")),
+    }
+}
+
+fn components(values: &[(Component, f64)]) -> BTreeMap<Component, f64> {
+    values.iter().copied().collect()
+}
+
+fn metrics(values: &[(&str, f64)]) -> BTreeMap<String, f64> {
+    values.iter().map(|(k, v)| ((*k).to_owned(), *v)).collect()
+}
+
+/// Scored by what every episode of this dataset lacks: no pixels decoded, no success labels.
+fn left_out() -> BTreeMap<Component, String> {
+    BTreeMap::from([
+        (
+            Component::Image,
+            "no frames were decoded (--no-pixels)".to_owned(),
+        ),
+        (
+            Component::Success,
+            "the dataset stores no success label".to_owned(),
+        ),
+    ])
+}
+
+fn passing() -> CheckOutput {
+    let nominal = Finding {
+        stream: Some("observation.images.front".to_owned()),
+        ..finding(
+            "T006",
+            "camera_action_desync",
+            Severity::Info,
+            "timestamps are nominal (frame_index / fps): synchronisation cannot be verified",
+        )
+    };
+    CheckOutput {
+        findings: vec![nominal],
+        components: components(&[
+            (Component::Sync, 1.0),
+            (Component::Smoothness, 0.962),
+            (Component::Duration, 1.0),
+            (Component::ActionNormality, 0.9),
+        ]),
+        unavailable: left_out(),
+        metrics: metrics(&[("idle_fraction", 0.04), ("max_jerk_m_per_s3", 3.25)]),
+    }
+}
+
+fn warned() -> CheckOutput {
+    let dropped = Finding {
+        stream: Some("observation.images.wrist".to_owned()),
+        value: Some(0.01),
+        threshold: Some(0.005),
+        unit: Some("ratio"),
+        range: Some(FrameRange {
+            start_frame: 72,
+            end_frame: 75,
+            start_secs: 2.4,
+            end_secs: 2.5,
+        }),
+        hint: "check the camera's USB bandwidth and the recorder's frame queue; re-record if the gap covers a grasp".to_owned(),
+        ..finding(
+            "T001",
+            "dropped_frames",
+            Severity::Warn,
+            "3 of 300 frames missing (1.0%): the largest gap is 0.133 s at 2.40 s",
+        )
+    };
+    let idle = Finding {
+        stream: Some("action".to_owned()),
+        value: Some(0.18),
+        threshold: Some(0.3),
+        unit: Some("ratio"),
+        ..finding(
+            "M003",
+            "idle_segments",
+            Severity::Info,
+            "the arm is idle for 18% of the episode (longest: 1.2 s at the start)",
+        )
+    };
+    CheckOutput {
+        findings: vec![dropped, idle],
+        components: components(&[
+            (Component::Sync, 0.81),
+            (Component::Smoothness, 0.9),
+            (Component::Duration, 0.75),
+            (Component::ActionNormality, 1.0),
+        ]),
+        unavailable: left_out(),
+        metrics: metrics(&[
+            ("desync_ms_max.observation.images.wrist", 41.5),
+            ("idle_fraction", 0.18),
+        ]),
+    }
+}
+
+fn failing() -> CheckOutput {
+    let jerk = Finding {
+        stream: Some("observation.state[3]".to_owned()),
+        value: Some(812.4),
+        threshold: Some(500.0),
+        unit: Some("m/s^3"),
+        range: Some(FrameRange {
+            start_frame: 140,
+            end_frame: 152,
+            start_secs: 4.667,
+            end_secs: 5.067,
+        }),
+        hint: "a teleoperation glitch or a tracking loss: drop the episode or cut frames 140–152"
+            .to_owned(),
+        ..finding(
+            "M001",
+            "excessive_jerk",
+            Severity::Fail,
+            "jerk peaks at 812 m/s³ in frames 140–152 (fail above 500 m/s³)",
+        )
+    };
+    // A `|` in a message: Markdown must escape it inside a table cell.
+    let range = Finding {
+        stream: Some("observation.state[4]".to_owned()),
+        value: Some(1.92),
+        threshold: Some(1.75),
+        unit: Some("rad"),
+        range: Some(FrameRange {
+            start_frame: 141,
+            end_frame: 144,
+            start_secs: 4.7,
+            end_secs: 4.8,
+        }),
+        hint: "check the joint calibration".to_owned(),
+        ..finding(
+            "V002",
+            "value_out_of_range",
+            Severity::Warn,
+            "wrist_roll.pos | elbow_flex.pos leave their URDF limits on 4 frames",
+        )
+    };
+    CheckOutput {
+        findings: vec![jerk, range],
+        components: components(&[
+            (Component::Sync, 1.0),
+            (Component::Smoothness, 0.4),
+            (Component::Duration, 1.0),
+            (Component::ActionNormality, 0.95),
+        ]),
+        unavailable: left_out(),
+        metrics: metrics(&[("max_jerk_m_per_s3", 812.4)]),
+    }
+}
+
+/// What the runner reports for an episode that does not read.
+fn unreadable() -> CheckOutput {
+    let broken = Finding {
+        hint: "the file is truncated or damaged; download or export it again".to_owned(),
+        ..finding(
+            "I001",
+            "unreadable_episode",
+            Severity::Fail,
+            "cannot read the episode: data/chunk-000/episode_000003.parquet is not a parquet file (no PAR1 footer)",
+        )
+    };
+    CheckOutput {
+        findings: vec![broken],
+        components: BTreeMap::new(),
+        unavailable: Component::ALL
+            .into_iter()
+            .map(|c| (c, "the episode could not be read".to_owned()))
+            .collect(),
+        metrics: BTreeMap::new(),
+    }
+}
+
+fn report() -> Report {
+    let weights = Weights::default();
+    let task = Some("pick the cube and place it in the bowl".to_owned());
+    let outputs = [passing(), warned(), failing(), unreadable()];
+    let mut episodes: Vec<EpisodeReport> = outputs
+        .into_iter()
+        .enumerate()
+        .map(|(i, output)| EpisodeReport::new(&entry(i as u64), task.clone(), output, &weights))
+        .collect();
+    episodes[1].thumbnail = Some(PathBuf::from("thumbnails/episode_000001.png"));
+    let summary = Summary::of(&episodes, 1, 1.2345);
+    Report {
+        schema_version: SCHEMA_VERSION,
+        roboqc_version: "0.0.0-test".to_owned(),
+        spec_hash: "3f9a1c2e".to_owned(),
+        spec_path: Some(PathBuf::from("roboqc.toml")),
+        dataset: DatasetInfo {
+            path: PathBuf::from("/data/so101_pick_place"),
+            format: "lerobot".to_owned(),
+            format_version: "v2.1".to_owned(),
+            episodes: 5,
+        },
+        episodes,
+        summary,
+    }
+}
+
+#[test]
+fn the_report_is_what_the_snapshots_show() {
+    // What the snapshots rely on, stated here so that a change to the scoring shows up as a
+    // failed assertion rather than only as a different snapshot.
+    let report = report();
+    let verdicts: Vec<Verdict> = report.episodes.iter().map(|e| e.verdict).collect();
+    assert_eq!(
+        verdicts,
+        [Verdict::Pass, Verdict::Warn, Verdict::Fail, Verdict::Fail]
+    );
+    assert!(report.episodes[2].score_capped);
+    assert_eq!(report.episodes[2].score, Some(0.5));
+    assert_eq!(report.episodes[3].score, None);
+    assert_eq!(report.summary.unreadable, 1);
+    assert_eq!(report.summary.elapsed_secs, 1.235);
+    assert_eq!(report.worst_severity(), Some(Severity::Fail));
+}
+
+#[test]
+fn terminal() {
+    // Plain text whatever the terminal the tests run in: as with NO_COLOR or a pipe.
+    console::set_colors_enabled(false);
+    insta::assert_snapshot!(render_terminal(&report(), 100));
+}
+
+#[test]
+fn terminal_narrow() {
+    console::set_colors_enabled(false);
+    insta::assert_snapshot!(render_terminal(&report(), 60));
+}
+
+#[test]
+fn markdown() {
+    insta::assert_snapshot!(render_markdown(&report()));
+}
+
+#[test]
+fn json() {
+    let text = report().to_json();
+    // Valid JSON, and the report's own value.
+    let parsed: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(parsed, serde_json::to_value(report()).unwrap());
+    insta::assert_snapshot!(text);
+}
