@@ -4,7 +4,6 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-pub use crate::recording::DbArgs;
 
 const ABOUT: &str = "Data quality checks for robot-learning datasets.";
 
@@ -76,6 +75,10 @@ pub enum Command {
     Explain {
         /// A code such as `T001`, or a name such as `dropped_frames`.
         check: String,
+        /// The spec whose settings to show (default: `$ROBOQC_SPEC`, else `./roboqc.toml`,
+        /// else the built-in defaults).
+        #[command(flatten)]
+        spec: SpecArgs,
     },
 }
 
@@ -317,6 +320,59 @@ pub enum FailOn {
 }
 
 /// `--dataset-format` values.
+/// Where results go: `--db URL` (or `$ROBOQC_DB`), or the default SQLite file.
+#[derive(Debug, Clone, Args)]
+pub struct DbArgs {
+    /// The quality database: a SQLite file path, or a `postgres://USER:PASSWORD@HOST/DB` URL.
+    /// Default: `$ROBOQC_DB`, else `$XDG_DATA_HOME/roboqc/roboqc.db` (~/.local/share/roboqc/roboqc.db).
+    #[arg(long, value_name = "URL")]
+    pub db: Option<String>,
+}
+
+impl DbArgs {
+    /// The pipeline's view of the choice.
+    pub fn choice(&self) -> roboqc_pipeline::DbChoice {
+        roboqc_pipeline::DbChoice {
+            db: self.db.clone(),
+        }
+    }
+}
+
+impl SpecArgs {
+    /// The pipeline's view of the choice.
+    pub fn choice(&self) -> roboqc_pipeline::SpecChoice {
+        roboqc_pipeline::SpecChoice {
+            spec: self.spec.clone(),
+            urdf: self.urdf.clone(),
+        }
+    }
+}
+
+impl SelectionArgs {
+    /// The pipeline's options for these arguments.
+    pub fn check_options(&self) -> roboqc_pipeline::CheckOptions {
+        use roboqc_checks::Severity;
+        use roboqc_formats::FormatChoice;
+        roboqc_pipeline::CheckOptions {
+            select: self.select.clone(),
+            ignore: self.ignore.clone(),
+            fail_on: self.fail_on.map(|fail_on| match fail_on {
+                FailOn::Info => Severity::Info,
+                FailOn::Warn => Severity::Warn,
+                FailOn::Fail => Severity::Fail,
+            }),
+            format: match self.dataset_format {
+                DatasetFormat::Auto => FormatChoice::Auto,
+                DatasetFormat::Lerobot => FormatChoice::LeRobot,
+                DatasetFormat::Hdf5 => FormatChoice::Hdf5,
+                DatasetFormat::Rlds => FormatChoice::Rlds,
+                DatasetFormat::Rosbag => FormatChoice::Rosbag,
+            },
+            spec: self.spec.choice(),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum DatasetFormat {
     /// Detect from the path.

@@ -4,9 +4,6 @@
 
 mod cli;
 mod commands;
-mod env;
-mod recording;
-mod settings;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -39,7 +36,9 @@ fn main() -> ExitCode {
         Command::Watch(args) => commands::watch::run(args),
         Command::History(args) => commands::history::history(args, &mut stdout).map(|()| false),
         Command::Show(args) => commands::history::show(args, &mut stdout).map(|()| false),
-        Command::Explain { check } => commands::info::explain(check, &mut stdout).map(|()| false),
+        Command::Explain { check, spec } => {
+            commands::info::explain(check, spec, &mut stdout).map(|()| false)
+        }
     };
     let _ = stdout.flush();
     match outcome {

@@ -11,5 +11,6 @@ mod model;
 mod terminal;
 
 pub use markdown::render_markdown;
-pub use model::{DatasetInfo, EpisodeReport, Report, SCHEMA_VERSION, Summary, TopAction};
+pub use model::{DatasetInfo, Report, SCHEMA_VERSION, Summary, TopAction};
+pub use roboqc_findings::EpisodeReport;
 pub use terminal::render_terminal;

@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use roboqc_checks::{Severity, Verdict};
+use roboqc_findings::{Severity, Verdict};
 
 use crate::model::Report;
 

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use comfy_table::{Cell, ContentArrangement, Table, presets::UTF8_FULL_CONDENSED};
 use console::{Style, style};
-use roboqc_checks::{Severity, Verdict};
+use roboqc_findings::{Severity, Verdict};
 
 use crate::model::Report;
 

@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::cli::{GroupByArg, HistoryArgs, ListFormat, ShowArgs};
 use crate::commands::info::terminal_width;
-use crate::recording::dataset_key;
+use roboqc_pipeline::dataset_key;
 
 fn table(header: Vec<&str>) -> Table {
     let mut table = Table::new();
@@ -57,7 +57,7 @@ struct HistoryJson<'a> {
 
 /// `roboqc history`.
 pub fn history(args: &HistoryArgs, stdout: &mut impl Write) -> Result<()> {
-    let mut store = args.db.open_existing()?;
+    let mut store = args.db.choice().open_existing()?;
     let filter = HistoryFilter {
         dataset_path: args.dataset.as_deref().map(dataset_key),
         since: args.since.as_deref().map(since).transpose()?,
@@ -184,7 +184,7 @@ fn dataset_of(store: &mut roboqc_store::Store, args: &ShowArgs) -> Result<String
 
 /// `roboqc show EPISODE`.
 pub fn show(args: &ShowArgs, stdout: &mut impl Write) -> Result<()> {
-    let mut store = args.db.open_existing()?;
+    let mut store = args.db.choice().open_existing()?;
     let dataset = dataset_of(&mut store, args)?;
     let Some(history) = store.episode_history(&dataset, &args.episode)? else {
         bail!(

@@ -5,10 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use comfy_table::{ContentArrangement, Table, presets::UTF8_FULL_CONDENSED};
-use roboqc_checks::{SPEC_TEMPLATE, all_checks, find_check};
+use roboqc_checks::table::entry;
+use roboqc_checks::{all_checks, spec_template};
+use roboqc_pipeline::load_settings;
 
 use crate::cli::{ConfigFormat, ListFormat, SpecArgs};
-use crate::settings;
 
 /// `roboqc checks`.
 pub fn checks(format: ListFormat, out: &mut impl Write) -> Result<()> {
@@ -45,11 +46,14 @@ pub fn checks(format: ListFormat, out: &mut impl Write) -> Result<()> {
     Ok(())
 }
 
-/// `roboqc explain CODE`.
-pub fn explain(key: &str, out: &mut impl Write) -> Result<()> {
-    let Some(info) = find_check(key) else {
+/// `roboqc explain CODE`: the check's documentation, the column kinds it judges, and its
+/// settings as the spec in force sets them (`--spec`, `$ROBOQC_SPEC`, `./roboqc.toml`, else the
+/// defaults), each beside its default when they differ.
+pub fn explain(key: &str, spec: &SpecArgs, out: &mut impl Write) -> Result<()> {
+    let Some(entry) = entry(key) else {
         bail!("`{key}` is not a check\nhint: `roboqc checks` lists every code and name");
     };
+    let info = entry.info;
     let doc: String = info
         .doc
         .lines()
@@ -65,12 +69,37 @@ pub fn explain(key: &str, out: &mut impl Write) -> Result<()> {
         info.category.as_str(),
         doc.trim()
     )?;
+    if !info.judges.is_empty() {
+        let kinds: Vec<&str> = info.judges.iter().map(|kind| kind.as_str()).collect();
+        writeln!(
+            out,
+            "\nJudges columns of kind: {}\n(`[kinds]` in roboqc.toml corrects a column's kind)",
+            kinds.join(", ")
+        )?;
+    }
+    if !entry.fields.is_empty() {
+        let settings = load_settings(&spec.choice(), None)?;
+        let source = settings.source.as_ref().map_or_else(
+            || "the built-in defaults".to_owned(),
+            |path| path.display().to_string(),
+        );
+        let current = (entry.values)(&settings.spec.checks);
+        let defaults = (entry.values)(&roboqc_checks::spec::ChecksSpec::default());
+        writeln!(out, "\nSettings in force ([checks.{}], from {source}):", info.name)?;
+        for ((key, value), (_, default)) in current.iter().zip(&defaults) {
+            if value == default {
+                writeln!(out, "  {key} = {value}")?;
+            } else {
+                writeln!(out, "  {key} = {value}   (default {default})")?;
+            }
+        }
+    }
     Ok(())
 }
 
 /// `roboqc spec init`.
 pub fn spec_init(out: &mut impl Write) -> Result<()> {
-    write!(out, "{SPEC_TEMPLATE}")?;
+    write!(out, "{}", spec_template())?;
     Ok(())
 }
 
@@ -81,7 +110,7 @@ pub fn config_show(
     format: ConfigFormat,
     out: &mut impl Write,
 ) -> Result<()> {
-    let settings = settings::load(args, dataset.map(PathBuf::as_path))?;
+    let settings = load_settings(&args.choice(), dataset.map(PathBuf::as_path))?;
     let source = settings.source.as_ref().map_or_else(
         || "built-in defaults (no roboqc.toml found)".to_owned(),
         |p| p.display().to_string(),
@@ -89,13 +118,18 @@ pub fn config_show(
     match format {
         ConfigFormat::Toml => {
             writeln!(out, "# spec: {source}\n# spec hash: {}", settings.hash)?;
-            if !settings.limits.is_empty() {
+            if !settings.limits.is_empty() || !settings.column_limits.is_empty() {
                 writeln!(
                     out,
                     "# resolved limits (roboqc.toml [limits] over the URDF):"
                 )?;
-                for (name, (low, high)) in &settings.limits {
-                    writeln!(out, "#   {name} = [{low}, {high}]")?;
+                for quantity in roboqc_model::Quantity::ALL {
+                    for (name, (low, high)) in settings.limits.of(quantity) {
+                        writeln!(out, "#   {} {name} = [{low}, {high}]", quantity.as_str())?;
+                    }
+                }
+                for (column, (low, high)) in &settings.column_limits {
+                    writeln!(out, "#   {column} = [{low}, {high}]")?;
                 }
             }
             writeln!(out, "{}", toml::to_string_pretty(&settings.spec)?)?;
@@ -105,6 +139,7 @@ pub fn config_show(
                 "source": source,
                 "spec_hash": settings.hash,
                 "limits": settings.limits,
+                "column_limits": settings.column_limits,
                 "spec": settings.spec,
             });
             writeln!(out, "{}", serde_json::to_string_pretty(&value)?)?;

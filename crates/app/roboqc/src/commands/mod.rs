@@ -3,5 +3,4 @@
 pub mod check;
 pub mod history;
 pub mod info;
-mod pixels;
 pub mod watch;

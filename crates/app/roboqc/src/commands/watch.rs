@@ -34,9 +34,11 @@ use roboqc_report::EpisodeReport;
 use roboqc_store::{ContentHasher, NewRun, RunStatus, Store};
 
 use crate::cli::WatchArgs;
-use crate::commands::check::{Prepared, check_read, prepare};
+use roboqc_pipeline::{
+    EpisodeFacts, PixelOptions, Prepared, RunIdentity, check_read, episode_files, prepare,
+};
+
 use crate::commands::info::terminal_width;
-use crate::recording::{EpisodeFacts, RunIdentity, episode_files};
 
 /// Why an episode is not checked yet.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,11 +71,11 @@ struct Watch<'a> {
 /// Runs `roboqc watch`; returns whether something was at or above `--fail-on` (only
 /// meaningful with `--once`).
 pub fn run(args: &WatchArgs) -> Result<bool> {
-    let prepared = prepare(&args.dir, &args.selection)?;
+    let prepared = prepare(&args.dir, &args.selection.check_options())?;
     let store = if args.no_db {
         None
     } else {
-        args.db.open_for_writing()?
+        args.db.choice().open_for_writing()?
     };
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -285,7 +287,12 @@ impl Watch<'_> {
             return Ok(false);
         }
         let completed_at = newest_mtime(&files);
-        let checked = check_read(&self.prepared.runner, entry, read);
+        let checked = check_read(
+            &self.prepared.runner,
+            entry,
+            read,
+            &PixelOptions::default(),
+        );
         // A file deleted or rewritten while it was being checked: the result describes files
         // that no longer exist. Drop it; the next scan sees the new state.
         if self.hasher.hash_files(&files) != identity.content_hash || !entry.file.exists() {

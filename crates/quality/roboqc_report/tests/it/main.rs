@@ -11,8 +11,8 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use roboqc_checks::score::{Component, Weights};
-use roboqc_checks::{CheckOutput, Finding, FrameRange, Severity, Verdict};
+use roboqc_findings::score::{Component, Weights};
+use roboqc_findings::{CheckOutput, Finding, FrameRange, Severity, Verdict};
 use roboqc_model::EpisodeEntry;
 use roboqc_report::{
     DatasetInfo, EpisodeReport, Report, SCHEMA_VERSION, Summary, render_markdown, render_terminal,
@@ -94,7 +94,7 @@ fn warned() -> CheckOutput {
         stream: Some("observation.images.wrist".to_owned()),
         value: Some(0.01),
         threshold: Some(0.005),
-        unit: Some("ratio"),
+        unit: Some("ratio".to_owned()),
         range: Some(FrameRange {
             start_frame: 72,
             end_frame: 75,
@@ -113,7 +113,7 @@ fn warned() -> CheckOutput {
         stream: Some("action".to_owned()),
         value: Some(0.18),
         threshold: Some(0.3),
-        unit: Some("ratio"),
+        unit: Some("ratio".to_owned()),
         ..finding(
             "M003",
             "idle_segments",
@@ -142,7 +142,7 @@ fn failing() -> CheckOutput {
         stream: Some("observation.state[3]".to_owned()),
         value: Some(812.4),
         threshold: Some(500.0),
-        unit: Some("m/s^3"),
+        unit: Some("m/s^3".to_owned()),
         range: Some(FrameRange {
             start_frame: 140,
             end_frame: 152,
@@ -163,7 +163,7 @@ fn failing() -> CheckOutput {
         stream: Some("observation.state[4]".to_owned()),
         value: Some(1.92),
         threshold: Some(1.75),
-        unit: Some("rad"),
+        unit: Some("rad".to_owned()),
         range: Some(FrameRange {
             start_frame: 141,
             end_frame: 144,
