@@ -1,46 +1,54 @@
 #!/usr/bin/env python3
-"""Checks that crates depend only on the layers ARCHITECTURE.md allows.
+"""Checks that crates depend only on what ARCHITECTURE.md allows (normal dependencies).
 
-Layers, lowest first: model < formats, media, quality < store < app; support (test builders) may be used by
-any crate's tests but by no library. A crate may depend on crates of its own layer only where
-listed in SAME_LAYER_OK.
+Each crate may depend on the crates listed for it (and, through them, on what they may).
+Tests (dev-dependencies) may use anything, including the support crates; no library may
+depend on a support crate. A new crate must be added here, or this check fails.
 """
 import json
 import subprocess
 import sys
 
-ALLOWED = {  # layer -> layers it may depend on (normal dependencies)
-    "model": set(),
-    "formats": {"model"},
-    "media": {"model"},  # decoding pixels (roboqc_pixels): beside formats, used by the app
-    "quality": {"model"},
-    "store": {"model", "quality"},
-    "app": {"model", "formats", "media", "quality", "store"},
-    "support": {"model"},
+FORMATS = {"roboqc_lerobot", "roboqc_hdf5", "roboqc_rlds", "roboqc_rosbag"}
+ALLOWED = {  # crate -> the roboqc crates it may depend on
+    "roboqc_model": set(),
+    # formats: one crate per format family, and the dispatching crate over them
+    **{name: {"roboqc_model"} for name in FORMATS},
+    "roboqc_formats": {"roboqc_model"} | FORMATS,
+    # media: decoding pixels, beside the formats (frames inside containers come through the
+    # model's FrameReader contract, not through the format crates)
+    "roboqc_pixels": {"roboqc_model"},
+    # quality: what a finding is; the checks; the report's renderings
+    "roboqc_findings": {"roboqc_model"},
+    "roboqc_checks": {"roboqc_model", "roboqc_findings"},
+    "roboqc_report": {"roboqc_model", "roboqc_findings"},
+    # store: the quality database
+    "roboqc_store": {"roboqc_model", "roboqc_findings"},
+    # pipeline: read -> check -> store, shared by every command that checks episodes
+    "roboqc_pipeline": {"roboqc_model", "roboqc_findings", "roboqc_formats", "roboqc_pixels",
+                        "roboqc_checks", "roboqc_report", "roboqc_store"},
+    # app: arguments, rendering, exit codes
+    "roboqc": {"roboqc_model", "roboqc_findings", "roboqc_formats", "roboqc_pixels",
+               "roboqc_checks", "roboqc_report", "roboqc_store", "roboqc_pipeline"},
+    # support: test builders, used only as dev-dependencies
+    "roboqc_testkit": {"roboqc_model"},
 }
-SAME_LAYER_OK = {("roboqc_formats", "roboqc_lerobot"), ("roboqc_formats", "roboqc_hdf5"), ("roboqc_formats", "roboqc_rlds"), ("roboqc_formats", "roboqc_rosbag"), ("roboqc_report", "roboqc_checks")}
 
 meta = json.loads(subprocess.check_output(["cargo", "metadata", "--format-version", "1", "--no-deps"]))
-layer_of = {}
-for package in meta["packages"]:
-    parts = package["manifest_path"].split("/crates/")[-1].split("/")
-    layer_of[package["name"]] = parts[0]
+ours = {package["name"] for package in meta["packages"]}
 errors = []
 for package in meta["packages"]:
-    name, layer = package["name"], layer_of[package["name"]]
+    name = package["name"]
+    if name not in ALLOWED:
+        errors.append(f"{name} is not in scripts/check_layers.py: say what it may depend on")
+        continue
     for dep in package["dependencies"]:
         target = dep["name"]
-        if target not in layer_of:
-            continue
-        kind = dep.get("kind")
-        dep_layer = layer_of[target]
-        if kind == "dev":
+        if target not in ours or dep.get("kind") == "dev":
             continue  # tests may use anything, including support
-        if dep_layer == layer and (name, target) in SAME_LAYER_OK:
-            continue
-        if dep_layer not in ALLOWED[layer]:
-            errors.append(f"{name} ({layer}) must not depend on {target} ({dep_layer})")
+        if target not in ALLOWED[name]:
+            errors.append(f"{name} must not depend on {target}")
 if errors:
     print("layer rules broken (see ARCHITECTURE.md):\n  " + "\n  ".join(errors), file=sys.stderr)
     sys.exit(1)
-print(f"layer rules hold for {len(layer_of)} crates", file=sys.stderr)
+print(f"layer rules hold for {len(ours)} crates", file=sys.stderr)

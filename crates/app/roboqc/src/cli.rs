@@ -4,7 +4,6 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-
 const ABOUT: &str = "Data quality checks for robot-learning datasets.";
 
 const LONG_ABOUT: &str = "\

@@ -186,6 +186,26 @@ impl Dataset {
         }
     }
 
+    /// Why `entry` cannot be complete yet, as far as its format can tell from its files, for
+    /// the watcher: a rosbag2 folder whose `metadata.yaml` the recorder has not written (it
+    /// writes it when it closes the bag), a parquet file that does not end in its footer yet.
+    /// `None` when the format sees nothing missing; files still being written are the watcher's
+    /// business (it waits until they stop changing).
+    pub fn incomplete(&self, entry: &EpisodeEntry) -> Option<String> {
+        match self {
+            Self::Rosbag(_)
+                if entry.file.is_dir() && !entry.file.join("metadata.yaml").exists() =>
+            {
+                Some(format!("{} has no metadata.yaml yet", entry.file.display()))
+            }
+            Self::LeRobot(_) if !ends_with_parquet_footer(&entry.file) => Some(format!(
+                "{} does not end in a parquet footer yet",
+                entry.file.display()
+            )),
+            _ => None,
+        }
+    }
+
     /// Reads one episode (safe to call from several threads).
     pub fn read_episode(&self, entry: &EpisodeEntry) -> Result<Episode, EpisodeReadError> {
         match self {
@@ -196,6 +216,20 @@ impl Dataset {
             Self::Hdf5(dataset) => dataset.read_episode(entry),
         }
     }
+}
+
+/// Whether a file ends in the parquet magic `PAR1` (written last, after the footer). A file
+/// that cannot be read counts as complete: reading it reports the real problem.
+fn ends_with_parquet_footer(path: &Path) -> bool {
+    use std::io::{Read, Seek, SeekFrom};
+    let Ok(mut file) = std::fs::File::open(path) else {
+        return true;
+    };
+    let mut magic = [0u8; 4];
+    if file.seek(SeekFrom::End(-4)).is_err() || file.read_exact(&mut magic).is_err() {
+        return false;
+    }
+    &magic == b"PAR1"
 }
 
 #[cfg(test)]
@@ -229,6 +263,17 @@ mod tests {
             let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
             assert!(episode.stream("/joint_states/position").is_some(), "{name}");
         }
+    }
+
+    #[test]
+    fn a_parquet_file_without_its_footer_is_incomplete() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("episode_000000.parquet");
+        std::fs::write(&path, b"PAR1 some pages").unwrap();
+        assert!(!ends_with_parquet_footer(&path));
+        std::fs::write(&path, b"PAR1 some pages, footer PAR1").unwrap();
+        assert!(ends_with_parquet_footer(&path));
+        assert!(ends_with_parquet_footer(&dir.path().join("absent.parquet")));
     }
 
     #[test]

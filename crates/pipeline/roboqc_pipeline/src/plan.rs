@@ -82,8 +82,9 @@ pub fn prepare(path: &Path, options: &CheckOptions) -> Result<Prepared, Pipeline
         .fail_on
         .unwrap_or_else(|| Severity::parse(&spec.checks.fail_on).unwrap_or(Severity::Fail));
     let choice = match (options.format, &spec.dataset.format) {
-        (FormatChoice::Auto, Some(text)) => FormatChoice::parse(text)
-            .ok_or_else(|| PipelineError::UnknownFormat(text.clone()))?,
+        (FormatChoice::Auto, Some(text)) => {
+            FormatChoice::parse(text).ok_or_else(|| PipelineError::UnknownFormat(text.clone()))?
+        }
         (choice, _) => choice,
     };
     let read = read_options(&settings);

@@ -195,7 +195,9 @@ pub fn dataset_key(path: &Path) -> String {
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
     /// A write failed; the results after it were not stored.
-    #[error("results after the first {written} were not stored in {location}: {message}\nhint: check that the database is reachable and writable, then run again: what was stored is kept and a rerun adds the rest")]
+    #[error(
+        "results after the first {written} were not stored in {location}: {message}\nhint: check that the database is reachable and writable, then run again: what was stored is kept and a rerun adds the rest"
+    )]
     Lost {
         /// Results stored before the failure.
         written: usize,

@@ -19,35 +19,26 @@ pub fn median(values: &[f64]) -> Option<f64> {
     percentile(values, 0.5)
 }
 
-/// The `q`-quantile (0..=1) of finite values, by linear interpolation.
+/// The `q`-quantile (0..=1) of finite values, by linear interpolation between the two ranks
+/// around `q × (count − 1)` (NumPy's default). One copy and `select_nth_unstable_by` (O(n)),
+/// not a sort: medians and percentiles run per column per episode.
 pub fn percentile(values: &[f64], q: f64) -> Option<f64> {
-    let count = finite_count(values);
-    if count == 0 {
-        return None;
-    }
-    let position = q.clamp(0.0, 1.0) * (count - 1) as f64;
-    let rank = position.floor() as usize;
-    let fraction = position - rank as f64;
-    if let Some(value) = near_end_percentile(values, count, rank, fraction) {
-        return Some(value);
-    }
-    // Two selections (O(n)) instead of a sort: medians run per column per episode.
-    Some(select_toward_next(&mut finite_copy(values), rank, fraction))
+    let mut finite = finite_copy(values);
+    let (rank, fraction) = rank_of(finite.len(), q)?;
+    let (_, a, above) = finite.select_nth_unstable_by(rank, f64::total_cmp);
+    Some(toward_next(*a, above, fraction))
 }
 
-/// The value at `rank` (by `f64::total_cmp`) of `values`, moved `fraction` of the way to the
-/// next rank's value: one selection, then [`toward_next`] over what it leaves above.
-fn select_toward_next(values: &mut [f64], rank: usize, fraction: f64) -> f64 {
-    let (_, a, upper) = values.select_nth_unstable_by(rank, f64::total_cmp);
-    toward_next(*a, upper, fraction)
+/// The rank and the fraction towards the next rank of the `q`-quantile of `count` values.
+fn rank_of(count: usize, q: f64) -> Option<(usize, f64)> {
+    let last = count.checked_sub(1)?;
+    let position = q.clamp(0.0, 1.0) * last as f64;
+    let rank = (position.floor() as usize).min(last);
+    Some((rank, position - rank as f64))
 }
 
 /// `a`, the value at some rank, moved `fraction` (0..1) of the way to the next rank's value:
 /// the smallest of `above`, the values ranked after it (as a selection leaves them).
-///
-/// `f64::min` may pick `0.0` where a sort would put `-0.0` next, but `a + (b - a) * fraction`
-/// comes out the same for either (`b - a` is the same number whatever the sign of a zero `b`),
-/// so any slice holding the same values above `a` gives the same result.
 fn toward_next(a: f64, above: &[f64], fraction: f64) -> f64 {
     let b = if fraction > 0.0 {
         above.iter().copied().fold(f64::INFINITY, f64::min)
@@ -57,294 +48,26 @@ fn toward_next(a: f64, above: &[f64], fraction: f64) -> f64 {
     a + (b - a) * fraction
 }
 
-/// The `q_low`- and `q_high`-quantiles (`q_low <= q_high`) of finite values, each exactly as
-/// [`percentile`] computes it, from one pass for both ends or one copy and two selections.
+/// The `q_low`- and `q_high`-quantiles of finite values, each exactly as [`percentile`]
+/// computes it, from one copy: the high quantile is selected among the values the first
+/// selection left above the low one.
 pub fn percentile_pair(values: &[f64], q_low: f64, q_high: f64) -> Option<(f64, f64)> {
-    let count = finite_count(values);
-    if count == 0 {
-        return None;
-    }
-    let last = (count - 1) as f64;
-    let position_low = q_low.clamp(0.0, 1.0) * last;
-    let position_high = q_high.clamp(0.0, 1.0) * last;
-    let low = position_low.floor() as usize;
-    let high = position_high.floor() as usize;
+    let mut finite = finite_copy(values);
+    let (low, fraction_low) = rank_of(finite.len(), q_low)?;
+    let (high, fraction_high) = rank_of(finite.len(), q_high)?;
     if high < low {
         return Some((percentile(values, q_low)?, percentile(values, q_high)?));
     }
-    let fraction_low = position_low - low as f64;
-    let fraction_high = position_high - high as f64;
-    // The 1st and 99th percentiles (a joint's range of motion) are a few ranks from either end.
-    if let Some(pair) = near_end_pair(values, count, (low, fraction_low), (high, fraction_high)) {
-        return Some(pair);
-    }
-    let mut finite = finite_copy(values);
-    let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
+    let (_, a, above) = finite.select_nth_unstable_by(low, f64::total_cmp);
     let a = *a;
-    let first = toward_next(a, upper, fraction_low);
-    // Every value after position `low` is at or above `a`: the high quantile is among them
-    // (or is `a` itself).
+    let first = toward_next(a, above, fraction_low);
     let second = if high == low {
-        toward_next(a, upper, fraction_high)
+        toward_next(a, above, fraction_high)
     } else {
-        select_toward_next(upper, high - low - 1, fraction_high)
+        let (_, b, above_b) = above.select_nth_unstable_by(high - low - 1, f64::total_cmp);
+        toward_next(*b, above_b, fraction_high)
     };
     Some((first, second))
-}
-
-/// Number of finite values (a branch-free count the compiler vectorises).
-fn finite_count(values: &[f64]) -> usize {
-    values.iter().map(|v| usize::from(v.is_finite())).sum()
-}
-
-/// How many ranks from either end [`near_end_percentile`] and [`near_end_pair`] reach at most
-/// (the 1st percentile of up to ~2200 values, the 95th of up to ~480); at most [`GROUPS`].
-const NEAR_END_RANKS: usize = 24;
-
-/// Values are dealt into this many interleaved groups (value `i` into group `i % GROUPS`) to
-/// bound the values near either end ([`GroupExtremes`]).
-const GROUPS: usize = 32;
-
-/// A selection over this many finite values or fewer runs on a copy on the stack; it is also
-/// the most candidates [`Candidates`] holds.
-const CANDIDATES: usize = 128;
-
-/// [`percentile`] at `rank` (+ `fraction`) when that rank lies within [`NEAR_END_RANKS`] of
-/// either end, or when there are few values; `None` otherwise (or when the bound fails, see
-/// [`near_end_pair`]).
-fn near_end_percentile(values: &[f64], count: usize, rank: usize, fraction: f64) -> Option<f64> {
-    if count <= CANDIDATES {
-        let mut finite = Candidates::default();
-        finite.extend_finite(values);
-        return Some(select_toward_next(finite.as_mut_slice(), rank, fraction));
-    }
-    if rank + 2 <= NEAR_END_RANKS {
-        let extremes = GroupExtremes::<true, false>::of(values);
-        let bound = extremes.low_bound(rank + 2)?;
-        let mut bottom = Candidates::default();
-        bottom.extend_at_most(values, &extremes.lows, bound)?;
-        Some(select_toward_next(bottom.as_mut_slice(), rank, fraction))
-    } else if count - rank <= NEAR_END_RANKS {
-        let extremes = GroupExtremes::<false, true>::of(values);
-        let bound = extremes.high_bound(count - rank)?;
-        let mut top = Candidates::default();
-        top.extend_at_least(values, &extremes.highs, bound)?;
-        let below = count - top.len;
-        Some(select_toward_next(
-            top.as_mut_slice(),
-            rank - below,
-            fraction,
-        ))
-    } else {
-        None
-    }
-}
-
-/// [`percentile_pair`] for ranks `low` and `high` (each with its fraction), when `low` is
-/// within [`NEAR_END_RANKS`] of the bottom and `high` of the top: both ends from one pass over
-/// the group extremes and one over the values.
-///
-/// Instead of a copy of every value and two selections over it, the candidates for either
-/// end are the few values beyond a bound that provably keeps every value the end needs
-/// ([`GroupExtremes`]); the selections then run on those. The candidates at the bottom are
-/// the smallest values (every value below a candidate is one too) and at the top the
-/// largest, so a rank among them is the rank among all values, shifted at the top by the
-/// values below the candidates. `None` when a bound cannot be found or too many values tie
-/// at it; the caller then selects among all values.
-fn near_end_pair(
-    values: &[f64],
-    count: usize,
-    (low, fraction_low): (usize, f64),
-    (high, fraction_high): (usize, f64),
-) -> Option<(f64, f64)> {
-    if count <= CANDIDATES {
-        let mut finite = Candidates::default();
-        finite.extend_finite(values);
-        let finite = finite.as_mut_slice();
-        let first = select_toward_next(finite, low, fraction_low);
-        return Some((first, select_toward_next(finite, high, fraction_high)));
-    }
-    // The bottom must hold ranks `low` and `low + 1`, the top ranks `high` and up.
-    let (keep_bottom, keep_top) = (low + 2, count - high);
-    if keep_bottom > NEAR_END_RANKS || keep_top > NEAR_END_RANKS {
-        return None;
-    }
-    let extremes = GroupExtremes::<true, true>::of(values);
-    let low_bound = extremes.low_bound(keep_bottom)?;
-    let high_bound = extremes.high_bound(keep_top)?;
-    let mut bottom = Candidates::default();
-    bottom.extend_at_most(values, &extremes.lows, low_bound)?;
-    let mut top = Candidates::default();
-    top.extend_at_least(values, &extremes.highs, high_bound)?;
-    let first = select_toward_next(bottom.as_mut_slice(), low, fraction_low);
-    let below = count - top.len;
-    let second = select_toward_next(top.as_mut_slice(), high - below, fraction_high);
-    Some((first, second))
-}
-
-/// The smallest and the largest value of each of [`GROUPS`] interleaved groups of the values
-/// (`LOW`, `HIGH`: which of the two are measured), in one pass the compiler vectorises (the
-/// groups are the lanes).
-///
-/// Each group's extreme is a different value, so at least `k` values are at or below the
-/// `k`-th smallest group minimum: the `k` smallest values are all at or below it, and a pass
-/// with one comparison per value finds them among few others. Spread over the whole column,
-/// the groups sample it evenly: on a smooth trajectory the values at a peak are consecutive
-/// rows, so in different groups, and the bound is nearly the `k`-th value itself.
-///
-/// Non-finite values are not masked out (that would cost more than the comparisons): a NaN
-/// never wins a comparison, an infinity of the wrong sign never either, and a group whose
-/// extreme is an infinity of the other sign is skipped when the bound is chosen.
-struct GroupExtremes<const LOW: bool, const HIGH: bool> {
-    /// `+inf` for a group with no value below it.
-    lows: [f64; GROUPS],
-    /// `-inf` for a group with no value above it.
-    highs: [f64; GROUPS],
-}
-
-impl<const LOW: bool, const HIGH: bool> GroupExtremes<LOW, HIGH> {
-    fn of(values: &[f64]) -> Self {
-        let mut extremes = Self {
-            lows: [f64::INFINITY; GROUPS],
-            highs: [f64::NEG_INFINITY; GROUPS],
-        };
-        let (chunks, rest) = values.as_chunks::<GROUPS>();
-        for chunk in chunks {
-            extremes.add(chunk);
-        }
-        extremes.add(rest);
-        extremes
-    }
-
-    /// Folds `chunk[j]` into group `j`: `if v < low { v } else { low }` is one `minpd` (a NaN
-    /// keeps `low`).
-    #[inline]
-    fn add(&mut self, chunk: &[f64]) {
-        for ((low, high), &value) in self.lows.iter_mut().zip(&mut self.highs).zip(chunk) {
-            if LOW {
-                *low = if value < *low { value } else { *low };
-            }
-            if HIGH {
-                *high = if value > *high { value } else { *high };
-            }
-        }
-    }
-
-    /// A finite bound that at least `keep` finite values are at or below: the `keep`-th
-    /// smallest finite group minimum (the groups whose minimum is `-inf` are passed over).
-    /// `None` when fewer than `keep` groups have a finite minimum.
-    fn low_bound(&self, keep: usize) -> Option<f64> {
-        kth_smallest_finite(self.lows.iter().copied(), keep)
-    }
-
-    /// The mirror of [`GroupExtremes::low_bound`]: at least `keep` finite values are at or
-    /// above it.
-    fn high_bound(&self, keep: usize) -> Option<f64> {
-        kth_smallest_finite(self.highs.iter().map(|&high| -high), keep).map(|bound| -bound)
-    }
-}
-
-/// The `keep`-th smallest (1-based, by `<`) finite value (NaN and infinities are passed over),
-/// for `keep` up to [`GROUPS`]; `None` when fewer are finite. The `keep` smallest are kept sorted as the values
-/// go by, a value that is not smaller than the largest kept costing one comparison: for a
-/// bound from 32 group extremes this was a tenth of a general selection (which compares by
-/// `total_cmp`). Between `-0.0` and `0.0` either may come out: a bound is only compared
-/// with `<=` or `>=`, for which they are the same.
-fn kth_smallest_finite(values: impl Iterator<Item = f64>, keep: usize) -> Option<f64> {
-    let mut kept = [f64::INFINITY; GROUPS];
-    let kept = kept.get_mut(..keep).filter(|kept| !kept.is_empty())?;
-    let mut finite = 0;
-    for value in values.filter(|value| value.is_finite()) {
-        finite += 1;
-        let mut at = kept.len() - 1;
-        if value >= kept[at] {
-            continue;
-        }
-        while at > 0 && value < kept[at - 1] {
-            kept[at] = kept[at - 1];
-            at -= 1;
-        }
-        kept[at] = value;
-    }
-    (finite >= keep).then(|| kept[keep - 1])
-}
-
-/// Up to [`CANDIDATES`] finite values on the stack, in the order pushed; further pushes are
-/// counted but not kept ([`Candidates::overflowed`]).
-struct Candidates {
-    len: usize,
-    values: [f64; CANDIDATES],
-}
-
-impl Default for Candidates {
-    fn default() -> Self {
-        Self {
-            len: 0,
-            values: [0.0; CANDIDATES],
-        }
-    }
-}
-
-impl Candidates {
-    /// Keeps `value` if it is finite (the comparisons in front let infinities through). Out
-    /// of line: inlined, its test merged with the comparison in front of it into flags
-    /// computed for every value, which cost more than the rare call.
-    #[inline(never)]
-    fn push_finite(&mut self, value: f64) {
-        if value.is_finite() {
-            if let Some(slot) = self.values.get_mut(self.len) {
-                *slot = value;
-            }
-            self.len += 1;
-        }
-    }
-
-    /// Every finite value of `values` (the caller knows there are at most [`CANDIDATES`]).
-    fn extend_finite(&mut self, values: &[f64]) {
-        for &value in values {
-            if value.is_finite() {
-                if let Some(slot) = self.values.get_mut(self.len) {
-                    *slot = value;
-                }
-                self.len += 1;
-            }
-        }
-    }
-
-    /// The finite values at or below `bound`, given the groups' minima ([`GroupExtremes`]):
-    /// only a group whose minimum is at or below `bound` can hold such a value, so only those
-    /// groups (a few of the [`GROUPS`]) are read. `None` if there are too many.
-    fn extend_at_most(&mut self, values: &[f64], lows: &[f64; GROUPS], bound: f64) -> Option<()> {
-        for (group, _) in lows.iter().enumerate().filter(|&(_, &low)| low <= bound) {
-            for &value in values.iter().skip(group).step_by(GROUPS) {
-                if value <= bound {
-                    self.push_finite(value);
-                }
-            }
-        }
-        (!self.overflowed()).then_some(())
-    }
-
-    /// The mirror of [`Candidates::extend_at_most`]: the finite values at or above `bound`.
-    fn extend_at_least(&mut self, values: &[f64], highs: &[f64; GROUPS], bound: f64) -> Option<()> {
-        for (group, _) in highs.iter().enumerate().filter(|&(_, &high)| high >= bound) {
-            for &value in values.iter().skip(group).step_by(GROUPS) {
-                if value >= bound {
-                    self.push_finite(value);
-                }
-            }
-        }
-        (!self.overflowed()).then_some(())
-    }
-
-    fn overflowed(&self) -> bool {
-        self.len > CANDIDATES
-    }
-
-    fn as_mut_slice(&mut self) -> &mut [f64] {
-        let len = self.len.min(CANDIDATES);
-        &mut self.values[..len]
-    }
 }
 
 /// The finite values of one column: how many, their sum (in row order), minimum and maximum.
@@ -695,16 +418,39 @@ mod tests {
         }
     }
 
-    /// `percentile` as it was before the near-end path: one copy, one selection.
-    fn percentile_by_selection(values: &[f64], q: f64) -> Option<f64> {
-        let mut finite = finite_copy(values);
-        if finite.is_empty() {
-            return None;
+    /// The `q`-quantile by a full sort, the reference.
+    fn percentile_by_sort(values: &[f64], q: f64) -> Option<f64> {
+        let mut finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+        finite.sort_by(f64::total_cmp);
+        let last = finite.len().checked_sub(1)?;
+        let position = q.clamp(0.0, 1.0) * last as f64;
+        let rank = position.floor() as usize;
+        let fraction = position - rank as f64;
+        let a = finite[rank];
+        let b = finite.get(rank + 1).copied().unwrap_or(a);
+        Some(if fraction > 0.0 {
+            a + (b - a) * fraction
+        } else {
+            a
+        })
+    }
+
+    #[test]
+    fn percentiles_equal_a_sort() {
+        let mut next = super::uniform_sequence(7_u64);
+        for len in [0_usize, 1, 2, 3, 24, 25, 129, 1000] {
+            let mut values: Vec<f64> = (0..len).map(|_| (next() * 6.0).round() - 3.0).collect();
+            if len > 3 {
+                values[0] = f64::NAN;
+                values[1] = f64::INFINITY;
+                values[2] = -0.0;
+            }
+            for q in [0.0, 0.01, 0.05, 0.5, 0.95, 0.99, 1.0] {
+                let got = percentile(&values, q);
+                let want = percentile_by_sort(&values, q);
+                assert_eq!(got.map(|g| g + 0.0), want.map(|w| w + 0.0), "{len} {q}");
+            }
         }
-        let position = q.clamp(0.0, 1.0) * (finite.len() - 1) as f64;
-        let low = position.floor() as usize;
-        let (_, a, upper) = finite.select_nth_unstable_by(low, f64::total_cmp);
-        Some(super::toward_next(*a, upper, position - low as f64))
     }
 
     fn awkward_values(len: usize, seed: u64) -> Vec<f64> {
@@ -741,174 +487,6 @@ mod tests {
             }
         }
         values
-    }
-
-    #[test]
-    fn near_end_percentiles_equal_selection() {
-        let qs = [0.0, 0.01, 0.02, 0.05, 0.5, 0.9, 0.95, 0.99, 1.0, 0.3];
-        let lens = [
-            0_usize, 1, 2, 3, 5, 23, 24, 25, 26, 50, 100, 127, 128, 129, 130, 300, 321, 400, 1000,
-            2000,
-        ];
-        for seed in [3_u64, 11, 12_345] {
-            for len in lens {
-                // Few distinct values (ties at every bound: the candidates overflow and the
-                // selection runs on all values) and continuous ones (the candidates suffice).
-                for mut values in [awkward_values(len, seed), spread_values(len, seed)] {
-                    for order in 0..3 {
-                        // Random, ascending and descending: the groups see every pattern.
-                        if order == 1 {
-                            values.sort_by(f64::total_cmp);
-                        } else if order == 2 {
-                            values.reverse();
-                        }
-                        for q in qs {
-                            let bits = |v: Option<f64>| v.map(f64::to_bits);
-                            assert_eq!(
-                                bits(percentile(&values, q)),
-                                bits(percentile_by_selection(&values, q)),
-                                "{seed} {len} {order} {q}"
-                            );
-                            for q_high in qs {
-                                let pair = percentile_pair(&values, q, q_high);
-                                let apart = percentile_by_selection(&values, q)
-                                    .zip(percentile_by_selection(&values, q_high));
-                                assert_eq!(
-                                    pair.map(|(a, b)| (a.to_bits(), b.to_bits())),
-                                    apart.map(|(a, b)| (a.to_bits(), b.to_bits())),
-                                    "{seed} {len} {order} {q} {q_high}"
-                                );
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn group_bounds_admit_enough_finite_values() {
-        for len in [0, 1, 31, 32, 33, 100, 321, 1000] {
-            for mut values in [spread_values(len, 9), awkward_values(len, 9)] {
-                // Every group of the first 64 values with a -inf, most with a +inf.
-                for (i, value) in values.iter_mut().enumerate().take(64) {
-                    if i % 32 == 5 || i % 3 == 0 {
-                        *value = f64::NEG_INFINITY;
-                    } else if i % 32 == 6 {
-                        *value = f64::INFINITY;
-                    }
-                }
-                let extremes = GroupExtremes::<true, true>::of(&values);
-                let finite = values.iter().filter(|v| v.is_finite());
-                for keep in [1, 2, 4, 16, NEAR_END_RANKS, GROUPS] {
-                    if let Some(bound) = extremes.low_bound(keep) {
-                        assert!(bound.is_finite());
-                        assert!(finite.clone().filter(|&&v| v <= bound).count() >= keep);
-                    }
-                    if let Some(bound) = extremes.high_bound(keep) {
-                        assert!(bound.is_finite());
-                        assert!(finite.clone().filter(|&&v| v >= bound).count() >= keep);
-                    }
-                }
-            }
-        }
-        // Continuous values need no selection over all of them.
-        let values = spread_values(1000, 4);
-        let count = finite_count(&values);
-        assert!(near_end_pair(&values, count, (9, 0.5), (count - 10, 0.5)).is_some());
-        assert!(near_end_percentile(&values, count, 2, 0.5).is_some());
-        assert!(near_end_percentile(&values, count, count - 16, 0.5).is_some());
-        // Fewer groups with a finite extreme than asked for: no bound.
-        let three = GroupExtremes::<true, true>::of(&[1.0, f64::NAN, -0.0, 2.0]);
-        assert_eq!(
-            three.low_bound(3).map(f64::to_bits),
-            Some(2.0_f64.to_bits())
-        );
-        assert_eq!(three.low_bound(4), None);
-        assert_eq!(
-            three.high_bound(3).map(f64::to_bits),
-            Some((-0.0_f64).to_bits())
-        );
-        assert_eq!(three.high_bound(4), None);
-        let infinite = GroupExtremes::<true, true>::of(&[f64::NEG_INFINITY, f64::INFINITY]);
-        assert_eq!(infinite.low_bound(1), None);
-        assert_eq!(infinite.high_bound(1), None);
-        assert_eq!(GroupExtremes::<true, true>::of(&[]).low_bound(1), None);
-    }
-
-    #[test]
-    fn kth_smallest_finite_equals_a_sort() {
-        let values = spread_values(GROUPS, 21);
-        let mut finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-        finite.sort_by(f64::total_cmp);
-        for keep in 1..=GROUPS {
-            let kth = kth_smallest_finite(values.iter().copied(), keep);
-            // Equal as numbers: -0.0 and 0.0 may swap places.
-            assert_eq!(kth, finite.get(keep - 1).copied(), "{keep}");
-        }
-        assert_eq!(kth_smallest_finite(values.iter().copied(), 0), None);
-        assert_eq!(
-            kth_smallest_finite(values.iter().copied(), GROUPS + 1),
-            None
-        );
-        assert_eq!(
-            kth_smallest_finite([3.0, 3.0, 1.0].into_iter(), 2),
-            Some(3.0)
-        );
-        assert_eq!(
-            kth_smallest_finite([f64::INFINITY, 1.0].into_iter(), 2),
-            None
-        );
-        assert_eq!(kth_smallest_finite(std::iter::empty(), 1), None);
-        let one = kth_smallest_finite([-0.0, 0.0].into_iter(), 1);
-        assert_eq!(one, Some(0.0));
-    }
-
-    #[test]
-    fn candidates_count_past_their_capacity() {
-        let mut candidates = Candidates::default();
-        let values: Vec<f64> = (0..CANDIDATES + 3).map(|i| i as f64).collect();
-        let highs = GroupExtremes::<false, true>::of(&values).highs;
-        assert_eq!(candidates.extend_at_least(&values, &highs, 3.0), Some(()));
-        assert_eq!(candidates.as_mut_slice().len(), CANDIDATES);
-        assert_eq!(candidates.extend_at_least(&values, &highs, 0.0), None);
-        let mut finite = Candidates::default();
-        finite.extend_finite(&[f64::NAN, -0.0, f64::INFINITY, 1.5, f64::NEG_INFINITY]);
-        let kept: Vec<u64> = finite.as_mut_slice().iter().map(|v| v.to_bits()).collect();
-        assert_eq!(kept, [(-0.0_f64).to_bits(), 1.5_f64.to_bits()]);
-        let mut bottom = Candidates::default();
-        let values = [f64::NEG_INFINITY, 2.0, -1.0, f64::NAN];
-        let lows = GroupExtremes::<true, false>::of(&values).lows;
-        assert_eq!(bottom.extend_at_most(&values, &lows, 0.0), Some(()));
-        assert_eq!(bottom.as_mut_slice(), [-1.0]);
-        // Only the groups that can hold a value beyond the bound are read, and every such
-        // value is found there.
-        let values = spread_values(1000, 6);
-        let extremes = GroupExtremes::<true, true>::of(&values);
-        for keep in [1, 4, 16] {
-            let bound = extremes.low_bound(keep).unwrap();
-            let mut bottom = Candidates::default();
-            assert_eq!(
-                bottom.extend_at_most(&values, &extremes.lows, bound),
-                Some(())
-            );
-            let expected = values
-                .iter()
-                .filter(|v| v.is_finite() && **v <= bound)
-                .count();
-            assert_eq!(bottom.len, expected);
-            let bound = extremes.high_bound(keep).unwrap();
-            let mut top = Candidates::default();
-            assert_eq!(
-                top.extend_at_least(&values, &extremes.highs, bound),
-                Some(())
-            );
-            let expected = values
-                .iter()
-                .filter(|v| v.is_finite() && **v >= bound)
-                .count();
-            assert_eq!(top.len, expected);
-        }
     }
 
     #[test]

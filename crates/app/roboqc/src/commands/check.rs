@@ -7,7 +7,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use roboqc_pipeline::{PixelOptions, Recorder, assemble_report, check_entries, plan, select_entries};
+use roboqc_pipeline::{
+    PixelOptions, Recorder, assemble_report, check_entries, plan, select_entries,
+};
 use roboqc_report::{render_markdown, render_terminal};
 use roboqc_store::RunStatus;
 

@@ -85,7 +85,11 @@ pub fn explain(key: &str, spec: &SpecArgs, out: &mut impl Write) -> Result<()> {
         );
         let current = (entry.values)(&settings.spec.checks);
         let defaults = (entry.values)(&roboqc_checks::spec::ChecksSpec::default());
-        writeln!(out, "\nSettings in force ([checks.{}], from {source}):", info.name)?;
+        writeln!(
+            out,
+            "\nSettings in force ([checks.{}], from {source}):",
+            info.name
+        )?;
         for ((key, value), (_, default)) in current.iter().zip(&defaults) {
             if value == default {
                 writeln!(out, "  {key} = {value}")?;

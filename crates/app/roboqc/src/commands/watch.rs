@@ -8,8 +8,9 @@
 //! - a file the episode refers to but that is not there yet (LeRobot writes the parquet and
 //!   metadata before encoding the videos) holds it back for up to `--grace-secs`, after which it
 //!   is checked anyway and the missing file becomes its finding;
-//! - a rosbag2 folder waits for its `metadata.yaml` (written when the recorder closes the bag)
-//!   the same way.
+//! - what the format itself says is unfinished (`roboqc_formats::Dataset::incomplete`: a
+//!   rosbag2 folder without the `metadata.yaml` the recorder writes when it closes the bag, a
+//!   parquet file that does not end in its footer yet) waits the same way.
 //!
 //! Events from the filesystem watcher (inotify via `notify`) only say "look again soon"; a
 //! periodic rescan makes missed events (bursts overflow inotify's queue), a deleted or
@@ -262,7 +263,10 @@ impl Watch<'_> {
             Ok(episode) => episode_files(&episode.meta.source_files, &entry.file),
             Err(_) => vec![entry.file.clone()],
         };
-        let waiting = pending_reason(entry, read.as_ref().ok(), &files, settle);
+        let waiting = dataset
+            .incomplete(entry)
+            .map(Pending::Missing)
+            .or_else(|| pending_reason(read.as_ref().ok(), &files, settle));
         if let Some(reason) = &waiting {
             let since = *self
                 .first_pending
@@ -287,12 +291,7 @@ impl Watch<'_> {
             return Ok(false);
         }
         let completed_at = newest_mtime(&files);
-        let checked = check_read(
-            &self.prepared.runner,
-            entry,
-            read,
-            &PixelOptions::default(),
-        );
+        let checked = check_read(&self.prepared.runner, entry, read, &PixelOptions::default());
         // A file deleted or rewritten while it was being checked: the result describes files
         // that no longer exist. Drop it; the next scan sees the new state.
         if self.hasher.hash_files(&files) != identity.content_hash || !entry.file.exists() {
@@ -334,7 +333,6 @@ fn newest_mtime(files: &[PathBuf]) -> Option<SystemTime> {
 
 /// Why `entry` is not complete yet, if it is not.
 fn pending_reason(
-    entry: &EpisodeEntry,
     episode: Option<&roboqc_model::Episode>,
     files: &[PathBuf],
     settle: Duration,
@@ -347,13 +345,6 @@ fn pending_reason(
     };
     if files.iter().any(|f| recent(f)) {
         return Some(Pending::Settling);
-    }
-    // A rosbag2 folder is closed when the recorder writes metadata.yaml.
-    if entry.file.is_dir() && !entry.file.join("metadata.yaml").exists() {
-        return Some(Pending::Missing(format!(
-            "{} has no metadata.yaml yet",
-            entry.file.display()
-        )));
     }
     if let Some(episode) = episode {
         for issue in &episode.read_issues {
