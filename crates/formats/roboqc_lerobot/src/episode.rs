@@ -4,11 +4,12 @@ use std::path::{Path, PathBuf};
 
 use roboqc_model::{
     ChannelRef, Declared, DeclaredShape, Episode, EpisodeMetadata, EpisodeReadError, FrameData,
-    FrameSource, NumericData, ReadIssue, ReadIssueKind, Stream, StreamData, StreamKind,
-    StreamRoles, TimeProvenance, Timestamps,
+    FrameSource, NumericData, ReadIssue, ReadIssueKind, Stream, StreamData, StreamRoles,
+    TimeProvenance, Timestamps,
 };
 
 use crate::LeRobotDataset;
+use crate::column_kinds::column_kinds;
 use crate::info::{Feature, FeatureClass, Layout, TemplateValue, fill_template};
 use crate::meta::{EpisodeRecord, VideoSpan};
 use crate::table::{Request, Selection, Table, read_table};
@@ -115,11 +116,14 @@ pub(crate) fn read(
                 match NumericData::new(dims, column.values, feature.names.clone()) {
                     Ok(data) => streams.push(Stream {
                         name: feature.name.clone(),
-                        kind: kind_of(&feature.name),
                         timestamps: timestamps.clone(),
                         frame_index: frame_index.clone(),
                         unit: None,
-                        data: StreamData::Numeric(data),
+                        data: StreamData::Numeric(data.with_kinds(column_kinds(
+                            &feature.name,
+                            &feature.names,
+                            dims,
+                        ))),
                     }),
                     Err(error) => issues.push(wrong_type(feature, &data_path, &error.to_string())),
                 }
@@ -154,7 +158,6 @@ pub(crate) fn read(
                 if table.present.contains(&feature.name) {
                     streams.push(Stream {
                         name: feature.name.clone(),
-                        kind: StreamKind::Camera,
                         timestamps: timestamps.clone(),
                         frame_index: frame_index.clone(),
                         unit: None,
@@ -281,43 +284,29 @@ pub(crate) fn timestamps_are_nominal(secs: &[f64], frame_index: Option<&[f64]>, 
     })
 }
 
-/// A stream's kind from LeRobot's feature naming.
-pub(crate) fn kind_of(name: &str) -> StreamKind {
-    let lower = name.to_ascii_lowercase();
-    // Whole-word `vel` only, so that `level` or `travel` do not count as velocities.
-    let words: Vec<&str> = lower
-        .split(|c: char| !c.is_ascii_alphanumeric())
-        .filter(|word| !word.is_empty())
-        .collect();
-    let has = |needle: &str| lower.contains(needle);
-    if lower == "action" || lower == "actions" {
-        StreamKind::Action
-    } else if lower == "observation.state" || lower == "state" {
-        StreamKind::JointPosition
-    } else if has("velocity") || words.iter().any(|word| matches!(*word, "vel" | "qvel")) {
-        StreamKind::JointVelocity
-    } else if ["effort", "force", "torque", "wrench"]
-        .iter()
-        .any(|w| has(w))
-    {
-        StreamKind::ForceTorque
-    } else if ["eef", "ee_pos", "end_effector"].iter().any(|w| has(w)) {
-        StreamKind::EePose
-    } else {
-        StreamKind::Other
-    }
+/// Whether `name` is LeRobot's action feature (`actions` in some exports).
+fn is_action(name: &str) -> bool {
+    name.eq_ignore_ascii_case("action") || name.eq_ignore_ascii_case("actions")
 }
 
-/// Roles from the streams that were actually read.
+/// Whether `name` is LeRobot's robot state feature (`state` in some exports).
+fn is_state(name: &str) -> bool {
+    name.eq_ignore_ascii_case("observation.state") || name.eq_ignore_ascii_case("state")
+}
+
+/// Roles from the streams that were actually read: the action and state features, the
+/// `gripper`-named columns of the state (else of the action), and a three-wide `eef_pos` /
+/// `ee_pos` feature. (The columns' kinds say more, e.g. that a humanoid's hand joints are
+/// grippers; the roles stay what checks have always been given.)
 pub(crate) fn roles(streams: &[Stream]) -> StreamRoles {
-    let numeric = |kind: StreamKind| {
+    let numeric = |wanted: fn(&str) -> bool| {
         streams.iter().find_map(|stream| match &stream.data {
-            StreamData::Numeric(data) if stream.kind == kind => Some((stream, data)),
+            StreamData::Numeric(data) if wanted(&stream.name) => Some((stream, data)),
             _ => None,
         })
     };
-    let action = numeric(StreamKind::Action);
-    let state = numeric(StreamKind::JointPosition);
+    let action = numeric(is_action);
+    let state = numeric(is_state);
     let grippers = state
         .or(action)
         .map(|(stream, data)| {
@@ -418,7 +407,6 @@ fn camera(
     let to_secs = span.to_secs;
     let base = |source: FrameSource, times: Vec<f64>| Stream {
         name: key.to_owned(),
-        kind: StreamKind::Camera,
         // Nominal: LeRobot encodes a fixed-rate image sequence, so the container's presentation
         // times are `i / fps` by construction and say nothing about when frames were captured.
         timestamps: Timestamps::from_secs(times.iter().copied(), TimeProvenance::Nominal),
@@ -600,21 +588,6 @@ mod tests {
             fps
         ));
         assert!(!timestamps_are_nominal(&[0.0, 1.0 / fps + 2e-4], None, fps));
-    }
-
-    #[test]
-    fn kinds_follow_lerobot_names() {
-        assert_eq!(kind_of("action"), StreamKind::Action);
-        assert_eq!(kind_of("actions"), StreamKind::Action);
-        assert_eq!(kind_of("observation.state"), StreamKind::JointPosition);
-        assert_eq!(kind_of("state"), StreamKind::JointPosition);
-        assert_eq!(kind_of("observation.velocity"), StreamKind::JointVelocity);
-        assert_eq!(kind_of("observation.joint_vel"), StreamKind::JointVelocity);
-        assert_eq!(kind_of("observation.effort"), StreamKind::ForceTorque);
-        assert_eq!(kind_of("observation.wrench"), StreamKind::ForceTorque);
-        assert_eq!(kind_of("observation.eef_pos"), StreamKind::EePose);
-        assert_eq!(kind_of("observation.battery_level"), StreamKind::Other);
-        assert_eq!(kind_of("next.reward"), StreamKind::Other);
     }
 
     #[test]

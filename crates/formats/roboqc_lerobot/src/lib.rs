@@ -3,7 +3,8 @@
 //! What it does: detects the layout from `meta/info.json` (`codebase_version` v2.0, v2.1 or
 //! v3.0), lists the episodes from the meta files without touching the data, and reads one
 //! episode on demand: every numeric feature becomes a stream (values as `f64`, dimension names
-//! from `names`), every video feature a camera stream whose frame count and times come from the
+//! from `names`, and what each column measures from LeRobot's naming conventions:
+//! `column_kinds`), every video feature a camera stream whose frame count and times come from the
 //! MP4 sample table (no decoding), and whatever the meta files declare (length, shapes, per-episode
 //! min/max, video fps) is kept beside the data so that checks can compare the two. Missing or
 //! misplaced videos, absent or mistyped columns and empty episodes become [`ReadIssue`]s; an
@@ -17,6 +18,7 @@
 //!
 //! [`ReadIssue`]: roboqc_model::ReadIssue
 
+mod column_kinds;
 mod episode;
 mod image_rows;
 mod info;

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use roboqc_lerobot::{LeRobotDataset, LeRobotError};
 use roboqc_model::{
-    ChannelRef, Episode, FrameSource, ReadIssueKind, ReadOptions, StreamData, StreamKind,
+    ChannelRef, ColumnKind, Episode, FrameSource, ReadIssueKind, ReadOptions, StreamData,
     TimeProvenance,
 };
 
@@ -61,6 +61,9 @@ fn v21_lists_episodes_from_meta() {
 
 #[test]
 fn v21_numeric_streams_names_kinds_and_roles() {
+    use ColumnKind::{
+        AbsoluteAction, EePosition, GripperCommand, GripperPosition, JointPosition, JointVelocity,
+    };
     let dataset = open("v21");
     let episode = read(&dataset, 0);
     let state = numeric(&episode, "observation.state");
@@ -69,20 +72,22 @@ fn v21_numeric_streams_names_kinds_and_roles() {
     assert!((state.row(3).unwrap()[2] - 2.03).abs() < 1e-6);
     assert_eq!(numeric(&episode, "observation.velocity").names()[3], "v3");
     assert_eq!(numeric(&episode, "action").column(2)[3], 1.0);
-    let kinds: Vec<(&str, StreamKind)> = episode
-        .streams
-        .iter()
-        .map(|stream| (stream.name.as_str(), stream.kind))
-        .collect();
-    for expected in [
-        ("action", StreamKind::Action),
-        ("observation.state", StreamKind::JointPosition),
-        ("observation.velocity", StreamKind::JointVelocity),
-        ("observation.eef_pos", StreamKind::EePose),
-        ("observation.images.front", StreamKind::Camera),
+    // Column kinds from the features and their names (`gripper_joint` is the gripper).
+    for (stream, kinds) in [
+        (
+            "action",
+            &[AbsoluteAction, AbsoluteAction, GripperCommand][..],
+        ),
+        (
+            "observation.state",
+            &[JointPosition, JointPosition, JointPosition, GripperPosition],
+        ),
+        ("observation.velocity", &[JointVelocity; 4]),
+        ("observation.eef_pos", &[EePosition; 3]),
     ] {
-        assert!(kinds.contains(&expected), "{expected:?} not in {kinds:?}");
+        assert_eq!(numeric(&episode, stream).kinds(), kinds, "{stream}");
     }
+    frames(&episode, "observation.images.front");
     for name in [
         "timestamp",
         "frame_index",
@@ -257,6 +262,15 @@ fn v30_selects_each_episode_from_the_shared_files() {
     assert_eq!(
         second.roles.grippers,
         vec![ChannelRef::columns("observation.state", vec![1])]
+    );
+    // SO-100 style names: `shoulder.pos`, `gripper.pos`.
+    assert_eq!(
+        action.kinds(),
+        [ColumnKind::AbsoluteAction, ColumnKind::GripperCommand]
+    );
+    assert_eq!(
+        numeric(&second, "observation.state").kinds(),
+        [ColumnKind::JointPosition, ColumnKind::GripperPosition]
     );
     assert!(second.read_issues.is_empty(), "{:?}", second.read_issues);
     assert_eq!(read(&dataset, 0).meta.success, Some(true));

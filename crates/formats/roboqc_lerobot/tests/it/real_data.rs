@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use roboqc_lerobot::{LeRobotDataset, LeRobotError};
-use roboqc_model::{FrameSource, ReadIssueKind, ReadOptions, StreamData, TimeProvenance};
+use roboqc_model::{
+    ColumnKind, Episode, FrameSource, ReadIssueKind, ReadOptions, StreamData, TimeProvenance,
+};
 
 fn real_dir() -> Option<PathBuf> {
     if let Some(dir) = std::env::var_os("ROBOQC_REAL_DATA_DIR") {
@@ -195,4 +197,93 @@ fn legacy_v1_is_refused_with_a_conversion_hint() {
             "{text}"
         );
     }
+}
+
+/// The kind of the column called `column` in numeric stream `stream`.
+fn kind_of(episode: &Episode, stream: &str, column: &str) -> ColumnKind {
+    let StreamData::Numeric(data) = &episode.stream(stream).unwrap().data else {
+        panic!("{stream} is not numeric")
+    };
+    let dim = data.names().iter().position(|name| name == column);
+    data.kind(dim.unwrap_or_else(|| panic!("{stream} has no column {column}")))
+}
+
+#[test]
+fn real_sets_get_column_kinds_from_their_names() {
+    use ColumnKind::{AbsoluteAction, GripperCommand, GripperPosition, JointPosition};
+    let Some(dir) = real_dir() else {
+        return;
+    };
+    let first = |name: &str| {
+        let dataset = LeRobotDataset::open(&dir.join(name), &ReadOptions::default()).unwrap();
+        dataset.read_episode(&dataset.entries()[0]).unwrap()
+    };
+
+    // Unitree G1 + Inspire hands: 7 + 7 arm joints, then 6 + 6 hand joints, the grippers.
+    let g1 = first("g1_lerobot_v21");
+    for (column, state, action) in [
+        ("kLeftShoulderPitch", JointPosition, AbsoluteAction),
+        ("kRightWristYaw", JointPosition, AbsoluteAction),
+        ("kLeftHandPinky", GripperPosition, GripperCommand),
+        ("kRightHandThumbRotation", GripperPosition, GripperCommand),
+    ] {
+        assert_eq!(kind_of(&g1, "observation.state", column), state, "{column}");
+        assert_eq!(kind_of(&g1, "action", column), action, "{column}");
+    }
+    let StreamData::Numeric(state) = &g1.stream("observation.state").unwrap().data else {
+        panic!("state is not numeric")
+    };
+    assert_eq!(state.kinds()[..14], [JointPosition; 14]);
+    assert_eq!(state.kinds()[14..], [GripperPosition; 12]);
+
+    // SO-101: five arm joints and the gripper, `*.pos`.
+    let so101 = first("so101_record_test_v30");
+    assert_eq!(
+        kind_of(&so101, "observation.state", "shoulder_pan.pos"),
+        JointPosition
+    );
+    assert_eq!(
+        kind_of(&so101, "observation.state", "wrist_roll.pos"),
+        JointPosition
+    );
+    assert_eq!(
+        kind_of(&so101, "observation.state", "gripper.pos"),
+        GripperPosition
+    );
+    assert_eq!(kind_of(&so101, "action", "elbow_flex.pos"), AbsoluteAction);
+    assert_eq!(kind_of(&so101, "action", "gripper.pos"), GripperCommand);
+
+    // open_50: `state` and `actions` (no `observation.` prefix, plural), 7 + 7 arm joints and
+    // 10 + 10 hand joints.
+    let open50 = first("open50_lerobot_v30");
+    assert_eq!(kind_of(&open50, "state", "left.joint_1.pos"), JointPosition);
+    assert_eq!(
+        kind_of(&open50, "state", "right.joint_7.pos"),
+        JointPosition
+    );
+    assert_eq!(
+        kind_of(&open50, "state", "left_hand.joint_1.pos"),
+        GripperPosition
+    );
+    assert_eq!(
+        kind_of(&open50, "state", "right_hand.joint_10.pos"),
+        GripperPosition
+    );
+    assert_eq!(
+        kind_of(&open50, "actions", "right.joint_3.pos"),
+        AbsoluteAction
+    );
+    assert_eq!(
+        kind_of(&open50, "actions", "left_hand.joint_5.pos"),
+        GripperCommand
+    );
+
+    // Reachy 2 (apple_storage) names no columns: the conventions' defaults.
+    let reachy = first("rerun_lerobot_v30_apple_storage");
+    let numeric = |name: &str| match &reachy.stream(name).unwrap().data {
+        StreamData::Numeric(data) => data.kinds().to_vec(),
+        StreamData::Frames(_) => panic!("{name} is not numeric"),
+    };
+    assert_eq!(numeric("observation.state"), [JointPosition; 19]);
+    assert_eq!(numeric("action"), [AbsoluteAction; 19]);
 }
