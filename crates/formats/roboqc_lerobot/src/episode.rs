@@ -3,8 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use roboqc_model::{
-    ChannelRef, Declared, DeclaredShape, Episode, EpisodeMetadata, EpisodeReadError, FrameData,
-    FrameSource, NumericData, ReadIssue, ReadIssueKind, Stream, StreamData, StreamRoles,
+    ChannelRef, ColumnKind, Declared, DeclaredShape, Episode, EpisodeMetadata, EpisodeReadError,
+    FrameData, FrameSource, NumericData, ReadIssue, ReadIssueKind, Stream, StreamData, StreamRoles,
     TimeProvenance, Timestamps,
 };
 
@@ -119,11 +119,7 @@ pub(crate) fn read(
                         timestamps: timestamps.clone(),
                         frame_index: frame_index.clone(),
                         unit: None,
-                        data: StreamData::Numeric(data.with_kinds(column_kinds(
-                            &feature.name,
-                            &feature.names,
-                            dims,
-                        ))),
+                        data: StreamData::Numeric(data.with_kinds(kinds_of(feature, dims))),
                     }),
                     Err(error) => issues.push(wrong_type(feature, &data_path, &error.to_string())),
                 }
@@ -223,6 +219,16 @@ pub(crate) fn read(
         declared,
         read_issues: issues,
     })
+}
+
+/// The kinds of a feature's `dims` columns: those worked out at opening, unless the data holds
+/// another number of columns than the declaration.
+fn kinds_of(feature: &Feature, dims: usize) -> Vec<ColumnKind> {
+    if feature.kinds.len() == dims {
+        feature.kinds.clone()
+    } else {
+        column_kinds(&feature.name, &feature.names, dims)
+    }
 }
 
 fn wrong_type(feature: &Feature, path: &Path, error: &str) -> ReadIssue {

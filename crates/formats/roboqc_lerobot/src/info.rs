@@ -2,7 +2,10 @@
 
 use std::fmt::Write as _;
 
+use roboqc_model::ColumnKind;
 use serde_json::Value;
+
+use crate::column_kinds::column_kinds;
 
 /// The layout generations this crate reads. v2.0 and v2.1 differ only in where per-episode
 /// stats live (v2.1 adds `meta/episodes_stats.jsonl`), so they share one reader.
@@ -37,6 +40,9 @@ pub(crate) struct Feature {
     pub shape: Vec<usize>,
     /// One name per dimension, flattened from whichever form the writer used.
     pub names: Vec<String>,
+    /// What each of its `shape.product()` columns measures ([`column_kinds`]), worked out once
+    /// here rather than for every episode.
+    pub kinds: Vec<ColumnKind>,
     pub video: VideoInfo,
 }
 
@@ -186,7 +192,7 @@ fn parse_feature(name: &str, value: &Value) -> Feature {
             .and_then(Value::as_u64)
             .and_then(|v| u32::try_from(v).ok())
     };
-    Feature {
+    let mut feature = Feature {
         name: name.to_owned(),
         dtype: value
             .get("dtype")
@@ -214,7 +220,13 @@ fn parse_feature(name: &str, value: &Value) -> Feature {
                 .and_then(|info| info.get("video.fps"))
                 .and_then(Value::as_f64),
         },
+        kinds: Vec::new(),
+    };
+    if feature.class() == FeatureClass::Numeric {
+        let dims = feature.shape.iter().product::<usize>().max(1);
+        feature.kinds = column_kinds(&feature.name, &feature.names, dims);
     }
+    feature
 }
 
 /// Dimension names come in three forms in the wild: a flat list (`["x", "y"]`), a list holding
@@ -313,6 +325,29 @@ mod tests {
             ["m0", "m1"]
         );
         assert!(flatten_names(&json!(null)).is_empty());
+    }
+
+    #[test]
+    fn numeric_features_get_their_column_kinds_once() {
+        let state = parse_feature(
+            "observation.state",
+            &json!({"dtype": "float32", "shape": [3], "names": {"motors": ["a.pos", "b.pos", "gripper.pos"]}}),
+        );
+        assert_eq!(
+            state.kinds,
+            [
+                ColumnKind::JointPosition,
+                ColumnKind::JointPosition,
+                ColumnKind::GripperPosition
+            ]
+        );
+        let unnamed = parse_feature("action", &json!({"dtype": "float32", "shape": [2]}));
+        assert_eq!(unnamed.kinds, [ColumnKind::AbsoluteAction; 2]);
+        let camera = parse_feature(
+            "observation.images.top",
+            &json!({"dtype": "video", "shape": [4, 4, 3]}),
+        );
+        assert!(camera.kinds.is_empty());
     }
 
     #[test]
