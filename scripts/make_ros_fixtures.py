@@ -13,7 +13,7 @@ Run with the project venv:
     /root/.cache/roboqc-venv/bin/pip install rosbags mcap mcap-ros2-support
     /root/.cache/roboqc-venv/bin/python scripts/make_ros_fixtures.py [OUT_DIR]
 `--pixels [OUT_DIR]` writes only the pixel fixtures (`pixels/`: camera frames the pixel checks
-decode from bag messages; JPEGs by Pillow). The bench (`cargo bench -p roboqc_rosbag`) uses `--bench SIZE_MB OUT.mcap [--joints-only]` to
+decode from bag messages; JPEGs by Pillow); `--panda [OUT_DIR]` only `panda.mcap` (column kinds). The bench (`cargo bench -p roboqc_rosbag`) uses `--bench SIZE_MB OUT.mcap [--joints-only]` to
 write one large bag.
 """
 import io
@@ -305,6 +305,46 @@ def write_urdf_bag(out, m):
     write_bare_mcap(out / "urdf.mcap", messages, m, "zstd", chunk_size=2048)
 
 
+PANDA_ARM = [f"panda_joint{k}" for k in range(1, 8)]
+PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
+
+
+def write_panda_bag(out, m):
+    """A bare MCAP of a Franka Panda as its ROS 2 driver publishes it: `/joint_states` with all
+    three arrays (position, velocity, effort) over the seven arm joints and the two finger
+    joints, the arm controller's trajectory command (arm joints and one finger), `/tf` from
+    `panda_link0` to `panda_hand` and a base `/odom`: what each column measures comes from the
+    field and the joint or frame name (column kinds)."""
+    joints = PANDA_ARM + PANDA_FINGERS
+    messages = []
+    for i in range(10):
+        log = T0 + i * 100_000_000
+        position = [0.01 * i * (k + 1) for k in range(7)] + [0.04 - 0.002 * i] * 2
+        messages.append(("/joint_states", "sensor_msgs/msg/JointState", log, m.t["sensor_msgs/msg/JointState"](
+            header=m.header(log - 1_000_000), name=joints,
+            position=np.array(position, dtype=np.float64),
+            velocity=np.array([0.1 * (k + 1) for k in range(7)] + [-0.02] * 2, dtype=np.float64),
+            effort=np.array([2.0 * (k + 1) for k in range(7)] + [5.0] * 2, dtype=np.float64))))
+        point = m.t["trajectory_msgs/msg/JointTrajectoryPoint"](
+            positions=np.array(position[:8], dtype=np.float64), velocities=np.array([], dtype=np.float64),
+            accelerations=np.array([], dtype=np.float64), effort=np.array([], dtype=np.float64),
+            time_from_start=m.t["builtin_interfaces/msg/Duration"](sec=0, nanosec=100_000_000))
+        messages.append(("/panda_arm_controller/joint_trajectory", "trajectory_msgs/msg/JointTrajectory", log + 1_000,
+                         m.t["trajectory_msgs/msg/JointTrajectory"](header=m.header(log), joint_names=joints[:8],
+                                                                     points=[point])))
+        transform = m.t["geometry_msgs/msg/Transform"](translation=m.vec(0.3, 0.0, 0.5 - 0.001 * i), rotation=m.quat())
+        hand = m.t["geometry_msgs/msg/TransformStamped"](header=m.header(log, "panda_link0"), child_frame_id="panda_hand",
+                                                          transform=transform)
+        messages.append(("/tf", "tf2_msgs/msg/TFMessage", log + 2_000, m.t["tf2_msgs/msg/TFMessage"](transforms=[hand])))
+        pose = m.t["geometry_msgs/msg/PoseWithCovariance"](
+            pose=m.t["geometry_msgs/msg/Pose"](position=m.t["geometry_msgs/msg/Point"](x=0.01 * i, y=0.0, z=0.0),
+                                               orientation=m.quat()), covariance=np.zeros(36))
+        twist = m.t["geometry_msgs/msg/TwistWithCovariance"](twist=m.twist(1), covariance=np.zeros(36))
+        messages.append(("/odom", "nav_msgs/msg/Odometry", log + 3_000, m.t["nav_msgs/msg/Odometry"](
+            header=m.header(log, "odom"), child_frame_id="base_footprint", pose=pose, twist=twist)))
+    write_bare_mcap(out / "panda.mcap", messages, m, "zstd", chunk_size=4096)
+
+
 def noise(rng, height, width, channels):
     """A textured frame: not black, not frozen, well exposed (uniform noise)."""
     shape = (height, width, channels) if channels > 1 else (height, width)
@@ -441,6 +481,7 @@ def main():
               ("/episode_start", "std_msgs/msg/String", T0 + 2_300_000_000 - 1_000, marker(data="take 2"))]
     write_bare_mcap(out / "two_takes.mcap", sorted(take + later + starts, key=lambda item: item[2]), m, "zstd", chunk_size=2048)
     write_urdf_bag(out, m)
+    write_panda_bag(out, m)
     write_ros1(out / "lz4.bag", "lz4")
     write_ros1(out / "bz2.bag", "bz2")
     write_ros1(out / "plain.bag", "none", chunk_threshold=1024)
@@ -494,6 +535,9 @@ def bench(size_mb, path, joints_only=False):
 if __name__ == "__main__":
     if len(sys.argv) in (4, 5) and sys.argv[1] == "--bench":
         bench(int(sys.argv[2]), sys.argv[3], joints_only=sys.argv[4:] == ["--joints-only"])
+    elif len(sys.argv) in (2, 3) and sys.argv[1] == "--panda":
+        write_panda_bag(Path(sys.argv[2]) if len(sys.argv) == 3 else
+                        Path(__file__).resolve().parent.parent / "crates/formats/roboqc_rosbag/tests/fixtures", Ros2Messages())
     elif len(sys.argv) in (2, 3) and sys.argv[1] == "--pixels":
         write_pixel_fixtures(sys.argv[2] if len(sys.argv) == 3 else
                              Path(__file__).resolve().parent.parent / "crates/formats/roboqc_rosbag/tests/fixtures")

@@ -43,7 +43,12 @@ fn main() {
                             "{} x {} [{}]",
                             data.rows(),
                             data.dims(),
-                            data.names().join(",")
+                            data.names()
+                                .iter()
+                                .zip(data.kinds())
+                                .map(|(name, kind)| format!("{name}: {kind}"))
+                                .collect::<Vec<_>>()
+                                .join(", ")
                         ),
                         StreamData::Frames(frames) => format!(
                             "{} frames {:?} {:?}",
@@ -51,9 +56,8 @@ fn main() {
                         ),
                     };
                     println!(
-                        "  {} ({}, {}, receipt {}): {shape}",
+                        "  {} ({}, receipt {}): {shape}",
                         stream.name,
-                        stream.kind.as_str(),
                         stream.timestamps.provenance.as_str(),
                         stream.timestamps.receipt.is_some()
                     );

@@ -16,11 +16,12 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use roboqc_model::{
-    ChannelRef, Episode, FrameData, FrameSource, NumericData, ReadIssue, ReadIssueKind,
-    ReadOptions, Stream, StreamData, StreamKind, StreamRoles, TimeProvenance, Timestamps,
+    Episode, FrameData, FrameSource, NumericData, ReadIssue, ReadIssueKind, ReadOptions, Stream,
+    StreamData, TimeProvenance, Timestamps,
 };
 
 use crate::bag::{Connection, Integrity};
+use crate::kinds::{self, Origin};
 use crate::msg::{self, MessageSet, Typed, Wire, builtin, normalise_type_name};
 
 /// Keys of `ReadOptions.streams` that configure the reader instead of naming a stream.
@@ -38,6 +39,9 @@ struct Series {
     /// Messages whose length or names did not match the first one.
     ragged: u64,
     unit: Option<&'static str>,
+    /// The frame the series describes, when the message names one (odometry's
+    /// `child_frame_id`, from the first message): it says whether a pose is an end effector's.
+    child_frame: Option<String>,
 }
 
 impl Series {
@@ -289,7 +293,7 @@ impl Builder {
         streams.sort_by(|a, b| a.name.cmp(&b.name));
         episode.streams = streams;
         apply_overrides(episode, options);
-        episode.roles = roles(&episode.streams);
+        episode.roles = kinds::roles(&episode.streams);
         if episode.streams.is_empty() {
             let detail = if !not_ros.is_empty() {
                 format!(
@@ -426,7 +430,7 @@ fn xyz(prefix: &str) -> Vec<String> {
 /// The joint limits of the URDF on `topic`, as the limits the dataset declares.
 fn declare_limits(topic: &str, urdf: Option<&str>, bag: &Path, episode: &mut Episode) {
     let Some(urdf) = urdf else { return };
-    match roboqc_model::parse_joint_limits(urdf) {
+    match roboqc_model::parse_urdf_limits(urdf) {
         Ok(limits) if !limits.is_empty() => {
             episode.declared.joint_limits = limits;
             episode.declared.joint_limits_source = Some(format!("the URDF on {topic} in the bag"));
@@ -434,7 +438,7 @@ fn declare_limits(topic: &str, urdf: Option<&str>, bag: &Path, episode: &mut Epi
         Ok(_) => {
             episode.meta.extra.insert(
                 format!("robot_description:{topic}"),
-                "a URDF with no joint position limits".to_owned(),
+                "a URDF with no joint limits".to_owned(),
             );
         }
         Err(error) => episode.read_issues.push(issue(
@@ -532,6 +536,13 @@ fn record_series(map: &mut BTreeMap<String, Series>, typed: Typed, log: i64) {
         }
         Typed::Odometry(odometry) => {
             let stamp = odometry.header.stamp_nanos;
+            let child = odometry.child_frame_id.trim_start_matches('/');
+            for suffix in ["position", "orientation"] {
+                let part = series(map, suffix);
+                if part.child_frame.is_none() && !child.is_empty() {
+                    part.child_frame = Some(child.to_owned());
+                }
+            }
             let position = series(map, "position");
             metres(position);
             position.push(&xyz(""), &odometry.pose.position, stamp, log);
@@ -585,81 +596,6 @@ fn record_series(map: &mut BTreeMap<String, Series>, typed: Typed, log: i64) {
         }
         Typed::Scalar(value) => series(map, "").push(&[], &[value], None, log),
         Typed::Image(_) | Typed::CompressedImage(_) | Typed::CameraInfo(_) | Typed::Text(_) => {}
-    }
-}
-
-fn lower_contains(text: &str, words: &[&str]) -> bool {
-    let text = text.to_ascii_lowercase();
-    words.iter().any(|word| text.contains(word))
-}
-
-/// Command topics: `cmd`, `command`, `action` in the name.
-fn is_command(topic: &str) -> bool {
-    lower_contains(topic, &["cmd", "command", "action"])
-}
-
-fn is_gripper(topic: &str) -> bool {
-    lower_contains(topic, &["gripper", "finger"])
-}
-
-/// Poses that are an end effector's, judged by the topic or child frame name.
-fn is_end_effector(name: &str) -> bool {
-    lower_contains(
-        name,
-        &[
-            "ee_",
-            "_ee",
-            "/ee",
-            "eef",
-            "end_effector",
-            "tcp",
-            "tool",
-            "hand",
-            "wrist",
-            "gripper",
-        ],
-    )
-}
-
-fn kind_for(topic: &str, type_name: &str, suffix: &str) -> StreamKind {
-    let command = is_command(topic);
-    match type_name {
-        "sensor_msgs/JointState" => match suffix {
-            "position" if is_gripper(topic) => StreamKind::Gripper,
-            "position" if command => StreamKind::Action,
-            "position" => StreamKind::JointPosition,
-            "velocity" if command => StreamKind::Other,
-            "velocity" => StreamKind::JointVelocity,
-            _ => StreamKind::ForceTorque,
-        },
-        "trajectory_msgs/JointTrajectory" => StreamKind::Action,
-        "geometry_msgs/PoseStamped"
-        | "geometry_msgs/Pose"
-        | "geometry_msgs/PoseWithCovarianceStamped" => {
-            if command {
-                StreamKind::Action
-            } else if is_end_effector(topic) {
-                StreamKind::EePose
-            } else {
-                StreamKind::Other
-            }
-        }
-        "tf2_msgs/TFMessage" | "tf/tfMessage" => {
-            let child = suffix
-                .split('/')
-                .next()
-                .and_then(|pair| pair.split("->").nth(1));
-            if child.is_some_and(is_end_effector) {
-                StreamKind::EePose
-            } else {
-                StreamKind::Other
-            }
-        }
-        "geometry_msgs/TwistStamped" | "geometry_msgs/Twist" if command => StreamKind::Action,
-        "geometry_msgs/WrenchStamped" | "geometry_msgs/Wrench" => StreamKind::ForceTorque,
-        _ if type_name.starts_with("std_msgs/") && is_gripper(topic) => StreamKind::Gripper,
-        _ if type_name.starts_with("std_msgs/") && command => StreamKind::Action,
-        _ => StreamKind::Other,
     }
 }
 
@@ -720,7 +656,6 @@ fn topic_streams(name: &str, topic: Topic, bag: &Path, episode: &mut Episode) ->
             }
             streams.push(Stream {
                 name: name.to_owned(),
-                kind: StreamKind::Camera,
                 timestamps: timestamps(&camera.capture, camera.log_times.clone()),
                 frame_index: None,
                 unit: None,
@@ -786,7 +721,13 @@ fn topic_streams(name: &str, topic: Topic, bag: &Path, episode: &mut Episode) ->
                         ),
                     );
                 }
-                let kind = kind_for(name, &type_name, &suffix);
+                let origin = Origin {
+                    topic: name,
+                    type_name: &type_name,
+                    suffix: &suffix,
+                    child_frame: series.child_frame.as_deref(),
+                };
+                let kinds = kinds::column_kinds(&origin, &series.names);
                 let timestamps = timestamps(&series.capture, series.receipt);
                 let Ok(data) = NumericData::new(series.names.len(), series.values, series.names)
                 else {
@@ -794,11 +735,10 @@ fn topic_streams(name: &str, topic: Topic, bag: &Path, episode: &mut Episode) ->
                 };
                 streams.push(Stream {
                     name: stream_name,
-                    kind,
                     timestamps,
                     frame_index: None,
                     unit: series.unit.map(str::to_owned),
-                    data: StreamData::Numeric(data),
+                    data: StreamData::Numeric(data.with_kinds(kinds)),
                 });
             }
         }
@@ -807,7 +747,7 @@ fn topic_streams(name: &str, topic: Topic, bag: &Path, episode: &mut Episode) ->
 }
 
 /// `ReadOptions.streams`: `new name → existing stream or topic`. The stream is renamed and its
-/// kind taken from the new name when that says one (`action`, `gripper…`, `ee…`, `joint…`).
+/// columns' kinds taken from the new name where that says one ([`kinds::renamed_kinds`]).
 fn apply_overrides(episode: &mut Episode, options: &ReadOptions) {
     for (name, source) in &options.streams {
         if name == SPLIT_TOPIC_KEY || name == SPLIT_GAP_KEY {
@@ -847,63 +787,14 @@ fn apply_overrides(episode: &mut Episode, options: &ReadOptions) {
             continue;
         };
         stream.name.clone_from(name);
-        let lower = name.to_ascii_lowercase();
-        if stream.kind != StreamKind::Camera {
-            if lower.contains("action") || lower.contains("cmd") || lower.contains("command") {
-                stream.kind = StreamKind::Action;
-            } else if lower.contains("gripper") {
-                stream.kind = StreamKind::Gripper;
-            } else if lower.starts_with("ee")
-                || lower.contains("eef")
-                || lower.contains("end_effector")
-            {
-                stream.kind = StreamKind::EePose;
-            } else if lower.contains("joint") || lower.contains("qpos") || lower.contains("state") {
-                stream.kind = StreamKind::JointPosition;
+        if let StreamData::Numeric(data) = &mut stream.data {
+            let renamed = kinds::renamed_kinds(name, data.names(), data.kinds());
+            for (dim, kind) in renamed.into_iter().enumerate() {
+                data.set_kind(dim, kind);
             }
         }
     }
     episode.streams.sort_by(|a, b| a.name.cmp(&b.name));
-}
-
-fn roles(streams: &[Stream]) -> StreamRoles {
-    let mut roles = StreamRoles::default();
-    let numeric = |stream: &Stream| match &stream.data {
-        StreamData::Numeric(data) => Some(data.dims()),
-        StreamData::Frames(_) => None,
-    };
-    // Prefer the conventional names before falling back to the first stream of a kind.
-    let mut ordered: Vec<&Stream> = streams.iter().collect();
-    ordered.sort_by_key(|stream| {
-        (
-            !(stream.name == "action" || stream.name.starts_with("/joint_states")),
-            stream.name.clone(),
-        )
-    });
-    for stream in ordered {
-        let Some(dims) = numeric(stream) else {
-            continue;
-        };
-        match stream.kind {
-            StreamKind::Action if roles.action.is_none() => {
-                roles.action = Some(ChannelRef::whole(&stream.name));
-            }
-            StreamKind::Gripper => roles.grippers.push(ChannelRef::whole(&stream.name)),
-            StreamKind::EePose
-                if roles.ee_position.is_none()
-                    && dims == 3
-                    && stream.unit.as_deref() == Some("m") =>
-            {
-                roles.ee_position = Some(ChannelRef::whole(&stream.name));
-            }
-            StreamKind::JointPosition if roles.joint_positions.is_none() => {
-                roles.joint_positions = Some(ChannelRef::whole(&stream.name));
-            }
-            _ => {}
-        }
-    }
-    roles.grippers.sort();
-    roles
 }
 
 #[cfg(test)]
@@ -931,61 +822,5 @@ mod tests {
         let ts = timestamps(&[Some(1), Some(2)], vec![3, 4]);
         assert_eq!(ts.provenance, TimeProvenance::Capture);
         assert_eq!(ts.receipt, Some(vec![3, 4]));
-    }
-
-    #[test]
-    fn kinds_from_topics_and_types() {
-        assert_eq!(
-            kind_for("/joint_states", "sensor_msgs/JointState", "position"),
-            StreamKind::JointPosition
-        );
-        assert_eq!(
-            kind_for("/arm/joint_cmd", "sensor_msgs/JointState", "position"),
-            StreamKind::Action
-        );
-        assert_eq!(
-            kind_for(
-                "/gripper/joint_states",
-                "sensor_msgs/JointState",
-                "position"
-            ),
-            StreamKind::Gripper
-        );
-        assert_eq!(
-            kind_for("/joint_states", "sensor_msgs/JointState", "effort"),
-            StreamKind::ForceTorque
-        );
-        assert_eq!(
-            kind_for("/cmd_vel", "geometry_msgs/Twist", ""),
-            StreamKind::Action
-        );
-        assert_eq!(
-            kind_for("/odom_twist", "geometry_msgs/Twist", ""),
-            StreamKind::Other
-        );
-        assert_eq!(
-            kind_for("/ee_pose", "geometry_msgs/PoseStamped", "position"),
-            StreamKind::EePose
-        );
-        assert_eq!(
-            kind_for("groundtruth", "geometry_msgs/PoseStamped", "position"),
-            StreamKind::Other
-        );
-        assert_eq!(
-            kind_for("/tf", "tf2_msgs/TFMessage", "base_link->tool0/position"),
-            StreamKind::EePose
-        );
-        assert_eq!(
-            kind_for("/tf", "tf2_msgs/TFMessage", "odom->base_footprint/position"),
-            StreamKind::Other
-        );
-        assert_eq!(
-            kind_for("/ft", "geometry_msgs/WrenchStamped", ""),
-            StreamKind::ForceTorque
-        );
-        assert_eq!(
-            kind_for("/gripper_width", "std_msgs/Float64", ""),
-            StreamKind::Gripper
-        );
     }
 }

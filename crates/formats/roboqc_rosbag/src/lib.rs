@@ -14,6 +14,9 @@
 //! common types for older `.db3` files) by a hand-written CDR and ROS 1 decoder ([`msg`]), then
 //! mapped to streams by message type (see `episode.rs`): joint states, cameras (frames are
 //! referenced, never decoded here), poses, twists, wrenches, IMU, odometry, TF, trajectories.
+//! Each numeric column gets the [`roboqc_model::ColumnKind`] its message field, joint or frame
+//! name says (`kinds.rs`): a `JointState`'s `velocity` is a joint velocity, a
+//! `panda_finger_joint1` position a gripper's, `cmd_vel` a delta action.
 //! One bag is one episode unless `ReadOptions.streams` holds `rosbag.split_topic` (a marker
 //! topic: each message starts an episode) or `rosbag.split_gap_secs` (a silence that long
 //! between two messages ends an episode). In `roboqc.toml` these go under `[dataset.layout]`:
@@ -33,6 +36,7 @@
 mod bag;
 mod container;
 mod episode;
+mod kinds;
 pub mod msg;
 
 use std::borrow::Cow;

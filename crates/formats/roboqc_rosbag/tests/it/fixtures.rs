@@ -3,7 +3,8 @@
 use std::collections::BTreeMap;
 
 use roboqc_model::{
-    ChannelRef, FrameSource, ReadIssueKind, ReadOptions, StreamKind, TimeProvenance,
+    ChannelRef, ColumnKind, FrameSource, Quantity, ReadIssueKind, ReadOptions, StreamData,
+    TimeProvenance,
 };
 use roboqc_rosbag::{RosbagDataset, RosbagError, SPLIT_GAP_KEY, SPLIT_TOPIC_KEY};
 
@@ -11,12 +12,47 @@ use crate::{fixture, frames, issues, numeric, only_episode};
 
 const T0: i64 = 1_700_000_000_000_000_000;
 
-/// Stream name → (kind, rows) of an episode.
-fn layout(episode: &roboqc_model::Episode) -> BTreeMap<String, (StreamKind, usize)> {
+use ColumnKind::{
+    AbsoluteAction, DeltaAction, EeOrientation, EePosition, ForceTorque, GripperCommand,
+    GripperPosition, JointEffort, JointPosition, JointVelocity, Other,
+};
+
+/// What a stream holds: camera frames, or numeric columns of these kinds (each kind once, in
+/// column order: `[JointPosition, GripperPosition]` for arm joints then finger joints).
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Holds {
+    Camera,
+    Columns(Vec<ColumnKind>),
+}
+
+/// Numeric columns of one kind.
+fn all(kind: ColumnKind) -> Holds {
+    Holds::Columns(vec![kind])
+}
+
+/// Stream name → (what it holds, rows) of an episode.
+fn layout(episode: &roboqc_model::Episode) -> BTreeMap<String, (Holds, usize)> {
     episode
         .streams
         .iter()
-        .map(|stream| (stream.name.clone(), (stream.kind, stream.len())))
+        .map(|stream| {
+            let holds = match &stream.data {
+                StreamData::Frames(_) => Holds::Camera,
+                StreamData::Numeric(data) => {
+                    let mut kinds = data.kinds().to_vec();
+                    kinds.dedup();
+                    Holds::Columns(kinds)
+                }
+            };
+            (stream.name.clone(), (holds, stream.len()))
+        })
+        .collect()
+}
+
+/// The expected layout, from a list.
+fn expect(list: Vec<(&str, Holds, usize)>) -> BTreeMap<String, (Holds, usize)> {
+    list.into_iter()
+        .map(|(name, holds, rows)| (name.to_owned(), (holds, rows)))
         .collect()
 }
 
@@ -32,31 +68,27 @@ fn rosbag2_mcap_maps_every_message_type() {
     let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
     assert!(episode.read_issues.is_empty(), "{}", issues(&episode));
 
-    let expected = [
+    let expected = expect(vec![
         (
             "/arm_controller/joint_trajectory/positions",
-            StreamKind::Action,
+            all(AbsoluteAction),
             15,
         ),
-        ("/camera/image_raw", StreamKind::Camera, 6),
-        ("/camera/image_raw/compressed", StreamKind::Camera, 6),
-        ("/cmd_vel", StreamKind::Action, 15),
-        ("/ee_pose/orientation", StreamKind::EePose, 6),
-        ("/ee_pose/position", StreamKind::EePose, 6),
-        ("/gripper/command", StreamKind::Gripper, 15),
-        ("/imu/angular_velocity", StreamKind::Other, 6),
-        ("/imu/linear_acceleration", StreamKind::Other, 6),
-        ("/imu/orientation", StreamKind::Other, 6),
-        ("/joint_states/position", StreamKind::JointPosition, 25),
-        ("/joint_states/velocity", StreamKind::JointVelocity, 25),
-        ("/tf/base_link->tool0/orientation", StreamKind::EePose, 6),
-        ("/tf/base_link->tool0/position", StreamKind::EePose, 6),
-        ("/wrench", StreamKind::ForceTorque, 30),
-    ];
-    let expected: BTreeMap<String, (StreamKind, usize)> = expected
-        .iter()
-        .map(|(name, kind, rows)| ((*name).to_owned(), (*kind, *rows)))
-        .collect();
+        ("/camera/image_raw", Holds::Camera, 6),
+        ("/camera/image_raw/compressed", Holds::Camera, 6),
+        ("/cmd_vel", all(DeltaAction), 15),
+        ("/ee_pose/orientation", all(EeOrientation), 6),
+        ("/ee_pose/position", all(EePosition), 6),
+        ("/gripper/command", all(GripperCommand), 15),
+        ("/imu/angular_velocity", all(Other), 6),
+        ("/imu/linear_acceleration", all(Other), 6),
+        ("/imu/orientation", all(Other), 6),
+        ("/joint_states/position", all(JointPosition), 25),
+        ("/joint_states/velocity", all(JointVelocity), 25),
+        ("/tf/base_link->tool0/orientation", all(EeOrientation), 6),
+        ("/tf/base_link->tool0/position", all(EePosition), 6),
+        ("/wrench", all(ForceTorque), 30),
+    ]);
     assert_eq!(layout(&episode), expected);
 
     // Joint states: names, values, capture stamps 2 ms before the log time, and the gap left
@@ -233,16 +265,13 @@ fn lz4_mcap_and_ros1_compressions() {
     let bz2 = only_episode(&fixture("bz2.bag"), &ReadOptions::default());
     assert!(lz4.read_issues.is_empty(), "{}", issues(&lz4));
     assert_eq!(layout(&lz4), layout(&bz2));
-    let expected: BTreeMap<String, (StreamKind, usize)> = [
-        ("/arm/command", StreamKind::Action, 20),
-        ("/camera/image_raw", StreamKind::Camera, 5),
-        ("/joint_states/effort", StreamKind::ForceTorque, 20),
-        ("/joint_states/position", StreamKind::JointPosition, 20),
-        ("/joint_states/velocity", StreamKind::JointVelocity, 20),
-    ]
-    .iter()
-    .map(|(name, kind, rows)| ((*name).to_owned(), (*kind, *rows)))
-    .collect();
+    let expected = expect(vec![
+        ("/arm/command", all(AbsoluteAction), 20),
+        ("/camera/image_raw", Holds::Camera, 5),
+        ("/joint_states/effort", all(JointEffort), 20),
+        ("/joint_states/position", all(JointPosition), 20),
+        ("/joint_states/velocity", all(JointVelocity), 20),
+    ]);
     assert_eq!(layout(&lz4), expected);
     // ROS 1 `time` stamps: 1 ms before the log time.
     let joints = lz4.stream("/joint_states/position").unwrap();
@@ -379,7 +408,7 @@ fn episodes_split_by_gap_or_marker_topic() {
 }
 
 #[test]
-fn streams_option_renames_and_sets_kind() {
+fn streams_option_renames_and_sets_kinds() {
     let options = ReadOptions {
         streams: BTreeMap::from([
             ("action".to_owned(), "/joint_states".to_owned()),
@@ -388,8 +417,7 @@ fn streams_option_renames_and_sets_kind() {
         ..ReadOptions::default()
     };
     let episode = only_episode(&fixture("lz4.bag"), &options);
-    let action = episode.stream("action").unwrap();
-    assert_eq!(action.kind, StreamKind::Action);
+    assert_eq!(numeric(&episode, "action").kinds(), [AbsoluteAction; 3]);
     assert_eq!(
         numeric(&episode, "action").names(),
         ["shoulder", "elbow", "wrist"]
@@ -423,6 +451,7 @@ fn a_folder_of_bags_is_a_dataset_of_episodes() {
             "json.mcap",
             "lz4.bag",
             "lz4.mcap",
+            "panda.mcap",
             "pixels/clean.bag",
             "pixels/defects_mcap",
             "ros2_db3",
@@ -548,14 +577,20 @@ fn frames_read_at_some_log_times_are_exactly_those() {
 #[test]
 fn the_urdf_on_robot_description_declares_the_joint_limits() {
     let episode = only_episode(&fixture("urdf.mcap"), &ReadOptions::default());
+    let limits = &episode.declared.joint_limits;
+    assert_eq!(limits.position.get("shoulder"), Some(&(-1.0, 1.0)));
+    assert_eq!(limits.position.get("elbow"), Some(&(-2.0, 2.0)));
+    // The URDF's `velocity` and `effort` attributes fill the other two tables.
     assert_eq!(
-        episode.declared.joint_limits.get("shoulder"),
-        Some(&(-1.0, 1.0))
+        limits.lookup(Quantity::Velocity, "shoulder"),
+        Some((-2.0, 2.0))
     );
     assert_eq!(
-        episode.declared.joint_limits.get("elbow"),
-        Some(&(-2.0, 2.0))
+        limits.lookup(Quantity::Effort, "elbow"),
+        Some((-10.0, 10.0))
     );
+    assert_eq!(limits.velocity.len(), 2);
+    assert_eq!(limits.effort.len(), 2);
     assert_eq!(
         episode.declared.joint_limits_source.as_deref(),
         Some("the URDF on /robot_description in the bag")
@@ -565,4 +600,88 @@ fn the_urdf_on_robot_description_declares_the_joint_limits() {
     // A bag without one declares nothing.
     let plain = only_episode(&fixture("lz4.mcap"), &ReadOptions::default());
     assert!(plain.declared.joint_limits.is_empty());
+}
+
+#[test]
+fn joint_state_fields_and_joint_names_give_the_column_kinds() {
+    // A Panda as its driver publishes it: position, velocity and effort of seven arm joints and
+    // two finger joints, a trajectory command over the arm and one finger, the hand's TF and
+    // the base's odometry.
+    let episode = only_episode(&fixture("panda.mcap"), &ReadOptions::default());
+    assert!(episode.read_issues.is_empty(), "{}", issues(&episode));
+    let expected = expect(vec![
+        (
+            "/joint_states/position",
+            Holds::Columns(vec![JointPosition, GripperPosition]),
+            10,
+        ),
+        ("/joint_states/velocity", all(JointVelocity), 10),
+        ("/joint_states/effort", all(JointEffort), 10),
+        (
+            "/panda_arm_controller/joint_trajectory/positions",
+            Holds::Columns(vec![AbsoluteAction, GripperCommand]),
+            10,
+        ),
+        ("/tf/panda_link0->panda_hand/position", all(EePosition), 10),
+        (
+            "/tf/panda_link0->panda_hand/orientation",
+            all(EeOrientation),
+            10,
+        ),
+        ("/odom/position", all(Other), 10),
+        ("/odom/orientation", all(Other), 10),
+        ("/odom/twist", all(Other), 10),
+    ]);
+    assert_eq!(layout(&episode), expected);
+    let position = numeric(&episode, "/joint_states/position");
+    assert_eq!(position.names()[7], "panda_finger_joint1");
+    assert_eq!(position.kind(6), JointPosition);
+    assert_eq!(position.kind(7), GripperPosition);
+    assert_eq!(position.kind(8), GripperPosition);
+    assert_eq!(
+        numeric(&episode, "/joint_states/effort").row(0).unwrap()[8],
+        5.0
+    );
+    assert_eq!(
+        numeric(&episode, "/panda_arm_controller/joint_trajectory/positions").kinds()[7],
+        GripperCommand
+    );
+    let columns: BTreeMap<ColumnKind, usize> =
+        episode
+            .columns()
+            .fold(BTreeMap::new(), |mut counts, column| {
+                *counts.entry(column.kind).or_default() += 1;
+                counts
+            });
+    assert_eq!(
+        columns[&JointVelocity], 9,
+        "every joint's velocity, fingers too"
+    );
+    assert_eq!(columns[&JointEffort], 9);
+    assert_eq!(columns[&GripperPosition], 2);
+
+    // Roles: the trajectory is the action; each finger a gripper of its own; the whole joint
+    // state the joint positions; the hand's TF (in metres) the end-effector position.
+    assert_eq!(
+        episode.roles.action,
+        Some(ChannelRef::whole(
+            "/panda_arm_controller/joint_trajectory/positions"
+        ))
+    );
+    assert_eq!(
+        episode.roles.grippers,
+        [
+            ChannelRef::columns("/joint_states/position", vec![7]),
+            ChannelRef::columns("/joint_states/position", vec![8]),
+            ChannelRef::columns("/panda_arm_controller/joint_trajectory/positions", vec![7]),
+        ]
+    );
+    assert_eq!(
+        episode.roles.joint_positions,
+        Some(ChannelRef::whole("/joint_states/position"))
+    );
+    assert_eq!(
+        episode.roles.ee_position,
+        Some(ChannelRef::whole("/tf/panda_link0->panda_hand/position"))
+    );
 }

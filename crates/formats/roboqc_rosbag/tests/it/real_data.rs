@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use roboqc_model::{Episode, ReadIssueKind, ReadOptions, StreamKind, TimeProvenance};
+use roboqc_model::{ChannelRef, ColumnKind, Episode, ReadIssueKind, ReadOptions, TimeProvenance};
 use roboqc_rosbag::RosbagDataset;
 
 use crate::{frames, issues, numeric, only_episode};
@@ -76,6 +76,15 @@ fn evo_nav2_mcap_odometry_tf_amcl() {
     assert_eq!(len(&episode, "/odom/position"), 2_639);
     assert_eq!(len(&episode, "/odom/twist"), 2_639);
     assert_eq!(len(&episode, "/amcl_pose/position"), 135);
+    // A mobile base: no end effector, no joints.
+    for stream in ["/odom/position", "/amcl_pose/position", "/odom/twist"] {
+        let kinds = numeric(&episode, stream).kinds();
+        assert!(
+            kinds.iter().all(|&kind| kind == ColumnKind::Other),
+            "{stream}: {kinds:?}"
+        );
+    }
+    assert!(episode.roles.ee_position.is_none() && episode.roles.grippers.is_empty());
     assert!(
         episode.meta.extra["static_transforms:/tf_static"].starts_with("29 transform(s)"),
         "{}",
@@ -121,8 +130,8 @@ fn rosbagjs_none_lz4_bz2_hold_the_same_messages() {
         assert_eq!(episode.meta.extra["messages_read"], "8647");
         assert_eq!(len(episode, "/turtle1/cmd_vel"), 357);
         assert_eq!(
-            episode.stream("/turtle1/cmd_vel").unwrap().kind,
-            StreamKind::Action
+            numeric(episode, "/turtle1/cmd_vel").kinds(),
+            [ColumnKind::DeltaAction; 6]
         );
         assert_eq!(len(episode, "/tf/world->turtle2/position"), 1_344);
     }
@@ -159,6 +168,7 @@ fn rosbagjs_unsorted_chunks_and_empty_bag() {
 
 #[test]
 fn rerun_rosbag2_mcap_sensor_types() {
+    use ColumnKind::{GripperPosition, JointEffort, JointPosition, JointVelocity};
     let Some(episode) = episode("rerun_rosbag2_mcap/rosbag2_2025_09_10-13_03_56_0.mcap") else {
         return;
     };
@@ -175,6 +185,22 @@ fn rerun_rosbag2_mcap_sensor_types() {
         ]
     );
     assert_eq!(len(&episode, "/joint_state/effort"), 15);
+    assert_eq!(
+        joints.kinds(),
+        [JointPosition, JointPosition, JointPosition, GripperPosition]
+    );
+    assert_eq!(
+        numeric(&episode, "/joint_state/velocity").kinds(),
+        [JointVelocity; 4]
+    );
+    assert_eq!(
+        numeric(&episode, "/joint_state/effort").kinds(),
+        [JointEffort; 4]
+    );
+    assert_eq!(
+        episode.roles.grippers,
+        [ChannelRef::columns("/joint_state/position", vec![3])]
+    );
     let jpeg = frames(&episode, "/compressed_image");
     assert_eq!(
         (jpeg.size, jpeg.encoding.as_deref()),
