@@ -1,8 +1,16 @@
 //! rosbag2 SQLite storage (`.db3`): the `topics` and `messages` tables, and since Iron the
-//! `message_definitions` table. Read with `rusqlite` (bundled SQLite), read-only, rows streamed
-//! in timestamp order (rosbag2 indexes `messages.timestamp`).
+//! `message_definitions` table. Read with `rusqlite` (bundled SQLite), rows streamed in timestamp
+//! order (rosbag2 indexes `messages.timestamp`).
+//!
+//! A bag is the user's data and is never written. rosbag2 records in WAL mode, and SQLite opens a
+//! WAL database, even with `SQLITE_OPEN_READ_ONLY`, by creating `-shm` and `-wal` files beside
+//! it (and writes the `-shm` on every open). So every `.db3` is opened through a `file:` URI with
+//! `mode=ro&immutable=1`: no lock, no journal, no side file. The price: a `-wal` left by a
+//! recorder that crashed before checkpointing is not read (SQLite would have to write to read
+//! it); such a file is reported, with how to fold it in.
 
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 use std::path::Path;
 
 use rusqlite::{Connection as Db, OpenFlags};
@@ -20,10 +28,52 @@ pub struct Db3Topics {
 
 fn open(path: &Path) -> Result<Db, String> {
     Db::open_with_flags(
-        path,
-        OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+        read_only_uri(path),
+        OpenFlags::SQLITE_OPEN_READ_ONLY
+            | OpenFlags::SQLITE_OPEN_URI
+            | OpenFlags::SQLITE_OPEN_NO_MUTEX,
     )
     .map_err(|error| error.to_string())
+}
+
+/// `file:/abs/path?mode=ro&immutable=1`, the path made absolute and every byte that is not
+/// unreserved in a URI percent-encoded: SQLite ends the path at `?` or `#` and decodes `%XX`, so
+/// a bag in `runs/50%/take#2?` would otherwise open another file or none.
+fn read_only_uri(path: &Path) -> String {
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let mut uri = String::from("file:");
+    for &byte in path_bytes(&absolute).iter() {
+        if byte.is_ascii_alphanumeric() || matches!(byte, b'/' | b'-' | b'.' | b'_' | b'~') {
+            uri.push(char::from(byte));
+        } else {
+            let _ = write!(uri, "%{byte:02X}");
+        }
+    }
+    uri.push_str("?mode=ro&immutable=1");
+    uri
+}
+
+#[cfg(unix)]
+fn path_bytes(path: &Path) -> std::borrow::Cow<'_, [u8]> {
+    use std::os::unix::ffi::OsStrExt as _;
+    std::borrow::Cow::Borrowed(path.as_os_str().as_bytes())
+}
+
+#[cfg(not(unix))]
+fn path_bytes(path: &Path) -> std::borrow::Cow<'_, [u8]> {
+    // SQLite takes UTF-8 URIs; Windows separators become `/`.
+    std::borrow::Cow::Owned(path.to_string_lossy().replace('\\', "/").into_bytes())
+}
+
+/// The size of the `-wal` file beside `path`, when one holds transactions: an immutable open
+/// does not see them.
+fn unread_wal(path: &Path) -> Option<u64> {
+    let mut wal = path.as_os_str().to_owned();
+    wal.push("-wal");
+    std::fs::metadata(wal)
+        .ok()
+        .map(|meta| meta.len())
+        .filter(|&len| len > 0)
 }
 
 /// Lists the topics (with the embedded definitions when the file has them).
@@ -135,6 +185,15 @@ pub fn read(
             return integrity;
         }
     };
+    if let Some(len) = unread_wal(path) {
+        integrity.defect(
+            path,
+            format!(
+                "a {len}-byte `-wal` file beside it holds transactions not yet written into the .db3 (the recorder stopped before a checkpoint); roboqc opens bags read-only and did not read them"
+            ),
+            "copy the .db3 with its -wal, fold them in with `sqlite3 copy.db3 'PRAGMA wal_checkpoint'` and check the copy",
+        );
+    }
     let mut unknown_topics = 0_u64;
     loop {
         match rows.next() {
@@ -176,4 +235,24 @@ pub fn read(
         );
     }
     integrity
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uri_escapes_what_sqlite_would_read_as_query_or_escape() {
+        let uri = read_only_uri(Path::new("/data/runs 50%/take#2?.db3"));
+        assert_eq!(
+            uri,
+            "file:/data/runs%2050%25/take%232%3F.db3?mode=ro&immutable=1"
+        );
+        let relative = read_only_uri(Path::new("bag.db3"));
+        assert!(relative.starts_with("file:/"), "{relative}");
+        assert!(
+            relative.ends_with("/bag.db3?mode=ro&immutable=1"),
+            "{relative}"
+        );
+    }
 }

@@ -10,6 +10,7 @@
 
 mod damage;
 mod fixtures;
+mod read_only;
 mod real_data;
 
 use std::path::{Path, PathBuf};
