@@ -5,13 +5,13 @@ use std::path::{Path, PathBuf};
 
 use hdf5::{File, Group};
 use roboqc_model::{
-    ChannelRef, Episode, EpisodeReadError, FrameData, FrameSource, NumericData, ReadIssue,
-    ReadIssueKind, ReadOptions, Stream, StreamData, StreamKind, TimeProvenance, Timestamps,
+    ChannelRef, ColumnKind, Episode, EpisodeReadError, FrameData, FrameSource, NumericData,
+    ReadIssue, ReadIssueKind, ReadOptions, Stream, StreamData, TimeProvenance, Timestamps,
 };
 use serde_json::Value;
 
 use crate::h5::{self, MAX_ATTR_TEXT, NumericFail};
-use crate::layout::{self, Layout};
+use crate::layout::{self, ActionConvention, Layout};
 
 /// robosuite's default `control_freq` (`robosuite/environments/base.py`), used when a file
 /// does not record the one it was collected at.
@@ -40,6 +40,20 @@ pub struct Context<'a> {
     pub dataset: &'a str,
     /// The user's options.
     pub options: &'a ReadOptions,
+}
+
+/// What a dataset becomes, when its layout says so (otherwise its name decides).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Content {
+    /// Camera frames, referenced.
+    Camera,
+    /// Numbers, every column of one kind.
+    All(ColumnKind),
+    /// The actions, read by the file's [`ActionConvention`].
+    Action,
+    /// ALOHA's per-arm vectors: the arm joints of `kind`, the gripper columns (6 and 13)
+    /// gripper positions (`qpos`) or gripper commands (`action`).
+    ArmsThenGripper(ColumnKind),
 }
 
 /// Reads the episode a plan points at.
@@ -87,6 +101,7 @@ pub fn read(plan: &Plan, index: u64, ctx: &Context<'_>) -> Result<Episode, Episo
         fps: None,
         recorded: None,
         consumed: Vec::new(),
+        action: None,
     };
     ctx.dataset.clone_into(&mut reader.episode.meta.dataset);
     reader.episode.meta.episode_index = index;
@@ -109,6 +124,8 @@ struct EpisodeReader<'a> {
     recorded: Option<Timestamps>,
     /// Dataset paths (relative to the episode group) already used, so they are not added twice.
     consumed: Vec<String>,
+    /// The action convention the file states (its controller), when it states one.
+    action: Option<ActionConvention>,
 }
 
 impl EpisodeReader<'_> {
@@ -224,8 +241,19 @@ impl EpisodeReader<'_> {
             ),
             _ => None,
         };
+        let arms = robots.as_ref().map(|robots| robots.split(',').count());
         if let Some(robots) = robots.filter(|robots| !robots.is_empty()) {
             self.episode.meta.robot_type = Some(robots);
+        }
+        let controller = kwargs
+            .and_then(|kwargs| kwargs.get("controller_configs"))
+            .map(|configs| (configs, format!("{key} env_kwargs.controller_configs")))
+            .or_else(|| {
+                json.get("controller_configs")
+                    .map(|configs| (configs, format!("{key} controller_configs")))
+            });
+        if let Some((configs, place)) = controller {
+            self.action = layout::controller_convention(configs, arms, &place);
         }
         let control_freq = kwargs
             .and_then(|kwargs| kwargs.get("control_freq"))
@@ -410,24 +438,26 @@ impl EpisodeReader<'_> {
 
     /// Adds the dataset at `path` as a stream called `name`. Pixels are never read: a camera
     /// is a reference to the dataset with its count and size from the shape.
-    fn add_stream(&mut self, name: &str, path: &str, kind: Option<StreamKind>) {
+    fn add_stream(&mut self, name: &str, path: &str, content: Option<Content>) {
         let Some(dataset) = h5::dataset(self.group, path) else {
             return;
         };
         self.consumed.push(path.to_owned());
         let shape = h5::shape(&dataset);
         let is_uint8 = h5::is_uint8(&dataset);
-        let kind = kind.unwrap_or_else(|| layout::classify(path, is_uint8, shape.len()));
+        let camera = match content {
+            Some(content) => content == Content::Camera,
+            None => layout::is_camera(path, is_uint8, shape.len()),
+        };
         let Some(&len) = shape.first() else {
             self.extra(&format!("scalar_dataset.{path}"), h5::dtype_name(&dataset));
             return;
         };
-        if kind == StreamKind::Camera {
+        if camera {
             let frames = self.frames(path, &shape, &dataset);
             let timestamps = self.timestamps_for(len);
             self.episode.streams.push(Stream {
                 name: name.to_owned(),
-                kind,
                 timestamps,
                 frame_index: None,
                 unit: None,
@@ -452,16 +482,58 @@ impl EpisodeReader<'_> {
                 );
             }
         };
-        let unit = (kind == StreamKind::EePose && path.contains("eef_pos")).then(|| "m".to_owned());
+        let kinds = self.column_kinds(content, name, path, dims);
+        let unit = (kinds.iter().all(|&kind| kind == ColumnKind::EePosition)
+            && path.contains("eef_pos"))
+        .then(|| "m".to_owned());
+        let data = data.with_kinds(kinds);
         let timestamps = self.timestamps_for(len);
         self.episode.streams.push(Stream {
             name: name.to_owned(),
-            kind,
             timestamps,
             frame_index: None,
             unit,
             data: StreamData::Numeric(data),
         });
+    }
+
+    /// What each of the `dims` columns of stream `name` (dataset `path`) measures.
+    fn column_kinds(
+        &mut self,
+        content: Option<Content>,
+        name: &str,
+        path: &str,
+        dims: usize,
+    ) -> Vec<ColumnKind> {
+        match content {
+            Some(Content::All(kind)) => vec![kind; dims],
+            Some(Content::ArmsThenGripper(kind)) => {
+                layout::with_grippers(dims, kind, &layout::gripper_columns(dims))
+            }
+            Some(Content::Action) => {
+                let convention = self.action_convention();
+                self.extra("action_convention", convention.source.clone());
+                convention.kinds(dims)
+            }
+            Some(Content::Camera) | None => {
+                // A configured stream is named for its role (`action`); its dataset path may
+                // say more when the name says nothing.
+                let by_name = layout::kinds_by_name(name, dims);
+                if name != path && by_name.iter().all(|&kind| kind == ColumnKind::Other) {
+                    layout::kinds_by_name(path, dims)
+                } else {
+                    by_name
+                }
+            }
+        }
+    }
+
+    /// The file's action convention, else the layout's: robosuite's OSC deltas for robomimic
+    /// and robosuite files that name no controller.
+    fn action_convention(&self) -> ActionConvention {
+        self.action
+            .clone()
+            .unwrap_or_else(ActionConvention::robosuite_default)
     }
 
     fn frames(&self, path: &str, shape: &[usize], dataset: &hdf5::Dataset) -> FrameData {
@@ -530,11 +602,8 @@ impl EpisodeReader<'_> {
                 );
                 continue;
             }
-            let kind = match layout::classify(&name, false, 2) {
-                StreamKind::Other => None,
-                kind => Some(kind),
-            };
-            self.add_stream(&name, &path, kind);
+            let content = layout::is_camera(&name, false, 2).then_some(Content::Camera);
+            self.add_stream(&name, &path, content);
         }
     }
 
@@ -569,12 +638,12 @@ impl EpisodeReader<'_> {
                 unaligned.push(path);
                 continue;
             }
-            let kind = match path.as_str() {
-                "actions" => Some(StreamKind::Action),
-                "rewards" | "dones" | "states" => Some(StreamKind::Other),
+            let content = match path.as_str() {
+                "actions" => Some(Content::Action),
+                "rewards" | "dones" | "states" => Some(Content::All(ColumnKind::Other)),
                 _ => None,
             };
-            self.add_stream(&path.clone(), &path, kind);
+            self.add_stream(&path.clone(), &path, content);
         }
         if !unaligned.is_empty() {
             self.extra("unaligned_datasets", unaligned.join(","));
@@ -590,19 +659,22 @@ impl EpisodeReader<'_> {
             if self.is_consumed(&path) || path == "compress_len" {
                 continue;
             }
-            let kind = match path.as_str() {
-                "action" => Some(StreamKind::Action),
-                "observations/qpos" => Some(StreamKind::JointPosition),
-                "observations/qvel" => Some(StreamKind::JointVelocity),
-                "observations/effort" => Some(StreamKind::ForceTorque),
-                _ if path.starts_with("observations/images/") => Some(StreamKind::Camera),
+            // ACT's `record_episodes.py`: `qpos` and `action` are six arm joints then the
+            // gripper per arm (the action is the leader arms' absolute joint positions);
+            // `qvel` is every joint's velocity, the grippers' too; `effort` their efforts.
+            let content = match path.as_str() {
+                "action" => Some(Content::ArmsThenGripper(ColumnKind::AbsoluteAction)),
+                "observations/qpos" => Some(Content::ArmsThenGripper(ColumnKind::JointPosition)),
+                "observations/qvel" => Some(Content::All(ColumnKind::JointVelocity)),
+                "observations/effort" => Some(Content::All(ColumnKind::JointEffort)),
+                _ if path.starts_with("observations/images/") => Some(Content::Camera),
                 _ => None,
             };
-            if kind.is_none() && self.first_dim(&path) != length {
+            if content.is_none() && self.first_dim(&path) != length {
                 unaligned.push(path);
                 continue;
             }
-            self.add_stream(&path.clone(), &path, kind);
+            self.add_stream(&path.clone(), &path, content);
         }
         if !unaligned.is_empty() {
             self.extra("unaligned_datasets", unaligned.join(","));
@@ -664,7 +736,7 @@ impl EpisodeReader<'_> {
         match self.layout {
             Layout::Robosuite => {
                 if let Some(dims) = self.dims_of("actions") {
-                    let columns = layout::gripper_columns(dims);
+                    let columns = self.action_convention().gripper_columns(dims);
                     if !columns.is_empty() {
                         roles.grippers = columns
                             .into_iter()
@@ -688,29 +760,34 @@ impl EpisodeReader<'_> {
             let StreamData::Numeric(numeric) = &stream.data else {
                 continue;
             };
-            match stream.kind {
-                StreamKind::Action if roles.action.is_none() => {
+            let kinds = numeric.kinds();
+            let all = |wanted: fn(ColumnKind) -> bool| kinds.iter().all(|&kind| wanted(kind));
+            let name = stream.name.rsplit('/').next().unwrap_or(&stream.name);
+            let is_action = matches!(name, "action" | "actions")
+                || (all(ColumnKind::is_action)
+                    && kinds.iter().any(|kind| {
+                        matches!(kind, ColumnKind::AbsoluteAction | ColumnKind::DeltaAction)
+                    }));
+            if is_action {
+                if roles.action.is_none() {
                     roles.action = Some(ChannelRef::whole(&stream.name));
                 }
-                // robomimic's `robotN_gripper_qvel` is a velocity, not an opening.
-                StreamKind::Gripper
-                    if self.layout != Layout::Robosuite
-                        && self.layout != Layout::Aloha
-                        && !stream.name.ends_with("qvel") =>
-                {
+            } else if all(ColumnKind::is_gripper) {
+                // robosuite and ALOHA grippers are action / qpos columns, set above.
+                if self.layout != Layout::Robosuite && self.layout != Layout::Aloha {
                     roles.grippers.push(ChannelRef::whole(&stream.name));
                 }
-                StreamKind::EePose
-                    if roles.ee_position.is_none()
-                        && numeric.dims() == 3
-                        && stream.unit.as_deref() == Some("m") =>
+            } else if all(|kind| kind == ColumnKind::EePosition) {
+                if roles.ee_position.is_none()
+                    && numeric.dims() == 3
+                    && stream.unit.as_deref() == Some("m")
                 {
                     roles.ee_position = Some(ChannelRef::whole(&stream.name));
                 }
-                StreamKind::JointPosition if roles.joint_positions.is_none() => {
-                    roles.joint_positions = Some(ChannelRef::whole(&stream.name));
-                }
-                _ => {}
+            } else if all(|kind| kind == ColumnKind::JointPosition)
+                && roles.joint_positions.is_none()
+            {
+                roles.joint_positions = Some(ChannelRef::whole(&stream.name));
             }
         }
         self.episode.roles = roles;

@@ -1,7 +1,7 @@
 //! Pure decisions about HDF5 layouts, made from names and numbers only (no file access), so
 //! they can be unit-tested without fixtures.
 
-use roboqc_model::StreamKind;
+use roboqc_model::ColumnKind;
 
 /// The HDF5 conventions this reader knows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -107,38 +107,247 @@ pub fn aloha_joint_names(dims: usize) -> Vec<String> {
         .collect()
 }
 
-/// What a dataset holds, guessed from its path, element type and rank.
-pub fn classify(path: &str, is_uint8: bool, ndim: usize) -> StreamKind {
-    let name = path.rsplit('/').next().unwrap_or(path).to_ascii_lowercase();
-    let tokens: Vec<&str> = name.split(['_', '.', '-']).collect();
+/// Whether a dataset holds camera frames, guessed from its path, element type and rank:
+/// `[T, H, W, C]` bytes, or a name saying image, rgb or depth.
+pub fn is_camera(path: &str, is_uint8: bool, ndim: usize) -> bool {
+    let name = last_component(path);
+    (is_uint8 && ndim == 4) || ["image", "rgb", "depth"].iter().any(|w| name.contains(w))
+}
+
+fn last_component(path: &str) -> String {
+    path.rsplit('/').next().unwrap_or(path).to_ascii_lowercase()
+}
+
+/// What each column of a numeric dataset measures, guessed from its name alone (robomimic's
+/// `obs/*` keys, generic layouts). `dims` is the number of columns.
+///
+/// - `action(s)`: an action, absolute unless the name says delta or velocity (a generic file
+///   names no controller; teleop recorders mostly store target positions);
+/// - `gripper…`: a gripper opening, a command when the name says `cmd`/`command`, and a joint
+///   velocity when it says `vel` (robomimic's `robot0_gripper_qvel` is the fingers' joint
+///   velocity: judged as an opening, a resting gripper would look stuck);
+/// - `eef_pos` / `ee_pos` end-effector position, `eef_quat` / `ee_quat` orientation, `ee_pose` /
+///   `eef_pose` both (three positions, then the orientation);
+/// - `joint_pos` / `qpos` joint positions (not robomimic's `joint_pos_cos` / `_sin` features),
+///   `joint_vel` / `qvel` joint velocities, `effort` and joint torques (robosuite's
+///   `joint_torques`) joint efforts, other force, wrench, torque or `ft` names force/torque;
+/// - anything else [`ColumnKind::Other`].
+pub fn kinds_by_name(path: &str, dims: usize) -> Vec<ColumnKind> {
+    let name = last_component(path);
+    let tokens: Vec<&str> = name.split(['_', '.', '-', '/']).collect();
     let token = |wanted: &str| tokens.contains(&wanted);
-    if (is_uint8 && ndim == 4) || ["image", "rgb", "depth"].iter().any(|w| name.contains(w)) {
-        return StreamKind::Camera;
-    }
-    if name == "action" || name == "actions" {
-        return StreamKind::Action;
+    let says = |words: &[&str]| words.iter().any(|w| name.contains(w));
+    let all = |kind| vec![kind; dims];
+    if token("action") || token("actions") {
+        return if says(&["delta", "vel", "twist", "relative"]) {
+            all(ColumnKind::DeltaAction)
+        } else {
+            all(ColumnKind::AbsoluteAction)
+        };
     }
     if name.contains("gripper") {
-        return StreamKind::Gripper;
+        return if says(&["vel"]) {
+            all(ColumnKind::JointVelocity)
+        } else if says(&["cmd", "command", "target"]) {
+            all(ColumnKind::GripperCommand)
+        } else {
+            all(ColumnKind::GripperPosition)
+        };
     }
-    if name.contains("eef_pos") || name.contains("eef_quat") || name.contains("ee_pose") {
-        return StreamKind::EePose;
+    if says(&["eef_pose", "ee_pose"]) {
+        return (0..dims)
+            .map(|dim| {
+                if dim < 3 {
+                    ColumnKind::EePosition
+                } else {
+                    ColumnKind::EeOrientation
+                }
+            })
+            .collect();
+    }
+    if says(&["eef_pos", "ee_pos"]) {
+        return all(ColumnKind::EePosition);
+    }
+    if says(&["eef_quat", "ee_quat", "eef_ori", "ee_ori"]) {
+        return all(ColumnKind::EeOrientation);
     }
     // robomimic also stores `joint_pos_cos` / `joint_pos_sin`: features, not positions.
-    if name.contains("joint_pos") && !name.ends_with("_cos") && !name.ends_with("_sin") {
-        return StreamKind::JointPosition;
+    if name.ends_with("_cos") || name.ends_with("_sin") {
+        return all(ColumnKind::Other);
     }
-    if name.contains("joint_vel") {
-        return StreamKind::JointVelocity;
+    if name.contains("joint_pos") || token("qpos") {
+        return all(ColumnKind::JointPosition);
     }
-    if ["force", "wrench", "effort", "torque"]
-        .iter()
-        .any(|w| name.contains(w))
-        || token("ft")
+    if name.contains("joint_vel") || token("qvel") {
+        return all(ColumnKind::JointVelocity);
+    }
+    if says(&["effort"]) || (name.contains("joint") && says(&["torque", "tau"])) {
+        return all(ColumnKind::JointEffort);
+    }
+    if says(&["force", "wrench", "torque"]) || token("ft") {
+        return all(ColumnKind::ForceTorque);
+    }
+    all(ColumnKind::Other)
+}
+
+/// How a file's actions are to be read: what the arm columns command, and where the gripper
+/// columns are.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ActionConvention {
+    /// The kind of the arm columns: [`ColumnKind::DeltaAction`] or
+    /// [`ColumnKind::AbsoluteAction`] (or [`ColumnKind::Other`] for a torque controller).
+    pub arm: ColumnKind,
+    /// Action columns per arm without the gripper (6 for `OSC_POSE`), when the controller
+    /// fixes it.
+    pub arm_dims: Option<usize>,
+    /// Number of arms (robots in `env_kwargs.robots`), when the file says.
+    pub arms: Option<usize>,
+    /// In words, for the metadata (`delta (OSC_POSE, env_args)`).
+    pub source: String,
+}
+
+impl ActionConvention {
+    /// robosuite's default: `OSC_POSE` deltas (6 per arm) then the gripper, unless stated.
+    pub fn robosuite_default() -> Self {
+        Self {
+            arm: ColumnKind::DeltaAction,
+            arm_dims: Some(6),
+            arms: None,
+            source: "delta (assumed: robosuite's default OSC_POSE controller; the file names none)"
+                .to_owned(),
+        }
+    }
+
+    /// The gripper columns of a `dims`-wide action.
+    pub fn gripper_columns(&self, dims: usize) -> Vec<usize> {
+        match (self.arms, self.arm_dims) {
+            (Some(arms), Some(arm)) if arms > 0 && dims == arms * (arm + 1) => {
+                (0..arms).map(|k| k * (arm + 1) + arm).collect()
+            }
+            (Some(arms), Some(arm)) if arms > 0 && dims == arms * arm => Vec::new(),
+            (Some(arms), None) if arms > 0 && dims.is_multiple_of(arms) && dims / arms >= 2 => {
+                let share = dims / arms;
+                (0..arms).map(|k| k * share + share - 1).collect()
+            }
+            (None, Some(arm)) if dims == arm => Vec::new(),
+            _ => gripper_columns(dims),
+        }
+    }
+
+    /// One kind per action column: the arm's kind, [`ColumnKind::GripperCommand`] for the
+    /// gripper columns.
+    pub fn kinds(&self, dims: usize) -> Vec<ColumnKind> {
+        with_grippers(dims, self.arm, &self.gripper_columns(dims))
+    }
+}
+
+/// `dims` columns of `kind`, the `grippers` columns [`ColumnKind::GripperCommand`] when `kind`
+/// is an action and [`ColumnKind::GripperPosition`] otherwise.
+pub fn with_grippers(dims: usize, kind: ColumnKind, grippers: &[usize]) -> Vec<ColumnKind> {
+    let gripper = if kind.is_action() {
+        ColumnKind::GripperCommand
+    } else {
+        ColumnKind::GripperPosition
+    };
+    (0..dims)
+        .map(|dim| {
+            if grippers.contains(&dim) {
+                gripper
+            } else {
+                kind
+            }
+        })
+        .collect()
+}
+
+/// The action convention a robosuite controller configuration states
+/// (`env_kwargs.controller_configs` of robomimic's `env_args`, `controller_configs` of
+/// robosuite's `env_info`). robosuite ≤ 1.4 names one part controller (`"type": "OSC_POSE"`,
+/// `"control_delta": true`); robosuite 1.5 a composite one (`"type": "BASIC"`) whose arm
+/// controllers sit under `body_parts` and say `"input_type": "delta"` or `"absolute"`.
+/// Position controllers (OSC, IK, joint position) take deltas unless told otherwise
+/// (robosuite's controller docs); joint velocity commands are deltas too.
+pub fn controller_convention(
+    configs: &serde_json::Value,
+    arms: Option<usize>,
+    place: &str,
+) -> Option<ActionConvention> {
+    let part = arm_controller(configs, 0)?;
+    let name = part.get("type")?.as_str()?.to_ascii_uppercase();
+    let absolute = part
+        .get("control_delta")
+        .and_then(serde_json::Value::as_bool)
+        .map(|delta| !delta)
+        .or_else(|| {
+            part.get("input_type")
+                .and_then(serde_json::Value::as_str)
+                .map(|input| input.eq_ignore_ascii_case("absolute"))
+        })
+        .unwrap_or(false);
+    let (arm, arm_dims) = match name.as_str() {
+        "OSC_POSE" => (ColumnKind::DeltaAction, Some(6)),
+        "OSC_POSITION" => (ColumnKind::DeltaAction, Some(3)),
+        "IK_POSE" => (ColumnKind::DeltaAction, Some(7)),
+        "JOINT_POSITION" | "JOINT_VELOCITY" => (ColumnKind::DeltaAction, None),
+        // A torque command is neither a target position nor a change of one.
+        "JOINT_TORQUE" => (ColumnKind::Other, None),
+        _ => return None,
+    };
+    let arm = if absolute && name != "JOINT_VELOCITY" && arm == ColumnKind::DeltaAction {
+        ColumnKind::AbsoluteAction
+    } else {
+        arm
+    };
+    let words = match arm {
+        ColumnKind::AbsoluteAction => "absolute",
+        ColumnKind::DeltaAction => "delta",
+        _ => "torque",
+    };
+    Some(ActionConvention {
+        arm,
+        arm_dims,
+        arms,
+        source: format!("{words} ({name}, {place})"),
+    })
+}
+
+/// robosuite's part controllers that drive an arm.
+const ARM_CONTROLLERS: [&str; 6] = [
+    "OSC_POSE",
+    "OSC_POSITION",
+    "IK_POSE",
+    "JOINT_POSITION",
+    "JOINT_VELOCITY",
+    "JOINT_TORQUE",
+];
+
+/// The first arm controller of a configuration: the configuration itself when it names a
+/// part controller, else the first one found under `body_parts` (robosuite 1.5: `arms`, then
+/// `right` before `left`).
+fn arm_controller(
+    config: &serde_json::Value,
+    depth: usize,
+) -> Option<&serde_json::Map<String, serde_json::Value>> {
+    let object = config.as_object()?;
+    if let Some(name) = object.get("type").and_then(serde_json::Value::as_str)
+        && ARM_CONTROLLERS
+            .iter()
+            .any(|part| part.eq_ignore_ascii_case(name))
     {
-        return StreamKind::ForceTorque;
+        return Some(object);
     }
-    StreamKind::Other
+    if depth > 4 {
+        return None;
+    }
+    let inner = object
+        .get("body_parts")
+        .and_then(serde_json::Value::as_object)
+        .unwrap_or(object);
+    ["arms", "right", "left"]
+        .iter()
+        .filter_map(|key| inner.get(*key))
+        .chain(inner.values())
+        .find_map(|value| arm_controller(value, depth + 1))
 }
 
 /// A unit a timestamp dataset may be stored in.
@@ -354,31 +563,121 @@ mod tests {
     }
 
     #[test]
-    fn classifies_names() {
-        assert_eq!(classify("obs/robot0_eef_pos", false, 2), StreamKind::EePose);
+    fn recognises_cameras() {
+        assert!(is_camera("obs/agentview_image", true, 4));
+        assert!(is_camera("obs/wrist", true, 4), "[T, H, W, C] bytes");
+        assert!(is_camera("obs/depth", false, 3), "by name");
+        assert!(!is_camera("obs/robot0_eef_pos", false, 2));
+        assert!(!is_camera("states", true, 2));
+    }
+
+    #[test]
+    fn kinds_from_robomimic_and_generic_names() {
+        use ColumnKind as K;
+        let one = |path: &str| kinds_by_name(path, 1)[0];
+        assert_eq!(kinds_by_name("obs/robot0_eef_pos", 3), [K::EePosition; 3]);
+        assert_eq!(one("obs/robot0_eef_quat"), K::EeOrientation);
+        assert_eq!(one("obs/robot0_joint_pos"), K::JointPosition);
+        assert_eq!(one("obs/robot0_joint_pos_cos"), K::Other);
+        assert_eq!(one("obs/robot0_joint_pos_sin"), K::Other);
+        assert_eq!(one("obs/robot0_joint_vel"), K::JointVelocity);
+        assert_eq!(one("obs/robot0_gripper_qpos"), K::GripperPosition);
         assert_eq!(
-            classify("obs/robot0_joint_pos", false, 2),
-            StreamKind::JointPosition
+            one("obs/robot0_gripper_qvel"),
+            K::JointVelocity,
+            "a finger velocity is not an opening"
         );
+        assert_eq!(one("obs/robot0_eef_vel_lin"), K::Other);
+        assert_eq!(one("obs/object"), K::Other);
+        assert_eq!(one("obs/robot0_eef_force"), K::ForceTorque);
+        assert_eq!(one("obs/ft_sensor"), K::ForceTorque);
+        assert_eq!(one("wrench"), K::ForceTorque);
+        assert_eq!(one("joint_torques"), K::JointEffort, "robosuite raw demos");
+        assert_eq!(one("observations/effort"), K::JointEffort);
+        assert_eq!(one("qvel"), K::JointVelocity);
+        assert_eq!(one("gripper_width"), K::GripperPosition);
+        assert_eq!(one("gripper_cmd"), K::GripperCommand);
+        assert_eq!(one("action"), K::AbsoluteAction);
+        assert_eq!(one("actions"), K::AbsoluteAction);
+        assert_eq!(one("delta_action"), K::DeltaAction);
+        assert_eq!(one("obs/left_arm"), K::Other);
+        assert_eq!(one("rewards"), K::Other);
         assert_eq!(
-            classify("obs/robot0_joint_pos_cos", false, 2),
-            StreamKind::Other
+            kinds_by_name("ee_pose", 7),
+            [
+                K::EePosition,
+                K::EePosition,
+                K::EePosition,
+                K::EeOrientation,
+                K::EeOrientation,
+                K::EeOrientation,
+                K::EeOrientation
+            ]
         );
+    }
+
+    fn controller(json: &str, arms: Option<usize>) -> Option<ActionConvention> {
+        let value: serde_json::Value = serde_json::from_str(json).unwrap();
+        controller_convention(&value, arms, "env_args")
+    }
+
+    #[test]
+    fn controller_conventions_of_robosuite() {
+        use ColumnKind as K;
+        let osc = controller(r#"{"type": "OSC_POSE", "control_delta": true}"#, Some(1)).unwrap();
+        assert_eq!(osc.arm, K::DeltaAction);
+        assert_eq!(osc.source, "delta (OSC_POSE, env_args)");
         assert_eq!(
-            classify("obs/robot0_joint_vel", false, 2),
-            StreamKind::JointVelocity
+            osc.kinds(7),
+            [[K::DeltaAction; 6].as_slice(), &[K::GripperCommand]].concat()
         );
+        // Wipe: 6-D, the wiping tool has no gripper.
+        assert_eq!(osc.kinds(6), [K::DeltaAction; 6]);
+        let two = controller(r#"{"type": "OSC_POSE"}"#, Some(2)).unwrap();
+        assert_eq!(two.gripper_columns(14), [6, 13]);
+        let position = controller(r#"{"type": "OSC_POSITION"}"#, Some(1)).unwrap();
+        assert_eq!(position.gripper_columns(4), [3]);
+        let absolute = controller(r#"{"type": "OSC_POSE", "control_delta": false}"#, None).unwrap();
+        assert_eq!(absolute.arm, K::AbsoluteAction);
+        // JOINT_POSITION takes deltas unless told absolute; without a fixed arm width the
+        // gripper is the last column of each arm's share.
+        let joints = controller(r#"{"type": "JOINT_POSITION"}"#, Some(1)).unwrap();
+        assert_eq!(joints.arm, K::DeltaAction);
+        assert_eq!(joints.gripper_columns(8), [7]);
+        let joints = controller(
+            r#"{"type": "JOINT_POSITION", "input_type": "absolute"}"#,
+            Some(1),
+        )
+        .unwrap();
+        assert_eq!(joints.arm, K::AbsoluteAction);
+        assert_eq!(joints.kinds(8)[7], K::GripperCommand);
+        // robosuite 1.5 composite controllers: the arm's part controller is found inside.
+        let composite = controller(
+            r#"{"type": "BASIC", "body_parts": {"arms": {"right": {"type": "OSC_POSE",
+                "input_type": "absolute", "gripper": {"type": "GRIP"}}}}}"#,
+            Some(1),
+        )
+        .unwrap();
+        assert_eq!(composite.arm, K::AbsoluteAction);
+        assert_eq!(controller(r#"{"type": "MYSTERY"}"#, None), None);
+        assert_eq!(controller("[1, 2]", None), None);
+        let torque = controller(r#"{"type": "JOINT_TORQUE"}"#, Some(1)).unwrap();
+        assert_eq!(torque.arm, K::Other);
+    }
+
+    #[test]
+    fn robosuite_default_is_osc_deltas_then_gripper() {
+        use ColumnKind as K;
+        let default = ActionConvention::robosuite_default();
+        assert_eq!(default.gripper_columns(7), [6]);
+        assert_eq!(default.gripper_columns(14), [6, 13]);
+        assert!(default.gripper_columns(6).is_empty());
+        assert_eq!(default.kinds(14)[13], K::GripperCommand);
+        assert_eq!(default.kinds(14)[12], K::DeltaAction);
         assert_eq!(
-            classify("obs/robot0_gripper_qpos", false, 2),
-            StreamKind::Gripper
+            with_grippers(3, K::JointPosition, &[2]),
+            [K::JointPosition, K::JointPosition, K::GripperPosition]
         );
-        assert_eq!(classify("obs/agentview_image", true, 4), StreamKind::Camera);
-        assert_eq!(classify("obs/wrist", true, 4), StreamKind::Camera);
-        assert_eq!(classify("obs/depth", false, 3), StreamKind::Camera);
-        assert_eq!(classify("obs/ft_sensor", false, 2), StreamKind::ForceTorque);
-        assert_eq!(classify("obs/left_arm", false, 2), StreamKind::Other);
-        assert_eq!(classify("actions", false, 2), StreamKind::Action);
-        assert_eq!(classify("rewards", false, 1), StreamKind::Other);
     }
 
     #[test]

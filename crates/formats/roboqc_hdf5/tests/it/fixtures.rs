@@ -4,10 +4,10 @@ use std::collections::BTreeMap;
 
 use roboqc_hdf5::{Hdf5Dataset, Hdf5Error};
 use roboqc_model::{
-    ChannelRef, FrameSource, ReadIssueKind, ReadOptions, StreamData, StreamKind, TimeProvenance,
+    ChannelRef, ColumnKind, FrameSource, ReadIssueKind, ReadOptions, StreamData, TimeProvenance,
 };
 
-use crate::{fixtures_dir, numeric, stream_names};
+use crate::{fixtures_dir, kinds, numeric, stream_names};
 
 fn open(name: &str) -> Hdf5Dataset {
     open_with(name, &ReadOptions::default())
@@ -53,7 +53,6 @@ fn robomimic_demo_streams_roles_and_time() {
     );
 
     let eef = episode.stream("obs/robot0_eef_pos").unwrap();
-    assert_eq!(eef.kind, StreamKind::EePose);
     assert_eq!(eef.unit.as_deref(), Some("m"));
     let eef_data = numeric(&episode, "obs/robot0_eef_pos");
     assert_eq!(eef_data.dims(), 3);
@@ -64,19 +63,9 @@ fn robomimic_demo_streams_roles_and_time() {
     let joints = numeric(&episode, "obs/robot0_joint_pos");
     assert_eq!((joints.rows(), joints.dims()), (10, 7));
     assert!((joints.row(9).unwrap()[6] - 6.18).abs() < 1e-5);
-    assert_eq!(
-        episode.stream("obs/robot0_joint_pos").unwrap().kind,
-        StreamKind::JointPosition
-    );
-    assert_eq!(
-        episode.stream("obs/robot0_joint_vel").unwrap().kind,
-        StreamKind::JointVelocity
-    );
-    assert_eq!(episode.stream("actions").unwrap().kind, StreamKind::Action);
     assert_eq!(numeric(&episode, "actions").dims(), 7);
 
     let camera = episode.stream("obs/agentview_image").unwrap();
-    assert_eq!(camera.kind, StreamKind::Camera);
     let StreamData::Frames(frames) = &camera.data else {
         panic!("camera is not frames");
     };
@@ -115,6 +104,53 @@ fn robomimic_demo_streams_roles_and_time() {
         episode.roles.joint_positions,
         Some(ChannelRef::whole("obs/robot0_joint_pos"))
     );
+}
+
+#[test]
+fn robomimic_column_kinds_follow_obs_keys_and_the_controller() {
+    use ColumnKind as K;
+    let dataset = open("robomimic_lift.hdf5");
+    let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
+    assert_eq!(kinds(&episode, "obs/robot0_eef_pos"), [K::EePosition; 3]);
+    assert_eq!(
+        kinds(&episode, "obs/robot0_eef_quat"),
+        [K::EeOrientation; 4]
+    );
+    assert_eq!(
+        kinds(&episode, "obs/robot0_joint_pos"),
+        [K::JointPosition; 7]
+    );
+    assert_eq!(
+        kinds(&episode, "obs/robot0_joint_vel"),
+        [K::JointVelocity; 7]
+    );
+    assert_eq!(
+        kinds(&episode, "obs/robot0_gripper_qpos"),
+        [K::GripperPosition; 2]
+    );
+    // The fingers' joint velocities: a velocity, not an opening, and not a gripper role.
+    assert_eq!(
+        kinds(&episode, "obs/robot0_gripper_qvel"),
+        [K::JointVelocity; 2]
+    );
+    // env_args: OSC_POSE with control_delta true: six deltas, then the gripper command.
+    let mut actions = vec![K::DeltaAction; 6];
+    actions.push(K::GripperCommand);
+    assert_eq!(kinds(&episode, "actions"), actions);
+    assert_eq!(
+        episode
+            .meta
+            .extra
+            .get("action_convention")
+            .map(String::as_str),
+        Some("delta (OSC_POSE, env_args env_kwargs.controller_configs)")
+    );
+    for other in ["rewards", "dones", "states"] {
+        assert!(
+            kinds(&episode, other).iter().all(|&kind| kind == K::Other),
+            "{other}"
+        );
+    }
 }
 
 #[test]
@@ -178,6 +214,7 @@ fn empty_demo_without_actions_is_still_returned() {
 
 #[test]
 fn aloha_raw_images_and_grippers() {
+    use ColumnKind as K;
     let dataset = open("aloha_raw.hdf5");
     assert_eq!(dataset.format().version, "aloha");
     let entries = dataset.entries();
@@ -194,19 +231,27 @@ fn aloha_raw_images_and_grippers() {
         Some("true")
     );
     let qpos = episode.stream("observations/qpos").unwrap();
-    assert_eq!(qpos.kind, StreamKind::JointPosition);
     assert_eq!(qpos.timestamps.nanos[1], 20_000_000);
     let qpos_data = numeric(&episode, "observations/qpos");
     assert_eq!(qpos_data.names()[6], "left_gripper");
     assert_eq!(qpos_data.names()[13], "right_gripper");
     assert_eq!(qpos_data.column(13).last(), Some(&0.0));
+    // Bimanual 14-D: columns 6 and 13 are the grippers in qpos and action; qvel holds the
+    // grippers' velocities, which stay velocities; effort is joint effort throughout.
+    let arm_then_gripper = |arm: K, gripper: K| {
+        let mut one = vec![arm; 6];
+        one.push(gripper);
+        [one.clone(), one].concat()
+    };
     assert_eq!(
-        episode.stream("observations/qvel").unwrap().kind,
-        StreamKind::JointVelocity
+        kinds(&episode, "observations/qpos"),
+        arm_then_gripper(K::JointPosition, K::GripperPosition)
     );
+    assert_eq!(kinds(&episode, "observations/qvel"), [K::JointVelocity; 14]);
+    assert_eq!(kinds(&episode, "observations/effort"), [K::JointEffort; 14]);
     assert_eq!(
-        episode.stream("observations/effort").unwrap().kind,
-        StreamKind::ForceTorque
+        kinds(&episode, "action"),
+        arm_then_gripper(K::AbsoluteAction, K::GripperCommand)
     );
     assert_eq!(
         episode.roles.grippers,
@@ -254,6 +299,14 @@ fn aloha_jpeg_rows_are_referenced_as_jpeg() {
         episode.roles.grippers,
         [ChannelRef::columns("observations/qpos", vec![6])]
     );
+    let qpos = kinds(&episode, "observations/qpos");
+    assert_eq!(qpos[5], ColumnKind::JointPosition);
+    assert_eq!(qpos[6], ColumnKind::GripperPosition);
+    assert_eq!(kinds(&episode, "action")[6], ColumnKind::GripperCommand);
+    assert_eq!(
+        kinds(&episode, "observations/qvel"),
+        [ColumnKind::JointVelocity; 7]
+    );
 }
 
 #[test]
@@ -263,7 +316,12 @@ fn generic_file_with_millisecond_timestamps() {
     assert_eq!(dataset.entries()[0].declared_length, Some(30));
     let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
     let width = episode.stream("gripper_width").unwrap();
-    assert_eq!(width.kind, StreamKind::Gripper);
+    assert_eq!(
+        kinds(&episode, "gripper_width"),
+        [ColumnKind::GripperPosition]
+    );
+    assert_eq!(kinds(&episode, "pose"), [ColumnKind::Other; 6]);
+    assert_eq!(kinds(&episode, "flag"), [ColumnKind::Other]);
     assert_eq!(width.timestamps.provenance, TimeProvenance::Recorded);
     assert_eq!(width.timestamps.nanos[..2], [1_000_000_000, 1_020_000_000]);
     assert!(extra(&episode, "timestamp_unit").unwrap().starts_with("ms"));
@@ -309,6 +367,11 @@ fn options_override_streams_timestamps_and_fps() {
     let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
     assert_eq!(episode.roles.action, Some(ChannelRef::whole("action")));
     assert_eq!(numeric(&episode, "action").dims(), 6);
+    assert_eq!(
+        kinds(&episode, "action"),
+        [ColumnKind::AbsoluteAction; 6],
+        "a configured `action` is an action, absolute when nothing says delta"
+    );
     assert!(
         episode.stream("pose").is_none(),
         "a mapped dataset is not read twice"

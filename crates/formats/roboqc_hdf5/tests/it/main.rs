@@ -5,7 +5,7 @@ mod real_data;
 
 use std::path::PathBuf;
 
-use roboqc_model::{Episode, NumericData, StreamData};
+use roboqc_model::{ColumnKind, Episode, NumericData, StreamData};
 
 /// The committed fixtures (see `tests/fixtures/README.md`).
 fn fixtures_dir() -> PathBuf {
@@ -27,4 +27,9 @@ fn numeric<'a>(episode: &'a Episode, name: &str) -> &'a NumericData {
 
 fn stream_names(episode: &Episode) -> Vec<&str> {
     episode.streams.iter().map(|s| s.name.as_str()).collect()
+}
+
+/// The column kinds of a numeric stream.
+fn kinds(episode: &Episode, name: &str) -> Vec<ColumnKind> {
+    numeric(episode, name).kinds().to_vec()
 }

@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use roboqc_hdf5::Hdf5Dataset;
-use roboqc_model::{ChannelRef, ReadOptions, StreamKind, TimeProvenance};
+use roboqc_model::{ChannelRef, ColumnKind, ReadOptions, TimeProvenance};
 
-use crate::{numeric, stream_names};
+use crate::{kinds, numeric, stream_names};
 
 fn real_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("ROBOQC_REAL_DATA_DIR").map(PathBuf::from);
@@ -83,7 +83,7 @@ fn robosuite_demos_open_with_their_lengths_and_rate() {
                 "{file}"
             );
             assert_eq!(numeric(&episode, "states").dims(), state_dims, "{file}");
-            assert_eq!(episode.stream("actions").unwrap().kind, StreamKind::Action);
+            assert_robosuite_kinds(file, &episode, action_dims);
             // Every file says or implies 20 Hz: handover's env_args has control_freq 20; the
             // others record no rate, so robosuite's default is assumed and said so.
             assert_eq!(episode.meta.fps, Some(20.0), "{file}");
@@ -145,6 +145,45 @@ fn robosuite_demos_open_with_their_lengths_and_rate() {
         ROBOSUITE.len(),
         started.elapsed()
     );
+}
+
+/// Every robosuite file's controller is `OSC_POSE` with deltas (`env_info` / `env_args` say
+/// so): deltas, then one gripper command per arm; the v1.0.1 files' `joint_torques` are joint
+/// efforts.
+fn assert_robosuite_kinds(file: &str, episode: &roboqc_model::Episode, action_dims: usize) {
+    let action_kinds = kinds(episode, "actions");
+    let grippers: Vec<usize> = (0..action_dims)
+        .filter(|&dim| action_kinds[dim] == ColumnKind::GripperCommand)
+        .collect();
+    let expected: &[usize] = match action_dims {
+        7 => &[6],
+        14 => &[6, 13],
+        _ => &[],
+    };
+    assert_eq!(grippers, expected, "{file}");
+    assert!(
+        action_kinds
+            .iter()
+            .all(|&k| matches!(k, ColumnKind::DeltaAction | ColumnKind::GripperCommand)),
+        "{file}: {action_kinds:?}"
+    );
+    assert_eq!(
+        episode
+            .meta
+            .extra
+            .get("action_convention")
+            .map(|text| text.starts_with("delta (OSC_POSE, ")),
+        Some(true),
+        "{file}"
+    );
+    if file.starts_with("v1.0.1/") {
+        assert!(
+            kinds(episode, "joint_torques")
+                .iter()
+                .all(|&k| k == ColumnKind::JointEffort),
+            "{file}"
+        );
+    }
 }
 
 #[test]
