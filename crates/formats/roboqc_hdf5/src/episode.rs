@@ -22,7 +22,7 @@ pub const ALOHA_HZ: f64 = 50.0;
 pub const GENERIC_DEFAULT_HZ: f64 = 30.0;
 
 /// Where one episode lives, found by [`crate::Hdf5Dataset::open`] without reading bulk data.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Plan {
     /// The file.
     pub file: PathBuf,
@@ -32,6 +32,12 @@ pub struct Plan {
     pub demo: Option<String>,
     /// The entry id this plan answers to.
     pub id: String,
+    /// The robomimic filter keys (`mask/<key>`) that list this demo, read once per file when
+    /// it is listed: each list names every demo of its split, so reading them per demo would
+    /// cost the square of the number of demos.
+    pub masks: Vec<String>,
+    /// `num_samples`, else the first dimension of the main dataset, found when listed.
+    pub declared_length: Option<u64>,
 }
 
 /// Dataset-wide context.
@@ -102,6 +108,7 @@ pub fn read(plan: &Plan, index: u64, ctx: &Context<'_>) -> Result<Episode, Episo
         recorded: None,
         consumed: Vec::new(),
         action: None,
+        masks: &plan.masks,
     };
     ctx.dataset.clone_into(&mut reader.episode.meta.dataset);
     reader.episode.meta.episode_index = index;
@@ -126,6 +133,8 @@ struct EpisodeReader<'a> {
     consumed: Vec<String>,
     /// The action convention the file states (its controller), when it states one.
     action: Option<ActionConvention>,
+    /// The filter keys listing this demo.
+    masks: &'a [String],
 }
 
 impl EpisodeReader<'_> {
@@ -210,7 +219,7 @@ impl EpisodeReader<'_> {
             }
         }
         if self.layout == Layout::Robomimic {
-            self.read_masks(demo);
+            self.apply_masks();
         }
     }
 
@@ -291,23 +300,14 @@ impl EpisodeReader<'_> {
         }
     }
 
-    /// robomimic filter keys: `mask/<key>` lists the demos in each split or subset.
-    fn read_masks(&mut self, demo: &str) {
-        let Ok(mask) = self.file.group("mask") else {
-            return;
-        };
-        let name = demo.rsplit('/').next().unwrap_or(demo);
+    /// robomimic filter keys: `mask/<key>` lists the demos in each split or subset (read
+    /// once per file, into [`Plan::masks`]).
+    fn apply_masks(&mut self) {
         let mut other = Vec::new();
-        for key in h5::members(&mask).0 {
-            let Some(demos) = h5::dataset(&mask, &key).and_then(|ds| h5::read_strings(&ds)) else {
-                continue;
-            };
-            if !demos.iter().any(|listed| listed == name) {
-                continue;
-            }
+        for key in self.masks {
             match key.as_str() {
-                "train" | "valid" | "test" => self.episode.meta.split = Some(key),
-                _ => other.push(key),
+                "train" | "valid" | "test" => self.episode.meta.split = Some(key.clone()),
+                _ => other.push(key.as_str()),
             }
         }
         if !other.is_empty() {
@@ -838,4 +838,25 @@ fn column_names(layout: Layout, path: &str, dims: usize) -> Vec<String> {
         return ["x", "y", "z"].map(str::to_owned).to_vec();
     }
     Vec::new()
+}
+
+/// For each demo of a robomimic file, the filter keys (`mask/<key>`) that list it.
+pub fn mask_index(file: &File) -> std::collections::BTreeMap<String, Vec<String>> {
+    let mut index: std::collections::BTreeMap<String, Vec<String>> =
+        std::collections::BTreeMap::new();
+    let Ok(mask) = file.group("mask") else {
+        return index;
+    };
+    for key in h5::members(&mask).0 {
+        let Some(demos) = h5::dataset(&mask, &key).and_then(|ds| h5::read_strings(&ds)) else {
+            continue;
+        };
+        for demo in demos {
+            let keys = index.entry(demo).or_default();
+            if !keys.contains(&key) {
+                keys.push(key.clone());
+            }
+        }
+    }
+    index
 }

@@ -4,7 +4,9 @@
 use roboqc_model::ColumnKind;
 
 /// The HDF5 conventions this reader knows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub enum Layout {
     /// robomimic: `data/demo_N/{actions, obs/*, next_obs/*, rewards, dones, states}`, `mask/*`.
     Robomimic,

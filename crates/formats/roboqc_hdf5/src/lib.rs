@@ -12,6 +12,10 @@
 //!   the shape), timestamps (recorded when the file has them, otherwise nominal from the
 //!   control rate, with what was assumed written into the metadata), stream roles and metadata.
 //!
+//! Where a worker command is configured ([`set_worker_command`], [`init_from_args`]), files
+//! are listed and episodes read in worker processes ([`worker`](crate::Workers) explains why:
+//! libhdf5's global lock, and crashes on hostile files); otherwise in-process.
+//!
 //! What it does not do: it never decodes pixels or JPEG rows, never writes, and does not judge
 //! the data. Problems it meets (a missing `actions`, a string dataset, an empty demo, a file it
 //! cannot open) become [`roboqc_model::ReadIssue`]s or [`roboqc_model::EpisodeReadError`]s for
@@ -20,14 +24,21 @@
 mod episode;
 mod h5;
 mod layout;
+mod worker;
 
-use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::panic::catch_unwind;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
 
 use crate::episode::{Context, Plan};
 pub use crate::layout::Layout;
+use crate::worker::Pool;
+pub use crate::worker::{
+    DEFAULT_BUDGET, WORKER_ARG, Workers, configured_workers, init_from_args, run_worker,
+    set_worker_command, set_workers,
+};
 
 /// Whether the build linked HDF5 from Debian's static `libhdf5.a` (see `build.rs`: it spares
 /// every start the ~6 ms of loading the shared library's 38 dependencies). Tests use it to
@@ -69,8 +80,9 @@ pub enum Hdf5Error {
 }
 
 /// An HDF5 dataset: one file or a directory of files, listed up front, read one episode at a
-/// time. `Send + Sync`: episodes may be read from several threads (`hdf5-metno` serialises the
-/// library calls itself).
+/// time. `Send + Sync`: episodes may be read from several threads (in-process, `hdf5-metno`
+/// serialises the library calls itself; with workers, each thread's episode goes to its own
+/// process). Clones share the worker processes; the last one dropped ends them.
 #[derive(Debug, Clone)]
 pub struct Hdf5Dataset {
     root: PathBuf,
@@ -78,6 +90,7 @@ pub struct Hdf5Dataset {
     options: ReadOptions,
     entries: Vec<EpisodeEntry>,
     plans: Vec<Plan>,
+    pool: Option<Arc<Pool>>,
 }
 
 impl Hdf5Dataset {
@@ -91,8 +104,22 @@ impl Hdf5Dataset {
     }
 
     /// Lists the episodes of a file or directory. A file of a directory that cannot be opened
-    /// becomes one entry whose [`Hdf5Dataset::read_episode`] returns the error.
+    /// becomes one entry whose [`Hdf5Dataset::read_episode`] returns the error. Reads through
+    /// worker processes when a worker command is configured ([`configured_workers`]).
     pub fn open(path: &Path, options: &ReadOptions) -> Result<Self, Hdf5Error> {
+        Self::open_with(path, options, configured_workers())
+    }
+
+    /// [`Hdf5Dataset::open`] with explicit workers (`None`: in-process). Paths that are not
+    /// UTF-8 are read in-process: the requests to a worker carry paths as text.
+    pub fn open_with(
+        path: &Path,
+        options: &ReadOptions,
+        workers: Option<Workers>,
+    ) -> Result<Self, Hdf5Error> {
+        let pool = workers
+            .filter(|_| path.to_str().is_some())
+            .map(|workers| Arc::new(Pool::new(workers)));
         let is_dir = std::fs::metadata(path)
             .map_err(|source| Hdf5Error::Io {
                 source,
@@ -132,7 +159,11 @@ impl Hdf5Dataset {
             } else {
                 String::new()
             };
-            match list_file(file, &label) {
+            let listed = pool
+                .as_deref()
+                .and_then(|pool| worker::list_file(pool, file, &label))
+                .unwrap_or_else(|| list_file(file, &label));
+            match listed {
                 Ok(mut listed) => plans.append(&mut listed),
                 Err(message) if !is_dir => {
                     return Err(Hdf5Error::Open {
@@ -145,6 +176,8 @@ impl Hdf5Dataset {
                     layout: Err(message),
                     demo: None,
                     id: label,
+                    masks: Vec::new(),
+                    declared_length: None,
                 }),
             }
         }
@@ -155,7 +188,7 @@ impl Hdf5Dataset {
                 index: index as u64,
                 id: plan.id.clone(),
                 task: None,
-                declared_length: declared_length(plan),
+                declared_length: plan.declared_length,
                 file: plan.file.clone(),
             })
             .collect();
@@ -165,7 +198,13 @@ impl Hdf5Dataset {
             options: options.clone(),
             entries,
             plans,
+            pool,
         })
+    }
+
+    /// Whether episodes are read in worker processes.
+    pub fn uses_workers(&self) -> bool {
+        self.pool.is_some()
     }
 
     /// `hdf5` and the layout: `robomimic`, `robosuite`, `aloha`, `generic`, or `mixed` when
@@ -195,7 +234,8 @@ impl Hdf5Dataset {
     }
 
     /// Reads one episode. Never panics: a failure inside the HDF5 binding is reported as an
-    /// error for this episode.
+    /// error for this episode; with workers, so are a crash of the library and a read that
+    /// outlives the budget ([`Workers::budget`]).
     pub fn read_episode(&self, entry: &EpisodeEntry) -> Result<Episode, EpisodeReadError> {
         let plan = usize::try_from(entry.index)
             .ok()
@@ -216,16 +256,10 @@ impl Hdf5Dataset {
             dataset: &self.name,
             options: &self.options,
         };
-        catch_unwind(AssertUnwindSafe(|| episode::read(plan, entry.index, &ctx))).unwrap_or_else(
-            |_| {
-                Err(EpisodeReadError {
-                    path: plan.file.clone(),
-                    stream: None,
-                    message: "the HDF5 reader panicked on this episode".to_owned(),
-                    hint: "this is a bug in roboqc; please report it with the file".to_owned(),
-                })
-            },
-        )
+        self.pool
+            .as_deref()
+            .and_then(|pool| worker::read_episode(pool, plan, entry.index, &ctx))
+            .unwrap_or_else(|| worker::read_in_process(plan, entry.index, &ctx))
     }
 }
 
@@ -265,6 +299,11 @@ fn collect_files(dir: &Path, depth: usize, files: &mut Vec<PathBuf>) -> std::io:
 /// Lists the episodes of one file. `label` is the file's name inside a directory dataset
 /// (empty for a single file), used to make ids unique (`file.hdf5:demo_3`).
 fn list_file(path: &Path, label: &str) -> Result<Vec<Plan>, String> {
+    catch_unwind(|| list_file_unguarded(path, label))
+        .unwrap_or_else(|_| Err("the HDF5 reader panicked while listing the file".to_owned()))
+}
+
+fn list_file_unguarded(path: &Path, label: &str) -> Result<Vec<Plan>, String> {
     let file = catch_unwind(|| hdf5::File::open(path))
         .map_err(|_| "the HDF5 library panicked while opening the file".to_owned())?
         .map_err(|error| error.to_string())?;
@@ -310,9 +349,17 @@ fn list_file(path: &Path, label: &str) -> Result<Vec<Plan>, String> {
             layout: Ok(layout),
             demo: None,
             id,
+            masks: Vec::new(),
+            declared_length: declared_length(&root, layout),
         }]);
     }
     demos.sort_by_key(|name| (layout::demo_number(name), name.clone()));
+    let mut masks = if layout == Layout::Robomimic {
+        episode::mask_index(&file)
+    } else {
+        std::collections::BTreeMap::new()
+    };
+    let data = file.group("data").ok();
     Ok(demos
         .into_iter()
         .map(|demo| Plan {
@@ -323,21 +370,20 @@ fn list_file(path: &Path, label: &str) -> Result<Vec<Plan>, String> {
             } else {
                 format!("{label}:{demo}")
             },
+            masks: masks.remove(&demo).unwrap_or_default(),
+            declared_length: data
+                .as_ref()
+                .and_then(|data| data.group(&demo).ok())
+                .and_then(|group| declared_length(&group, layout)),
             demo: Some(format!("data/{demo}")),
         })
         .collect())
 }
 
-/// The declared length of an entry without reading bulk data: `num_samples`, else the first
-/// dimension of the main dataset.
-fn declared_length(plan: &Plan) -> Option<u64> {
-    let layout = plan.layout.as_ref().ok()?;
-    let file = hdf5::File::open(&plan.file).ok()?;
-    let group = match &plan.demo {
-        Some(demo) => file.group(demo).ok()?,
-        None => file.group("/").ok()?,
-    };
-    if let Some(samples) = h5::attr_text(&group, "num_samples").and_then(|t| t.parse().ok()) {
+/// The declared length of an episode (its group) without reading bulk data: `num_samples`,
+/// else the first dimension of the main dataset.
+fn declared_length(group: &hdf5::Group, layout: Layout) -> Option<u64> {
+    if let Some(samples) = h5::attr_text(group, "num_samples").and_then(|t| t.parse().ok()) {
         return Some(samples);
     }
     let main = match layout {
@@ -345,15 +391,15 @@ fn declared_length(plan: &Plan) -> Option<u64> {
         Layout::Aloha => "action",
         Layout::Generic => {
             // Shapes only: the most common first dimension is the episode's step count.
-            let lengths: Vec<usize> = h5::datasets_recursive(&group, &[])
+            let lengths: Vec<usize> = h5::datasets_recursive(group, &[])
                 .iter()
-                .filter_map(|path| h5::dataset(&group, path))
+                .filter_map(|path| h5::dataset(group, path))
                 .filter_map(|ds| h5::shape(&ds).first().copied())
                 .collect();
             return layout::most_common_length(&lengths).map(|n| n as u64);
         }
     };
-    h5::dataset(&group, main).and_then(|ds| h5::shape(&ds).first().map(|&n| n as u64))
+    h5::dataset(group, main).and_then(|ds| h5::shape(&ds).first().map(|&n| n as u64))
 }
 
 #[cfg(test)]

@@ -6,7 +6,9 @@
 use std::fmt;
 
 /// A stream name plus an optional selection of its columns.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(
+    Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct ChannelRef {
     /// The stream's name, e.g. `observation.state`.
     pub stream: String,

@@ -12,7 +12,9 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 /// What one numeric column measures.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, serde::Deserialize, Default,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ColumnKind {
     /// A measured joint position (rad or m).
@@ -147,7 +149,7 @@ impl Quantity {
 }
 
 /// `[low, high]` bounds per joint name, for each limited quantity.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct JointLimits {
     /// Position limits (`lower`, `upper`).
     pub position: BTreeMap<String, (f64, f64)>,

@@ -40,7 +40,7 @@ pub use urdf::parse_urdf_limits;
 pub const NANOS_PER_SEC: f64 = 1e9;
 
 /// One recorded episode, as read from any format.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Episode {
     /// Who, what, where: everything that is not a time series.
     pub meta: EpisodeMetadata,
@@ -149,7 +149,7 @@ impl Column<'_> {
 
 /// Which streams play which role in the checks. Readers fill this in from each format's
 /// conventions; `roboqc.toml` can override every entry.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct StreamRoles {
     /// The commanded action.
     pub action: Option<ChannelRef>,

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 /// Everything about an episode that is not a time series. Missing is `None`.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct EpisodeMetadata {
     /// Dataset name (folder or file stem).
     pub dataset: String,
@@ -41,7 +41,7 @@ pub struct EpisodeMetadata {
 }
 
 /// What the source declares about the episode, to be compared with what it holds.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct Declared {
     /// Declared number of frames/steps, with the place that declares it.
     pub length: Option<(u64, String)>,
@@ -63,7 +63,7 @@ pub struct Declared {
 }
 
 /// A declared feature shape.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct DeclaredShape {
     /// The stream.
     pub stream: String,
@@ -76,7 +76,7 @@ pub struct DeclaredShape {
 }
 
 /// A problem met while reading that did not stop the rest of the episode from being read.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct ReadIssue {
     /// What kind of problem.
     pub kind: ReadIssueKind,
@@ -91,7 +91,7 @@ pub struct ReadIssue {
 }
 
 /// Kinds of read problems.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ReadIssueKind {
     /// A file the source refers to is not there.

@@ -33,7 +33,7 @@ pub struct FormatInfo {
 
 /// An episode that could not be read at all. Becomes an `unreadable_episode` finding; the run
 /// goes on with the next episode.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct EpisodeReadError {
     /// The file that failed.
     pub path: PathBuf,
@@ -62,7 +62,7 @@ impl fmt::Display for EpisodeReadError {
 impl std::error::Error for EpisodeReadError {}
 
 /// Options a user gives a reader through `roboqc.toml` or the command line.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct ReadOptions {
     /// Sample rate to assume when the source does not declare one, Hz.
     pub fps: Option<f64>,

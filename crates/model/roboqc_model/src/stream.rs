@@ -8,7 +8,7 @@ use crate::NANOS_PER_SEC;
 use crate::kind::ColumnKind;
 
 /// Where a stream's timestamps come from. Only measured timestamps can prove synchronisation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TimeProvenance {
     /// Stamped by the sensor or driver at capture (ROS `header.stamp`).
@@ -40,7 +40,7 @@ impl TimeProvenance {
 }
 
 /// A stream's timestamps in integer nanoseconds, relative to any fixed origin.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct Timestamps {
     /// One timestamp per sample, in the order samples were stored (not necessarily sorted).
     pub nanos: Vec<i64>,
@@ -125,7 +125,7 @@ fn round_to_i64(x: f64) -> i64 {
 }
 
 /// A named, timestamped stream.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Stream {
     /// The name the source uses (`observation.state`, `obs/robot0_eef_pos`, `/joint_states`).
     pub name: String,
@@ -156,7 +156,7 @@ impl Stream {
 }
 
 /// A stream's values.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub enum StreamData {
     /// `[T, D]` numbers.
     Numeric(NumericData),
@@ -165,7 +165,7 @@ pub enum StreamData {
 }
 
 /// `[T, D]` numbers stored row-major, with a name and a [`ColumnKind`] per column.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct NumericData {
     dims: usize,
     values: Vec<f64>,
@@ -293,7 +293,7 @@ impl NumericData {
 }
 
 /// Camera frames, referenced by where they live.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct FrameData {
     /// Where the pixels are.
     pub source: FrameSource,
@@ -306,7 +306,7 @@ pub struct FrameData {
 }
 
 /// Where a camera's pixels are.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub enum FrameSource {
     /// A span of a video file (LeRobot v3 concatenates episodes; v2 has one file each).
     Video {

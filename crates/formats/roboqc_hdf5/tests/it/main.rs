@@ -2,6 +2,7 @@
 
 mod fixtures;
 mod real_data;
+mod workers;
 
 use std::path::PathBuf;
 
