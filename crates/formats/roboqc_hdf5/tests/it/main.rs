@@ -2,10 +2,11 @@
 
 mod fixtures;
 mod real_data;
+mod workers;
 
 use std::path::PathBuf;
 
-use roboqc_model::{Episode, NumericData, StreamData};
+use roboqc_model::{ColumnKind, Episode, NumericData, StreamData};
 
 /// The committed fixtures (see `tests/fixtures/README.md`).
 fn fixtures_dir() -> PathBuf {
@@ -27,4 +28,9 @@ fn numeric<'a>(episode: &'a Episode, name: &str) -> &'a NumericData {
 
 fn stream_names(episode: &Episode) -> Vec<&str> {
     episode.streams.iter().map(|s| s.name.as_str()).collect()
+}
+
+/// The column kinds of a numeric stream.
+fn kinds(episode: &Episode, name: &str) -> Vec<ColumnKind> {
+    numeric(episode, name).kinds().to_vec()
 }
