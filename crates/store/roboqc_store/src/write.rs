@@ -2,7 +2,7 @@
 //! updated when the same identity was checked before), its findings and metrics (replaced), and
 //! the link to the run that wrote it.
 
-use roboqc_checks::Severity;
+use roboqc_findings::Severity;
 use roboqc_report::EpisodeReport;
 
 use crate::sql::{Sql, Value};

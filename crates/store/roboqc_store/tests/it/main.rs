@@ -10,8 +10,8 @@
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use roboqc_checks::score::Weights;
 use roboqc_checks::{Runner, Selection, Settings};
+use roboqc_findings::score::Weights;
 use roboqc_model::EpisodeEntry;
 use roboqc_report::EpisodeReport;
 use roboqc_store::{
