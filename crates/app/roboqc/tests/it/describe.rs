@@ -98,7 +98,7 @@ fn config_show_prints_source_and_hash() {
         run.stdout
     );
     assert!(
-        run.stdout.contains("#   joint_1 = [-3, 3]"),
+        run.stdout.contains("#   position joint_1 = [-3, 3]"),
         "{}",
         run.stdout
     );
@@ -129,7 +129,10 @@ fn config_show_json() {
         value["spec_hash"],
         check_json(&sample(), &["--episodes", "0"], 0)["spec_hash"]
     );
-    assert_eq!(value["limits"]["joint_1"], serde_json::json!([-3.0, 3.0]));
+    assert_eq!(
+        value["limits"]["position"]["joint_1"],
+        serde_json::json!([-3.0, 3.0])
+    );
     assert_eq!(value["spec"]["checks"]["dropped_frames"]["fail"], 0.02);
 }
 
@@ -261,5 +264,85 @@ fn version() {
     assert_eq!(
         run.stdout.trim(),
         format!("roboqc {}", env!("CARGO_PKG_VERSION"))
+    );
+}
+
+/// The `key = value` lines of each `[checks.<name>]` section of `roboqc spec init`.
+fn template_sections(template: &str) -> std::collections::BTreeMap<String, Vec<String>> {
+    let mut sections = std::collections::BTreeMap::new();
+    let mut current: Option<String> = None;
+    for line in template.lines() {
+        let line = line.trim();
+        if let Some(rest) = line.strip_prefix("[checks.") {
+            let name = rest.split(']').next().unwrap_or_default().to_owned();
+            sections.insert(name.clone(), Vec::new());
+            current = Some(name);
+        } else if line.starts_with('[') {
+            current = None;
+        } else if let Some(name) = &current
+            && !line.starts_with('#')
+            && line.contains(" = ")
+        {
+            sections.get_mut(name).unwrap().push(line.to_owned());
+        }
+    }
+    sections
+}
+
+#[test]
+fn the_check_table_the_template_and_explain_agree() {
+    let template = roboqc(["spec", "init"]).expect_code(0).stdout;
+    let sections = template_sections(&template);
+    let checks = roboqc(["checks", "--format", "json"]).expect_code(0).json();
+    let checks = checks.as_array().unwrap();
+    assert_eq!(checks.len(), ALL_CODES.len());
+    for check in checks {
+        let (code, name) = (check["code"].as_str().unwrap(), check["name"].as_str().unwrap());
+        let explained = roboqc(["explain", code]).expect_code(0).stdout;
+        assert!(explained.starts_with(&format!("{code} {name} (")), "{explained}");
+        // Every setting the template gives the check, explain shows with the same value.
+        let settings = sections.get(name).cloned().unwrap_or_default();
+        for setting in &settings {
+            assert!(
+                explained.contains(&format!("  {setting}")),
+                "{code}: `{setting}` is in the template but not in explain:\n{explained}"
+            );
+        }
+        assert_eq!(
+            explained.contains("Settings in force"),
+            !settings.is_empty(),
+            "{code}:\n{explained}"
+        );
+    }
+    // A section for a check that does not exist would be refused by the spec parser; every
+    // section of the template is a check's (or the action-normality score's).
+    for name in sections.keys() {
+        assert!(
+            name == "action_normality" || checks.iter().any(|c| c["name"] == name.as_str()),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn explain_shows_the_settings_in_force_beside_their_defaults() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("roboqc.toml");
+    std::fs::write(&spec, "[checks.dropped_frames]\nfail = 0.05\n").unwrap();
+    let run = roboqc([
+        OsStr::new("explain"),
+        OsStr::new("T001"),
+        OsStr::new("--spec"),
+        spec.as_os_str(),
+    ])
+    .expect_code(0);
+    assert!(run.stdout.contains("  fail = 0.05   (default 0.02)"), "{}", run.stdout);
+    assert!(run.stdout.contains("  warn = 0.01\n"), "{}", run.stdout);
+    // A check that judges columns says which kinds.
+    let run = roboqc(["explain", "V002"]).expect_code(0);
+    assert!(
+        run.stdout.contains("Judges columns of kind: joint_position, joint_velocity"),
+        "{}",
+        run.stdout
     );
 }

@@ -153,11 +153,13 @@ fn each_recorded_episode_is_checked_once_within_the_budget_and_a_restart_checks_
         record_episode(&root, index);
     }
     let seen = wait_for(&db, 3, &mut watcher);
-    // A corrupt episode: its parquet is garbage (a crashed writer), its videos are there.
+    // A corrupt episode: its parquet is garbage that ends like a finished parquet file (a file
+    // without its footer is held back for --grace-secs: it may still be being written), its
+    // videos are there.
     let name = "episode_000003";
     write_in_pieces(
         &root.join(format!("data/chunk-000/{name}.parquet")),
-        b"PAR1 this is not a parquet file",
+        b"PAR1 this is not a parquet file PAR1",
     );
     for file in ["meta/episodes.jsonl", "meta/episodes_stats.jsonl"] {
         let text = std::fs::read_to_string(sample().join(file)).unwrap();
