@@ -1,12 +1,16 @@
 //! Writing results to the quality database while a command runs, and finding that database.
 //!
 //! Workers hash an episode's files and hand its result to one writer thread, which owns the
-//! database connection and commits one transaction per episode. So a crash or `kill -9` loses
-//! nothing already written, and a rerun updates the same rows instead of adding to them (see
-//! `roboqc_store`). A database that fails mid-run is reported once; the run and its report go on.
+//! database connection and commits the results in groups (up to 64, or what arrived within a
+//! quarter of a second), each group one transaction. So a crash or `kill -9` loses at most the
+//! group being written, nothing already committed, and a rerun restores it: results are keyed by
+//! what determines them, so a rerun updates the same rows instead of adding to them (see
+//! `roboqc_store`). A database that fails mid-run is reported once; the run and its report go
+//! on.
 
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
+use std::time::{Duration, Instant};
 use std::thread::JoinHandle;
 
 use roboqc_report::EpisodeReport;
@@ -341,6 +345,17 @@ impl Recorder {
     }
 }
 
+/// Results committed in one transaction at the most: a kill loses at most this many (a rerun
+/// restores them), and the per-transaction cost (a WAL commit, an fsync) is paid once per
+/// group instead of once per episode.
+const GROUP_SIZE: usize = 64;
+
+/// How long a result waits for others to share its transaction: the database never lags the
+/// checks by more than this, so a slow dataset's results land as they come.
+const GROUP_WAIT: Duration = Duration::from_millis(250);
+
+/// The writer thread: receives results and commits them in groups of up to [`GROUP_SIZE`], or
+/// whatever arrived within [`GROUP_WAIT`] of a group's first result.
 fn write_all(
     mut store: Store,
     run_id: &str,
@@ -349,21 +364,40 @@ fn write_all(
 ) -> WriterOutcome {
     let mut written = 0;
     let mut error = None;
-    for message in receiver {
-        if error.is_some() {
-            continue; // drain, so workers never block on a full channel
+    let mut group: Vec<Message> = Vec::with_capacity(GROUP_SIZE);
+    let mut opened: Option<Instant> = None;
+    loop {
+        let received = match opened {
+            Some(at) => receiver.recv_timeout(GROUP_WAIT.saturating_sub(at.elapsed())),
+            None => receiver
+                .recv()
+                .map_err(|_| RecvTimeoutError::Disconnected),
+        };
+        let closed = match received {
+            Ok(message) => {
+                if error.is_none() {
+                    group.push(message);
+                    opened.get_or_insert_with(Instant::now);
+                }
+                // Drain when a write failed, so workers never block on a full channel.
+                if group.len() < GROUP_SIZE {
+                    continue;
+                }
+                false
+            }
+            Err(RecvTimeoutError::Timeout) => false,
+            Err(RecvTimeoutError::Disconnected) => true,
+        };
+        if !group.is_empty() {
+            match commit(&mut store, run_id, dataset_format, &group) {
+                Ok(count) => written += count,
+                Err(e) => error = Some(e.to_string()),
+            }
+            group.clear();
         }
-        let record = message.facts.record(
-            &message.identity,
-            dataset_format,
-            &message.report,
-            message.latency_secs,
-            message.amends,
-        );
-        match store.write_result(run_id, &record) {
-            Ok(_) if message.amends => {}
-            Ok(_) => written += 1,
-            Err(e) => error = Some(e.to_string()),
+        opened = None;
+        if closed {
+            break;
         }
     }
     WriterOutcome {
@@ -371,4 +405,27 @@ fn write_all(
         written,
         error,
     }
+}
+
+/// Commits one group in one transaction; returns how many new results (not amendments) it held.
+fn commit(
+    store: &mut Store,
+    run_id: &str,
+    dataset_format: &str,
+    group: &[Message],
+) -> Result<usize, roboqc_store::StoreError> {
+    let records: Vec<EpisodeRecord<'_>> = group
+        .iter()
+        .map(|message| {
+            message.facts.record(
+                &message.identity,
+                dataset_format,
+                &message.report,
+                message.latency_secs,
+                message.amends,
+            )
+        })
+        .collect();
+    store.write_results(run_id, &records)?;
+    Ok(group.iter().filter(|message| !message.amends).count())
 }

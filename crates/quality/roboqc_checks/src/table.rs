@@ -1,6 +1,7 @@
 //! The check table: every check, once, in report order.
 //!
-//! Adding a check is one new file under `checks/` and one line here. From this table come the
+//! Adding a check is one new file under `checks/` and one line in the table, which
+//! `checks/mod.rs` holds (so that the line also declares the check's module). From it come the
 //! registry the runner uses ([`CHECKS`]), the `[checks]` section of `roboqc.toml`
 //! ([`ChecksSpec`], one field per check), `roboqc spec init`'s template and `roboqc explain`'s
 //! current thresholds. Codes and names are unique by construction: each line becomes a variant
@@ -9,19 +10,10 @@
 //! (the `const` assertions below).
 
 use roboqc_findings::{Category, CheckInfo};
-use serde::{Deserialize, Serialize};
 
-use crate::check::{Check, CheckDef};
-use crate::checks::{
-    BadExposure, BlackFrames, BlurryFrames, CameraActionDesync, CameraMotion, ContentFlagMismatch,
-    DepthHoles, DroppedFrames, DuplicateFrameIndex, EpisodeDurationOutOfRange, EpisodeStepFlags,
-    ExcessiveJerk, FrozenCamera, FrozenTimestamps, GripperNeverActuated, IdleSegments,
-    IrregularTimestamps, MetadataMismatch, MissingAnnotation, MissingFrameIndex, NonFiniteValues,
-    NonMonotonicTimestamps, OutOfOrderReceipt, RewardDiscountInconsistent, SaturatedSignal,
-    StampLatency, TopicRate, UndecodableFrames, UnreadableEpisode, ValueOutOfRange,
-};
-use crate::dataset::ActionNormalitySettings;
-use crate::settings::{CheckSettings, FieldDoc, current_values, section_lines};
+use crate::check::Check;
+pub use crate::checks::{CHECKS, CheckCode, ChecksSpec};
+use crate::settings::{FieldDoc, section_lines};
 
 /// One line of the table, as the rest of the crate sees it.
 pub struct TableEntry {
@@ -48,7 +40,7 @@ impl std::fmt::Debug for TableEntry {
 }
 
 /// Byte equality of two strings in a `const` context.
-const fn same(a: &str, b: &str) -> bool {
+pub(crate) const fn same(a: &str, b: &str) -> bool {
     let (a, b) = (a.as_bytes(), b.as_bytes());
     if a.len() != b.len() {
         return false;
@@ -64,13 +56,20 @@ const fn same(a: &str, b: &str) -> bool {
 }
 
 /// Whether a code starts with its family's letter.
-const fn in_family(code: &str, category: Category) -> bool {
+pub(crate) const fn in_family(code: &str, category: Category) -> bool {
     let bytes = code.as_bytes();
     !bytes.is_empty() && bytes[0] == category.letter() as u8
 }
 
+/// Declares the check table: one line `CODE name: Type` per check, in report order. Invoked once,
+/// in `checks/mod.rs`, where each line also declares the module `checks/<name>.rs`.
 macro_rules! check_table {
     ($($code:ident $name:ident : $check:ident),* $(,)?) => {
+        $(
+            mod $name;
+            pub use self::$name::$check;
+        )*
+
         /// Every check's code, as a type: a code listed twice in the table does not compile.
         #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
         pub enum CheckCode {
@@ -91,10 +90,10 @@ macro_rules! check_table {
             /// Lowest severity that makes `roboqc check` exit 1: `info`, `warn` or `fail`.
             pub fail_on: String,
             /// `[checks.action_normality]`: the action-normality score component (not a check).
-            pub action_normality: ActionNormalitySettings,
+            pub action_normality: $crate::dataset::ActionNormalitySettings,
             $(
                 #[doc = concat!("`[checks.", stringify!($name), "]`: ", stringify!($code), "'s settings.")]
-                pub $name: <$check as CheckDef>::Settings,
+                pub $name: <$check as $crate::check::CheckDef>::Settings,
             )*
         }
 
@@ -104,69 +103,38 @@ macro_rules! check_table {
                     select: vec!["ALL".to_owned()],
                     ignore: Vec::new(),
                     fail_on: "fail".to_owned(),
-                    action_normality: ActionNormalitySettings::default(),
+                    action_normality: $crate::dataset::ActionNormalitySettings::default(),
                     $($name: Default::default(),)*
                 }
             }
         }
 
         /// Every check, in report order.
-        pub static CHECKS: &[TableEntry] = &[
+        pub static CHECKS: &[$crate::table::TableEntry] = &[
             $(
-                TableEntry {
+                $crate::table::TableEntry {
                     code: CheckCode::$code,
                     check: &$check,
-                    info: &<$check as CheckDef>::INFO,
-                    fields: <<$check as CheckDef>::Settings as CheckSettings>::FIELDS,
-                    section: |spec| section_lines(&spec.$name),
-                    values: |spec| current_values(&spec.$name),
+                    info: &<$check as $crate::check::CheckDef>::INFO,
+                    fields: <<$check as $crate::check::CheckDef>::Settings as $crate::settings::CheckSettings>::FIELDS,
+                    section: |spec| $crate::settings::section_lines(&spec.$name),
+                    values: |spec| $crate::settings::current_values(&spec.$name),
                 },
             )*
         ];
 
         $(
             const _: () = {
-                let info = &<$check as CheckDef>::INFO;
-                assert!(same(info.code, stringify!($code)), "the table's code differs from the check's");
-                assert!(same(info.name, stringify!($name)), "the table's name differs from the check's");
-                assert!(in_family(info.code, info.category), "a code starts with its family's letter");
+                let info = &<$check as $crate::check::CheckDef>::INFO;
+                assert!($crate::table::same(info.code, stringify!($code)), "the table's code differs from the check's");
+                assert!($crate::table::same(info.name, stringify!($name)), "the table's name differs from the check's");
+                assert!($crate::table::in_family(info.code, info.category), "a code starts with its family's letter");
             };
         )*
     };
 }
+pub(crate) use check_table;
 
-check_table! {
-    I001 unreadable_episode: UnreadableEpisode,
-    I002 metadata_mismatch: MetadataMismatch,
-    I003 episode_step_flags: EpisodeStepFlags,
-    I004 reward_discount_inconsistent: RewardDiscountInconsistent,
-    I005 content_flag_mismatch: ContentFlagMismatch,
-    T001 dropped_frames: DroppedFrames,
-    T002 duplicate_frame_index: DuplicateFrameIndex,
-    T003 missing_frame_index: MissingFrameIndex,
-    T004 non_monotonic_timestamps: NonMonotonicTimestamps,
-    T005 irregular_timestamps: IrregularTimestamps,
-    T006 camera_action_desync: CameraActionDesync,
-    T007 topic_rate: TopicRate,
-    T008 frozen_timestamps: FrozenTimestamps,
-    T009 out_of_order_receipt: OutOfOrderReceipt,
-    T010 stamp_latency: StampLatency,
-    V001 non_finite_values: NonFiniteValues,
-    V002 value_out_of_range: ValueOutOfRange,
-    V003 saturated_signal: SaturatedSignal,
-    M001 excessive_jerk: ExcessiveJerk,
-    M002 gripper_never_actuated: GripperNeverActuated,
-    M003 idle_segments: IdleSegments,
-    M004 episode_duration_out_of_range: EpisodeDurationOutOfRange,
-    A001 missing_annotation: MissingAnnotation,
-    P001 undecodable_frames: UndecodableFrames,
-    P002 black_frames: BlackFrames,
-    P003 frozen_camera: FrozenCamera,
-    P004 blurry_frames: BlurryFrames,
-    P005 bad_exposure: BadExposure,
-    P006 camera_motion: CameraMotion,
-    P007 depth_holes: DepthHoles,
-}
 
 /// The table line of a check by code or name (case-insensitive).
 pub fn entry(key: &str) -> Option<&'static TableEntry> {

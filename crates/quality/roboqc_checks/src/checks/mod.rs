@@ -1,69 +1,37 @@
-//! One file per check. Codes are stable and never reused; the first letter is the category.
+//! The checks, one file each, and the check table that lists them (`crate::table` says what
+//! the table derives). Codes are stable and never reused; the first letter is the family.
 
-mod camera_action_desync;
-mod dropped_frames;
-mod duplicate_frame_index;
-mod episode_duration_out_of_range;
-mod excessive_jerk;
-mod gripper_never_actuated;
-mod idle_segments;
-mod irregular_timestamps;
-mod metadata_mismatch;
-mod missing_annotation;
-mod missing_frame_index;
-mod non_finite_values;
-mod non_monotonic_timestamps;
-mod saturated_signal;
-mod unreadable_episode;
-mod value_out_of_range;
+use serde::{Deserialize, Serialize};
 
-pub use camera_action_desync::CameraActionDesync;
-pub use dropped_frames::DroppedFrames;
-pub use duplicate_frame_index::DuplicateFrameIndex;
-pub use episode_duration_out_of_range::EpisodeDurationOutOfRange;
-pub use excessive_jerk::ExcessiveJerk;
-pub use gripper_never_actuated::GripperNeverActuated;
-pub use idle_segments::IdleSegments;
-pub use irregular_timestamps::IrregularTimestamps;
-pub use metadata_mismatch::MetadataMismatch;
-pub use missing_annotation::MissingAnnotation;
-pub use missing_frame_index::MissingFrameIndex;
-pub use non_finite_values::NonFiniteValues;
-pub use non_monotonic_timestamps::NonMonotonicTimestamps;
-pub use saturated_signal::SaturatedSignal;
-pub use unreadable_episode::UnreadableEpisode;
-pub use value_out_of_range::ValueOutOfRange;
-
-// RLDS step semantics (I) and measured-time checks for ROS-style streams (T).
-mod content_flag_mismatch;
-mod episode_step_flags;
-mod frozen_timestamps;
-mod out_of_order_receipt;
-mod reward_discount_inconsistent;
-mod stamp_latency;
-mod topic_rate;
-
-pub use content_flag_mismatch::ContentFlagMismatch;
-pub use episode_step_flags::EpisodeStepFlags;
-pub use frozen_timestamps::FrozenTimestamps;
-pub use out_of_order_receipt::OutOfOrderReceipt;
-pub use reward_discount_inconsistent::RewardDiscountInconsistent;
-pub use stamp_latency::StampLatency;
-pub use topic_rate::TopicRate;
-
-// Pixel checks (P): they judge the decoded sampled frames passed in `EpisodeContext::pixels`.
-mod bad_exposure;
-mod black_frames;
-mod blurry_frames;
-mod camera_motion;
-mod depth_holes;
-mod frozen_camera;
-mod undecodable_frames;
-
-pub use bad_exposure::BadExposure;
-pub use black_frames::BlackFrames;
-pub use blurry_frames::BlurryFrames;
-pub use camera_motion::CameraMotion;
-pub use depth_holes::DepthHoles;
-pub use frozen_camera::FrozenCamera;
-pub use undecodable_frames::UndecodableFrames;
+crate::table::check_table! {
+    I001 unreadable_episode: UnreadableEpisode,
+    I002 metadata_mismatch: MetadataMismatch,
+    I003 episode_step_flags: EpisodeStepFlags,
+    I004 reward_discount_inconsistent: RewardDiscountInconsistent,
+    I005 content_flag_mismatch: ContentFlagMismatch,
+    T001 dropped_frames: DroppedFrames,
+    T002 duplicate_frame_index: DuplicateFrameIndex,
+    T003 missing_frame_index: MissingFrameIndex,
+    T004 non_monotonic_timestamps: NonMonotonicTimestamps,
+    T005 irregular_timestamps: IrregularTimestamps,
+    T006 camera_action_desync: CameraActionDesync,
+    T007 topic_rate: TopicRate,
+    T008 frozen_timestamps: FrozenTimestamps,
+    T009 out_of_order_receipt: OutOfOrderReceipt,
+    T010 stamp_latency: StampLatency,
+    V001 non_finite_values: NonFiniteValues,
+    V002 value_out_of_range: ValueOutOfRange,
+    V003 saturated_signal: SaturatedSignal,
+    M001 excessive_jerk: ExcessiveJerk,
+    M002 gripper_never_actuated: GripperNeverActuated,
+    M003 idle_segments: IdleSegments,
+    M004 episode_duration_out_of_range: EpisodeDurationOutOfRange,
+    A001 missing_annotation: MissingAnnotation,
+    P001 undecodable_frames: UndecodableFrames,
+    P002 black_frames: BlackFrames,
+    P003 frozen_camera: FrozenCamera,
+    P004 blurry_frames: BlurryFrames,
+    P005 bad_exposure: BadExposure,
+    P006 camera_motion: CameraMotion,
+    P007 depth_holes: DepthHoles,
+}
