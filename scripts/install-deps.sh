@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian packages roboqc needs to build, (with --tests) the PostgreSQL server the
-# store tests run against, and (with --python) a small Python venv with the ecosystem writers
-# used to regenerate fixtures and sample data.
+# store tests run against, (with --tools) the lint tools the test script runs (cargo-machete,
+# cargo-deny), and (with --python) a small Python venv with the ecosystem writers used to
+# regenerate fixtures and sample data.
 # Safe to run again: apt and pip are no-ops when everything is present.
 set -euo pipefail
 SUDO=""
@@ -20,6 +21,12 @@ fi
 if ! command -v cargo >/dev/null 2>&1; then
   echo "error: cargo not found; install Rust (https://rustup.rs) first" >&2
   exit 2
+fi
+if [[ " $* " == *" --tools "* ]]; then
+  # The lint tools scripts/test.sh runs, built from crates.io once (versions that build on the
+  # machine's Rust 1.95; cargo-machete 0.10 needs a newer one).
+  command -v cargo-machete >/dev/null 2>&1 || cargo install --locked --quiet cargo-machete --version '~0.9'
+  command -v cargo-deny >/dev/null 2>&1 || cargo install --locked --quiet cargo-deny
 fi
 if [[ " $* " == *" --python "* ]]; then
   VENV="${ROBOQC_VENV:-$HOME/.cache/roboqc-venv}"

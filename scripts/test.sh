@@ -17,15 +17,32 @@ echo "== cargo fmt --check" >&2
 cargo fmt --all --check
 echo "== layer rules (ARCHITECTURE.md)" >&2
 python3 scripts/check_layers.py
-echo "== cargo clippy -D warnings" >&2
+echo "== unused dependencies (cargo machete)" >&2
+scripts/install-deps.sh --tools
+cargo machete
+echo "== licences, bans and sources (cargo deny)" >&2
+# Advisories need the RustSec database from GitHub, which this network does not reach; the
+# other three checks read only Cargo.lock and the registry's manifests.
+cargo deny --locked check licenses bans sources
+echo "== cargo clippy -D warnings (default features, then none)" >&2
 cargo clippy --workspace --all-targets --locked -- -D warnings
+cargo clippy --workspace --all-targets --locked --no-default-features -- -D warnings
 echo "== cargo doc -D warnings (our crates)" >&2
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 echo "== cargo test" >&2
-if [ -n "${ROBOQC_REAL_DATA_DIR:-}" ]; then echo "real-data tests on: $ROBOQC_REAL_DATA_DIR" >&2; else echo "real-data tests skipped: ROBOQC_REAL_DATA_DIR is not set" >&2; fi
+# The real-data tests are #[ignore]d (reported as skipped) unless ROBOQC_REAL_DATA_DIR is set.
+real=()
+if [ -n "${ROBOQC_REAL_DATA_DIR:-}" ]; then
+  echo "real-data tests on: $ROBOQC_REAL_DATA_DIR" >&2
+  real=(-- --include-ignored)
+else
+  echo "real-data tests skipped (ignored): ROBOQC_REAL_DATA_DIR is not set" >&2
+fi
 log="$(mktemp)"
 trap 'rm -f "$log"; [ -n "${pg_started:-}" ] && scripts/start-postgres.sh --stop' EXIT
-cargo test --workspace --locked 2>&1 | tee "$log"
+cargo test --workspace --locked "${real[@]}" 2>&1 | tee "$log"
+echo "== cargo test --no-default-features (no HDF5, no FFmpeg)" >&2
+cargo test --workspace --locked --no-default-features "${real[@]}" 2>&1 | tee -a "$log"
 # One closing line for the whole suite (cargo prints one per test binary, the last often a
 # doc-test run with 0 tests).
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1); if ($i ~ /^ignored;?$/) s += $(i-1) } }

@@ -8,14 +8,13 @@ use serde_json::Value;
 
 use crate::{Run, episode, pixel_findings, roboqc};
 
-fn real_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("ROBOQC_REAL_DATA_DIR")
-        .filter(|v| !v.is_empty())
-        .map(PathBuf::from);
-    if dir.is_none() {
-        eprintln!("skipped: set ROBOQC_REAL_DATA_DIR to run the real-data tests");
+/// The folder of real datasets. These tests are `#[ignore]`d unless it is set (`scripts/test.sh`
+/// runs them with `--include-ignored` when it is), so reaching here without it is a mistake.
+fn real_dir() -> PathBuf {
+    match std::env::var_os("ROBOQC_REAL_DATA_DIR").filter(|v| !v.is_empty()) {
+        Some(dir) => PathBuf::from(dir),
+        None => panic!("set ROBOQC_REAL_DATA_DIR to a folder of real datasets to run this test"),
     }
-    dir
 }
 
 /// Every dataset under `dir`: LeRobot roots (a `meta/info.json`, or the legacy
@@ -50,8 +49,9 @@ fn check(path: &Path) -> Run {
 }
 
 #[test]
+#[ignore = "real data: set ROBOQC_REAL_DATA_DIR (scripts/test.sh runs these when it is set)"]
 fn every_real_dataset_runs_with_exit_0_or_1() {
-    let Some(dir) = real_dir() else { return };
+    let dir = real_dir();
     let mut found = Vec::new();
     datasets(&dir, &mut found);
     let lerobot = found.iter().filter(|p| p.is_dir()).count();
@@ -113,8 +113,9 @@ fn every_real_dataset_runs_with_exit_0_or_1() {
 }
 
 #[test]
+#[ignore = "real data: set ROBOQC_REAL_DATA_DIR (scripts/test.sh runs these when it is set)"]
 fn legacy_pusht_is_refused() {
-    let Some(dir) = real_dir() else { return };
+    let dir = real_dir();
     let run = check(&dir.join("lerobot_legacy_v1/pusht")).expect_code(2);
     assert!(run.stdout.is_empty());
     assert!(
@@ -130,8 +131,9 @@ fn legacy_pusht_is_refused() {
 }
 
 #[test]
+#[ignore = "real data: set ROBOQC_REAL_DATA_DIR (scripts/test.sh runs these when it is set)"]
 fn g1_has_100_episodes_and_97_missing_videos() {
-    let Some(dir) = real_dir() else { return };
+    let dir = real_dir();
     let report = check(&dir.join("g1_lerobot_v21")).expect_code(1).json();
     assert_eq!(report["dataset"]["format_version"], "v2.1");
     assert_eq!(report["dataset"]["episodes"], 100);
@@ -158,8 +160,9 @@ fn g1_has_100_episodes_and_97_missing_videos() {
 }
 
 #[test]
+#[ignore = "real data: set ROBOQC_REAL_DATA_DIR (scripts/test.sh runs these when it is set)"]
 fn so101_has_4_episodes_and_handover_7() {
-    let Some(dir) = real_dir() else { return };
+    let dir = real_dir();
     let report = check(&dir.join("so101_record_test_v30"))
         .expect_code(1)
         .json();
@@ -177,8 +180,9 @@ fn so101_has_4_episodes_and_handover_7() {
 }
 
 #[test]
+#[ignore = "real data: set ROBOQC_REAL_DATA_DIR (scripts/test.sh runs these when it is set)"]
 fn realsense_bag_depth_and_colour_reach_the_pixel_checks() {
-    let Some(dir) = real_dir() else { return };
+    let dir = real_dir();
     let report = check(&dir.join("lerobot_realsense_bag")).json();
     let bag = episode(&report, 0);
     // README §10: mono16 depth (millimetres) and a dark rgb8 colour stream, 640×480. The depth
@@ -202,8 +206,9 @@ fn realsense_bag_depth_and_colour_reach_the_pixel_checks() {
 }
 
 #[test]
+#[ignore = "real data: set ROBOQC_REAL_DATA_DIR (scripts/test.sh runs these when it is set)"]
 fn rerun_mcap_images_and_compressed_images_decode() {
-    let Some(dir) = real_dir() else { return };
+    let dir = real_dir();
     let report = check(&dir.join("rerun_rosbag2_mcap")).json();
     let bag = episode(&report, 0);
     // README §12: /image (rgb8 640×480) and /compressed_image (JPEG) of a scripted publisher:
@@ -213,8 +218,9 @@ fn rerun_mcap_images_and_compressed_images_decode() {
 }
 
 #[test]
+#[ignore = "real data: set ROBOQC_REAL_DATA_DIR (scripts/test.sh runs these when it is set)"]
 fn octo_bridge_cameras_decode_and_the_padding_camera_is_not_judged() {
-    let Some(dir) = real_dir() else { return };
+    let dir = real_dir();
     let report = check(&dir.join("octo_bridge_debug")).json();
     let episodes = report["episodes"].as_array().unwrap();
     assert_eq!(episodes.len(), 50);

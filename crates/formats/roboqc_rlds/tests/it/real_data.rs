@@ -7,19 +7,19 @@ use roboqc_checks::{Runner, Selection, Settings, Severity};
 use roboqc_model::{ColumnKind, Episode, FrameSource, ReadOptions, StreamData, TimeProvenance};
 use roboqc_rlds::RldsDataset;
 
-fn real_dir() -> Option<PathBuf> {
-    if let Some(dir) = std::env::var_os("ROBOQC_REAL_DATA_DIR") {
-        return Some(PathBuf::from(dir));
+/// The folder of real datasets. These tests are `#[ignore]`d unless it is set (`scripts/test.sh`
+/// runs them with `--include-ignored` when it is), so reaching here without it is a mistake.
+fn real_dir() -> PathBuf {
+    match std::env::var_os("ROBOQC_REAL_DATA_DIR").filter(|v| !v.is_empty()) {
+        Some(dir) => PathBuf::from(dir),
+        None => panic!("set ROBOQC_REAL_DATA_DIR to a folder of real datasets to run this test"),
     }
-    eprintln!("skipped: set ROBOQC_REAL_DATA_DIR to run the real-data tests");
-    None
 }
 
 #[test]
+#[ignore = "real data: set ROBOQC_REAL_DATA_DIR (scripts/test.sh runs these when it is set)"]
 fn octo_bridge_debug_reads_all_50_episodes() {
-    let Some(dir) = real_dir() else {
-        return;
-    };
+    let dir = real_dir();
     let root = dir.join("octo_bridge_debug");
     assert!(RldsDataset::looks_like(&root));
     // Found from two levels above the version folder.
@@ -112,13 +112,12 @@ fn kinds<'a>(episode: &'a Episode, name: &str) -> &'a [ColumnKind] {
 }
 
 #[test]
+#[ignore = "real data: set ROBOQC_REAL_DATA_DIR (scripts/test.sh runs these when it is set)"]
 fn octo_bridge_debug_column_kinds() {
     use ColumnKind::{
         DeltaAction, EeOrientation, EePosition, GripperCommand, GripperPosition, Other,
     };
-    let Some(dir) = real_dir() else {
-        return;
-    };
+    let dir = real_dir();
     let dataset =
         RldsDataset::open(&dir.join("octo_bridge_debug"), &ReadOptions::default()).unwrap();
     for entry in dataset.entries() {
@@ -179,10 +178,9 @@ fn octo_bridge_debug_column_kinds() {
 }
 
 #[test]
+#[ignore = "real data: set ROBOQC_REAL_DATA_DIR (scripts/test.sh runs these when it is set)"]
 fn octo_bridge_debug_findings() {
-    let Some(dir) = real_dir() else {
-        return;
-    };
+    let dir = real_dir();
     let dataset =
         RldsDataset::open(&dir.join("octo_bridge_debug"), &ReadOptions::default()).unwrap();
     let runner = Runner::new(Settings::defaults(), Selection::new(&[], &[]).unwrap());
