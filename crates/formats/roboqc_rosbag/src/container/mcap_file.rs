@@ -6,6 +6,20 @@
 //! per-channel message counts of the summary's Statistics record against what the data section
 //! holds, and a file that ends early (a crashed recorder): everything before the break is
 //! delivered, and the break is reported with how much was recovered and until when.
+//!
+//! The crate frames and parses every record and checks both section CRCs; what is written here
+//! is what it cannot do on a damaged file:
+//! - **The summary walk.** The crate's `SummaryReader` hands every record of the summary section
+//!   to `mcap::parse_record`, which panics on an attachment record whose body ends inside its
+//!   CRC (mcap 0.26, `read.rs`: a slice out of bounds; `tests/it/damage.rs` keeps a copy that
+//!   trips it). So the 37-byte footer is located here (the crate parses it), and the section is
+//!   walked with the crate's `LinearReader`, which parses nothing itself, handing only the record
+//!   kinds a summary holds to `parse_record`. The data pass parses only the kinds it uses too.
+//! - **Chunks.** The crate's reader ends its pass at the first chunk that fails its CRC or does
+//!   not decompress, and sizes its buffer by the chunk header: chunks are yielded whole, their
+//!   declared sizes checked for plausibility before anything is allocated, decompressed and
+//!   CRC-checked here, and the records inside walked by [`for_each_record`], so one bad chunk
+//!   costs its own messages and the pass goes on.
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
@@ -13,7 +27,8 @@ use std::fs::File;
 use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
-use mcap::records::{Record, Statistics};
+use mcap::McapError;
+use mcap::records::{Record, Statistics, op};
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use crate::bag::{Connection, Integrity, Visit, Window, holds_any, secs};
@@ -63,95 +78,122 @@ pub fn has_magic(path: &Path) -> bool {
         && &magic == MAGIC
 }
 
-#[expect(
-    clippy::too_many_lines,
-    reason = "one linear walk: header, footer, summary CRC, summary records"
-)]
 /// Reads the header and the summary section. Errors only when the file cannot be read or is
 /// not MCAP; a missing or damaged summary is [`McapSummary::missing`].
 pub fn read_summary(path: &Path) -> Result<McapSummary, String> {
     let mut file = File::open(path).map_err(|error| error.to_string())?;
     let len = file.metadata().map_err(|error| error.to_string())?.len();
-    let mut start = [0_u8; 8 + 9];
-    file.read_exact(&mut start)
-        .map_err(|_| format!("the file is {len} bytes, too short for an MCAP header"))?;
-    if start.get(..8) != Some(&MAGIC[..]) {
-        return Err("the file does not start with the MCAP magic".to_owned());
-    }
     let mut summary = McapSummary::default();
-    let header_len = start
-        .get(9..17)
-        .and_then(|bytes| bytes.try_into().ok())
-        .map_or(0, u64::from_le_bytes);
-    if start.get(8) == Some(&mcap::records::op::HEADER) && header_len < 1 << 20 {
-        let mut body = vec![0_u8; header_len as usize];
-        if file.read_exact(&mut body).is_ok()
-            && let Ok(Record::Header(header)) = mcap::parse_record(mcap::records::op::HEADER, &body)
+    // The header is the first record after the magic.
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_emit_chunks(true)
+            .with_skip_end_magic(true)
+            .with_record_length_limit(usize::try_from(len.min(1 << 20)).unwrap_or(1 << 20)),
+    );
+    let mut first_record = false;
+    let started = pump(&mut file, &mut reader, |opcode, body| {
+        first_record = true;
+        if let (op::HEADER, Ok(Record::Header(header))) = (opcode, mcap::parse_record(opcode, body))
         {
             summary.profile = header.profile;
             summary.library = header.library;
         }
+        false
+    });
+    match started {
+        Err(McapError::BadMagic) => {
+            return Err("the file does not start with the MCAP magic".to_owned());
+        }
+        Err(_) if !first_record && len < 8 + 9 => {
+            return Err(format!(
+                "the file is {len} bytes, too short for an MCAP header"
+            ));
+        }
+        _ => {}
     }
-    if len < 8 + FOOTER_LEN + 8 {
-        summary.missing = Some("the file is too short to hold a footer".to_owned());
-        return Ok(summary);
+    match read_summary_section(&mut file, len, &mut summary) {
+        Ok(()) => {}
+        Err(missing) => {
+            // A damaged summary is not trusted at all: the data pass finds the channels itself.
+            summary = McapSummary {
+                profile: summary.profile,
+                library: summary.library,
+                missing: Some(missing),
+                ..McapSummary::default()
+            };
+        }
     }
+    Ok(summary)
+}
+
+/// Where the footer says the summary section starts; why there is none otherwise.
+fn summary_start(file: &mut File, len: u64) -> Result<u64, String> {
+    if len < 8 + FOOTER_LEN {
+        return Err("the file is too short to hold a footer".to_owned());
+    }
+    let footer_start = len - FOOTER_LEN;
     let mut tail = [0_u8; FOOTER_LEN as usize];
-    file.seek(SeekFrom::Start(len - FOOTER_LEN))
+    file.seek(SeekFrom::Start(footer_start))
         .and_then(|_| file.read_exact(&mut tail))
         .map_err(|error| error.to_string())?;
-    let footer_record = tail.get(..29).unwrap_or_default();
-    if tail.get(29..) != Some(&MAGIC[..])
-        || footer_record.first() != Some(&mcap::records::op::FOOTER)
-    {
-        summary.missing = Some(
+    let (record, magic) = tail.split_at(tail.len() - MAGIC.len());
+    let footer = match record.split_first() {
+        Some((&op::FOOTER, rest)) if magic == MAGIC => rest
+            .get(8..)
+            .map(|body| mcap::parse_record(op::FOOTER, body)),
+        _ => None,
+    };
+    let Some(Ok(Record::Footer(footer))) = footer else {
+        return Err(
             "the file does not end with a footer and the closing magic: it was cut short or its recorder did not close it"
                 .to_owned(),
         );
-        return Ok(summary);
-    }
-    let field = |at: usize| {
-        footer_record
-            .get(at..at + 8)
-            .and_then(|bytes| bytes.try_into().ok())
-            .map_or(0, u64::from_le_bytes)
     };
-    let summary_start = field(9);
-    let summary_crc = footer_record
-        .get(25..29)
-        .and_then(|bytes| bytes.try_into().ok())
-        .map_or(0, u32::from_le_bytes);
-    let footer_start = len - FOOTER_LEN;
-    if summary_start == 0 {
-        summary.missing = Some("the footer says the file has no summary section".to_owned());
-        return Ok(summary);
+    match footer.summary_start {
+        0 => Err("the footer says the file has no summary section".to_owned()),
+        start if start < 8 || start > footer_start => Err(format!(
+            "the footer's summary start {start} is outside the file ({len} bytes)"
+        )),
+        start => Ok(start),
     }
-    if summary_start < 8 || summary_start > footer_start {
-        summary.missing = Some(format!(
-            "the footer's summary start {summary_start} is outside the file ({len} bytes)"
-        ));
-        return Ok(summary);
-    }
-    let mut section = vec![0_u8; (footer_start - summary_start) as usize];
+}
+
+/// The summary section's records into `summary`; why there is no usable summary otherwise.
+fn read_summary_section(
+    file: &mut File,
+    len: u64,
+    summary: &mut McapSummary,
+) -> Result<(), String> {
+    let summary_start = summary_start(file, len)?;
     file.seek(SeekFrom::Start(summary_start))
-        .and_then(|_| file.read_exact(&mut section))
         .map_err(|error| error.to_string())?;
-    if summary_crc != 0 {
-        let mut hasher = crc32fast::Hasher::new();
-        hasher.update(&section);
-        hasher.update(footer_record.get(..25).unwrap_or_default());
-        let calculated = hasher.finalize();
-        if calculated != summary_crc {
-            summary.missing = Some(format!(
-                "the summary section fails its CRC (stored {summary_crc:08x}, computed {calculated:08x})"
-            ));
-            return Ok(summary);
-        }
-    }
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            // A chunk inside a damaged summary is yielded, never decompressed.
+            .with_emit_chunks(true)
+            // The "data section" hasher starts at the first byte it is given, here the summary
+            // start, and is checked at the footer: that is the summary section's CRC.
+            .with_validate_data_section_crc(true)
+            .with_record_length_limit(usize::try_from(len - summary_start).unwrap_or(usize::MAX)),
+    );
     let mut schemas: HashMap<u16, (String, String, String)> = HashMap::new();
     let mut channels = Vec::new();
-    for record in mcap::read::LinearReader::sans_magic(&section) {
-        match record {
+    let mut bad_record = None;
+    let section = len - summary_start;
+    let capacity = usize::try_from(section.min(1 << 16)).unwrap_or(1 << 16);
+    let mut input = BufReader::with_capacity(capacity, file);
+    let read = pump(&mut input, &mut reader, |opcode, body| {
+        // Only the records a summary holds are parsed: the crate's parser panics on some
+        // malformed records of other kinds (an attachment shorter than its CRC).
+        if !matches!(
+            opcode,
+            op::SCHEMA | op::CHANNEL | op::STATISTICS | op::CHUNK_INDEX
+        ) {
+            return true;
+        }
+        match mcap::parse_record(opcode, body) {
             Ok(Record::Schema { header, data }) => {
                 schemas.insert(
                     header.id,
@@ -177,16 +219,52 @@ pub fn read_summary(path: &Path) -> Result<McapSummary, String> {
             }
             Ok(_) => {}
             Err(error) => {
-                summary.missing = Some(format!("the summary section does not parse: {error}"));
-                break;
+                bad_record = Some(error);
+                return false;
             }
         }
+        true
+    });
+    match (read, bad_record) {
+        (_, Some(error)) | (Err(error), None) => {
+            return Err(match error {
+                McapError::BadDataCrc { saved, calculated }
+                | McapError::BadSummaryCrc { saved, calculated } => format!(
+                    "the summary section fails its CRC (stored {saved:08x}, computed {calculated:08x})"
+                ),
+                error => format!("the summary section does not parse: {error}"),
+            });
+        }
+        (Ok(()), None) => {}
     }
     for channel in channels {
         let connection = connection(&channel, schemas.get(&channel.schema_id));
         summary.channels.insert(channel.id, connection);
     }
-    Ok(summary)
+    Ok(())
+}
+
+/// Feeds `input` from where it stands to `reader` and hands each record to `each` until that
+/// returns `false` or the reader ends; the reader's error, if any (a read error ends the input).
+fn pump(
+    input: &mut impl Read,
+    reader: &mut LinearReader,
+    mut each: impl FnMut(u8, &[u8]) -> bool,
+) -> Result<(), McapError> {
+    while let Some(event) = reader.next_event() {
+        match event? {
+            LinearReadEvent::ReadRequest(need) => {
+                let read = input.read(reader.insert(need)).unwrap_or(0);
+                reader.notify_read(read);
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                if !each(opcode, data) {
+                    return Ok(());
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn connection(
@@ -341,8 +419,8 @@ impl Pass<'_, '_> {
                 // Its channels and schemas may still be needed by later chunks: they are
                 // taken when they parse, the messages are not.
                 for_each_record(&records, |opcode, body| {
-                    if opcode != mcap::records::op::MESSAGE
-                        && let Ok(record) = mcap::parse_record(opcode, body)
+                    if opcode != op::MESSAGE
+                        && let Some(Ok(record)) = parse_used(opcode, body)
                     {
                         let _ = self.record(record);
                     }
@@ -351,18 +429,17 @@ impl Pass<'_, '_> {
             }
         }
         let mut problems = Vec::new();
-        let complete = for_each_record(&records, |opcode, body| {
-            match mcap::parse_record(opcode, body) {
-                Ok(record) => {
-                    if let Err(message) = self.record(record) {
-                        problems.push(message);
-                    }
+        let complete = for_each_record(&records, |opcode, body| match parse_used(opcode, body) {
+            None => {}
+            Some(Ok(record)) => {
+                if let Err(message) = self.record(record) {
+                    problems.push(message);
                 }
-                Err(error) => problems.push(format!(
-                    "a record with opcode {opcode:#04x} in chunk {} does not parse: {error}",
-                    self.chunks
-                )),
             }
+            Some(Err(error)) => problems.push(format!(
+                "a record with opcode {opcode:#04x} in chunk {} does not parse: {error}",
+                self.chunks
+            )),
         });
         if !complete {
             problems.push(format!(
@@ -378,6 +455,17 @@ impl Pass<'_, '_> {
             );
         }
     }
+}
+
+/// The record, parsed, when it is one a pass uses (schemas, channels, messages, chunks,
+/// metadata); `None` for the rest, which are skipped unparsed: the crate's parser panics on some
+/// malformed records (an attachment whose body ends inside its CRC slices out of bounds).
+fn parse_used(opcode: u8, body: &[u8]) -> Option<mcap::McapResult<Record<'_>>> {
+    matches!(
+        opcode,
+        op::SCHEMA | op::CHANNEL | op::MESSAGE | op::CHUNK | op::METADATA
+    )
+    .then(|| mcap::parse_record(opcode, body))
 }
 
 /// A corrupt header could make decompression reserve any size: sizes no writer produces (over
@@ -463,7 +551,7 @@ fn for_each_record(mut records: &[u8], mut each: impl FnMut(u8, &[u8])) -> bool 
 fn count_messages(records: &[u8]) -> u64 {
     let mut count = 0;
     for_each_record(records, |opcode, _| {
-        if opcode == mcap::records::op::MESSAGE {
+        if opcode == op::MESSAGE {
             count += 1;
         }
     });
@@ -539,11 +627,12 @@ pub fn read_some(
                 reader.notify_read(read);
             }
             Ok(LinearReadEvent::Record { opcode, data }) => {
-                if opcode == mcap::records::op::FOOTER {
+                if opcode == op::FOOTER {
                     ended = true;
                 }
-                match mcap::parse_record(opcode, data) {
-                    Ok(record) => {
+                match parse_used(opcode, data) {
+                    None => {}
+                    Some(Ok(record)) => {
                         if let Err(message) = pass.record(record) {
                             pass.integrity.defect(
                                 path,
@@ -552,7 +641,7 @@ pub fn read_some(
                             );
                         }
                     }
-                    Err(error) => pass.integrity.defect(
+                    Some(Err(error)) => pass.integrity.defect(
                         path,
                         format!("a record with opcode {opcode:#04x} does not parse: {error}"),
                         "the file is corrupt; re-record or re-copy it",
@@ -625,9 +714,9 @@ fn read_indexed(pass: &mut Pass<'_, '_>, chunks: &[ChunkSpan], times: &[i64]) {
             && file.read_exact(&mut record).is_ok();
         let parsed = record
             .split_first()
-            .filter(|(opcode, _)| read && **opcode == mcap::records::op::CHUNK)
+            .filter(|(opcode, _)| read && **opcode == op::CHUNK)
             .and_then(|(_, rest)| rest.get(8..))
-            .map(|body| mcap::parse_record(mcap::records::op::CHUNK, body));
+            .map(|body| mcap::parse_record(op::CHUNK, body));
         match parsed {
             Some(Ok(Record::Chunk { header, data })) => pass.chunk(&header, &data),
             _ => pass.integrity.defect(
@@ -689,5 +778,115 @@ fn compare_with_summary(pass: &mut Pass<'_, '_>, summary: Option<&McapSummary>) 
                 "the summary is stale; `mcap recover` rebuilds it",
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::io::Write as _;
+    use std::path::PathBuf;
+
+    use super::*;
+
+    /// Every MCAP fixture, and with `ROBOQC_REAL_DATA_DIR` every real MCAP.
+    fn mcap_files() -> Vec<PathBuf> {
+        let mut pending = vec![Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures")];
+        pending.extend(std::env::var_os("ROBOQC_REAL_DATA_DIR").map(PathBuf::from));
+        let mut files = Vec::new();
+        while let Some(dir) = pending.pop() {
+            for entry in std::fs::read_dir(&dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    pending.push(path);
+                } else if path.extension().is_some_and(|ext| ext == "mcap") {
+                    files.push(path);
+                }
+            }
+        }
+        files.sort();
+        files
+    }
+
+    /// One of three damages per byte (`EVERY` = 1: all three); cuts at every length of the
+    /// last `CUT_TAIL` bytes and `CUT_SPREAD` more over the file. Checked once with 1, 8192 and
+    /// 2000 on the fixtures and the real MCAPs (the numbers are in the commit message).
+    const EVERY: usize = 3;
+    const CUT_TAIL: usize = 1024;
+    const CUT_SPREAD: usize = 300;
+
+    /// The summary reader meets every byte of each MCAP's header (64 bytes), summary section
+    /// and footer damaged (flipped, zeroed or made an attachment opcode, in turn), and cuts at
+    /// every length near the end: it returns, it never panics, and it never allocates what the
+    /// file cannot hold (that would abort the test).
+    #[test]
+    fn summary_reader_survives_every_flip_and_cut() {
+        let (mut runs, mut read, mut missing) = (0_usize, 0_usize, 0_usize);
+        let mut outcome = |result: Result<McapSummary, String>| {
+            runs += 1;
+            match result {
+                Ok(summary) if summary.missing.is_none() => read += 1,
+                Ok(_) => missing += 1,
+                Err(_) => {}
+            }
+        };
+        let files = mcap_files();
+        for source in &files {
+            let bytes = std::fs::read(source).unwrap();
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("copy.mcap");
+            std::fs::write(&path, &bytes).unwrap();
+            let len = bytes.len();
+            let summary_start = bytes
+                .get(len.saturating_sub(FOOTER_LEN as usize) + 9..)
+                .and_then(|field| field.get(..8))
+                .map_or(0, |field| {
+                    u64::from_le_bytes(field.try_into().unwrap()) as usize
+                })
+                .min(len);
+            let mut file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+            let offsets = (0..len.min(64)).chain(summary_start.saturating_sub(16).max(64)..len);
+            for at in offsets {
+                let values = [bytes[at] ^ 0xFF, 0x00, op::ATTACHMENT];
+                for value in values.into_iter().skip(at % EVERY).step_by(EVERY) {
+                    file.seek(SeekFrom::Start(at as u64)).unwrap();
+                    file.write_all(&[value]).unwrap();
+                    outcome(read_summary(&path));
+                }
+                file.seek(SeekFrom::Start(at as u64)).unwrap();
+                file.write_all(&bytes[at..=at]).unwrap();
+            }
+            let mut cuts: Vec<usize> = (len.saturating_sub(CUT_TAIL)..len)
+                .chain((0..len).step_by(len / CUT_SPREAD + 1))
+                .collect();
+            cuts.sort_unstable();
+            cuts.dedup();
+            for &cut in cuts.iter().rev() {
+                file.set_len(cut as u64).unwrap();
+                outcome(read_summary(&path));
+            }
+        }
+        eprintln!(
+            "{} MCAP files, {runs} damaged copies: {read} summaries read, {missing} reported missing or damaged, {} not MCAP",
+            files.len(),
+            runs - read - missing
+        );
+        assert!(read > 0 && missing > 0);
+    }
+
+    #[test]
+    fn summary_of_an_intact_file_is_read() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lz4.mcap");
+        let summary = read_summary(&path).unwrap();
+        assert!(summary.missing.is_none(), "{:?}", summary.missing);
+        assert_eq!(summary.profile, "ros2");
+        assert_eq!(summary.statistics.map(|s| s.message_count), Some(46));
+        assert_eq!(summary.chunk_indexes, summary.chunks.len());
+        assert!(summary.chunk_indexes > 1);
+        assert!(
+            summary
+                .channels
+                .values()
+                .any(|c| c.msg_type == "sensor_msgs/msg/JointState" && !c.definition.is_empty())
+        );
     }
 }

@@ -194,3 +194,141 @@ fn stale_mcap_summary_is_reported() {
     let episode = crate::only_episode(&path, &ReadOptions::default());
     assert!(episode.meta.extra["mcap.summary:stale.mcap"].contains("fails its CRC"));
 }
+
+/// Every MCAP fixture, and with `ROBOQC_REAL_DATA_DIR` every real MCAP.
+fn mcap_files() -> Vec<std::path::PathBuf> {
+    let mut files: Vec<_> = [
+        "lz4.mcap",
+        "bad_crc.mcap",
+        "two_takes.mcap",
+        "urdf.mcap",
+        "panda.mcap",
+        "truncated.mcap",
+        "json.mcap",
+        "ros2_mcap/ros2_mcap.mcap",
+        "split_mcap/split_0.mcap",
+        "pixels/defects_mcap/defects_mcap.mcap",
+    ]
+    .into_iter()
+    .map(fixture)
+    .collect();
+    if let Some(real) = std::env::var_os("ROBOQC_REAL_DATA_DIR") {
+        let mut pending = vec![std::path::PathBuf::from(real)];
+        while let Some(dir) = pending.pop() {
+            for entry in std::fs::read_dir(&dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    pending.push(path);
+                } else if path.extension().is_some_and(|ext| ext == "mcap") {
+                    files.push(path);
+                }
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+/// Opens the bag (which reads its header, footer and summary) and, now and then, reads it.
+fn open_and_sometimes_read(path: &std::path::Path, read: bool) {
+    if let Ok(dataset) = RosbagDataset::open(path, &ReadOptions::default())
+        && read
+    {
+        for entry in dataset.entries() {
+            let _ = dataset.read_episode(entry);
+        }
+    }
+}
+
+/// The whole reader on damaged MCAPs, a few hundred copies each (the summary reader alone meets
+/// every flip and cut in `container::mcap_file`'s unit tests).
+#[test]
+fn mcap_files_damaged_near_their_summary_never_panic() {
+    use std::io::{Seek, SeekFrom, Write};
+    let mut runs = 0_usize;
+    for source in mcap_files() {
+        let bytes = std::fs::read(&source).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(source.file_name().unwrap());
+        std::fs::write(&path, &bytes).unwrap();
+        // The header, the summary and the footer: bytes there flipped, zeroed and made an
+        // attachment opcode (0x09), about 300 of them.
+        let footer = bytes.len().saturating_sub(8 + 29);
+        let summary_start = if bytes.len() > 45 && bytes.ends_with(b"\x89MCAP0\r\n") {
+            u64_at(&bytes, footer + 9).min(footer)
+        } else {
+            footer
+        };
+        let mut file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+        let offsets: Vec<usize> = (0..bytes.len().min(64))
+            .chain(summary_start.saturating_sub(32)..bytes.len())
+            .collect();
+        let step = offsets.len() / 300 + 1;
+        for (n, &at) in offsets.iter().enumerate().filter(|(n, _)| n % step == 0) {
+            for value in [bytes[at] ^ 0xFF, 0x00, 0x09] {
+                file.seek(SeekFrom::Start(at as u64)).unwrap();
+                file.write_all(&[value]).unwrap();
+                open_and_sometimes_read(&path, n % (step * 17) == 0);
+                runs += 1;
+            }
+            file.seek(SeekFrom::Start(at as u64)).unwrap();
+            file.write_all(&bytes[at..=at]).unwrap();
+        }
+        // Cut at 100 lengths in the last 512 bytes, 64 in the first, and 100 spread over the
+        // file, longest first (one copy, shortened in place).
+        let mut cuts: Vec<usize> = (bytes.len().saturating_sub(512)..bytes.len())
+            .step_by(5)
+            .chain(0..bytes.len().min(64))
+            .chain((0..bytes.len()).step_by(bytes.len() / 100 + 1))
+            .collect();
+        cuts.sort_unstable();
+        cuts.dedup();
+        for (n, &cut) in cuts.iter().rev().enumerate() {
+            file.set_len(cut as u64).unwrap();
+            open_and_sometimes_read(&path, n % 31 == 0);
+            runs += 1;
+        }
+    }
+    assert!(runs > 5_000, "{runs} damaged copies opened");
+}
+
+#[test]
+fn an_attachment_shaped_record_in_the_summary_is_skipped() {
+    // Replace the summary's Statistics record of lz4.mcap by an attachment record of the same
+    // length whose body ends two bytes into its CRC, and keep the summary CRC right.
+    let mut bytes = std::fs::read(fixture("lz4.mcap")).unwrap();
+    let footer = bytes.len() - 8 - 29;
+    let summary_start = u64_at(&bytes, footer + 9);
+    let mut at = summary_start;
+    while bytes[at] != 0x0b {
+        at += 9 + u64_at(&bytes, at + 1);
+    }
+    let len = u64_at(&bytes, at + 1);
+    let mut body = vec![0_u8; len];
+    // log_time, create_time, name (len - 34 bytes), media_type "", data_len 0: 2 bytes left.
+    body[16..20].copy_from_slice(&((len - 34) as u32).to_le_bytes());
+    bytes[at] = 0x09;
+    bytes[at + 9..at + 9 + len].copy_from_slice(&body);
+    let crc = crc32fast::hash(&bytes[summary_start..footer + 25]);
+    bytes[footer + 25..footer + 29].copy_from_slice(&crc.to_le_bytes());
+    // The crate's own summary reader panics on it: the reason ours walks the summary itself.
+    // If this starts to fail, mcap fixed it and `mcap::Summary`'s reader can take over.
+    let crate_reader = std::panic::catch_unwind(|| mcap::Summary::read(&bytes));
+    assert!(
+        crate_reader.is_err(),
+        "mcap::Summary::read no longer panics"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("attachment.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+    let episode = crate::only_episode(&path, &ReadOptions::default());
+    let text = crate::issues(&episode);
+    assert!(episode.read_issues.is_empty(), "{text}");
+    assert!(
+        !episode
+            .meta
+            .extra
+            .contains_key("mcap.summary:attachment.mcap")
+    );
+    assert_eq!(episode.stream("/joint_states/position").unwrap().len(), 25);
+}
