@@ -13,7 +13,7 @@ Run with the project venv:
     /root/.cache/roboqc-venv/bin/pip install rosbags mcap mcap-ros2-support
     /root/.cache/roboqc-venv/bin/python scripts/make_ros_fixtures.py [OUT_DIR]
 `--pixels [OUT_DIR]` writes only the pixel fixtures (`pixels/`: camera frames the pixel checks
-decode from bag messages; JPEGs by Pillow); `--panda [OUT_DIR]` only `panda.mcap` (column kinds). The bench (`cargo bench -p roboqc_rosbag`) uses `--bench SIZE_MB OUT.mcap [--joints-only]` to
+decode from bag messages; JPEGs by Pillow); `--kinds [OUT_DIR]` only `panda.mcap` and `control.bag` (column kinds). The bench (`cargo bench -p roboqc_rosbag`) uses `--bench SIZE_MB OUT.mcap [--joints-only]` to
 write one large bag.
 """
 import io
@@ -345,6 +345,67 @@ def write_panda_bag(out, m):
     write_bare_mcap(out / "panda.mcap", messages, m, "zstd", chunk_size=4096)
 
 
+CONTROL_MSGS = {
+    "control_msgs/msg/GripperCommand": "float64 position\nfloat64 max_effort",
+    "control_msgs/msg/GripperCommandGoal": "control_msgs/GripperCommand command",
+    "control_msgs/msg/GripperCommandActionGoal":
+        "std_msgs/Header header\nactionlib_msgs/GoalID goal_id\ncontrol_msgs/GripperCommandGoal goal",
+    "control_msgs/msg/JointTolerance": "string name\nfloat64 position\nfloat64 velocity\nfloat64 acceleration",
+    "control_msgs/msg/FollowJointTrajectoryGoal":
+        "trajectory_msgs/JointTrajectory trajectory\ncontrol_msgs/JointTolerance[] path_tolerance\n"
+        "control_msgs/JointTolerance[] goal_tolerance\nduration goal_time_tolerance",
+    "control_msgs/msg/FollowJointTrajectoryActionGoal":
+        "std_msgs/Header header\nactionlib_msgs/GoalID goal_id\ncontrol_msgs/FollowJointTrajectoryGoal goal",
+    "control_msgs/msg/JointJog":
+        "std_msgs/Header header\nstring[] joint_names\nfloat64[] displacements\nfloat64[] velocities\nfloat64 duration",
+}
+
+
+def write_control_bag(path):
+    """A ROS 1 bag of `control_msgs` commands as MoveIt and ros_control send them: trajectory
+    goals to the arm controller (arm joints and a finger), gripper command goals, and servo
+    `JointJog` velocities (definitions from control_msgs 1.5 on noetic; rosbags' type store has
+    no control_msgs, so they are registered here)."""
+    from rosbags.typesys import get_types_from_msg
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    types = {}
+    for name, text in CONTROL_MSGS.items():
+        types.update(get_types_from_msg(text, name))
+    ts.register(types)
+    t = ts.types
+    Path(path).unlink(missing_ok=True)
+    writer = Writer1(path)
+    with writer:
+        goal_topic = writer.add_connection("/arm_controller/follow_joint_trajectory/goal",
+                                           "control_msgs/msg/FollowJointTrajectoryActionGoal", typestore=ts)
+        grip_topic = writer.add_connection("/gripper_controller/gripper_cmd/goal",
+                                           "control_msgs/msg/GripperCommandActionGoal", typestore=ts)
+        jog_topic = writer.add_connection("/servo_node/delta_joint_cmds", "control_msgs/msg/JointJog", typestore=ts)
+        zero = t["builtin_interfaces/msg/Duration"](sec=0, nanosec=0)
+        for i in range(8):
+            log = T0 + i * 250_000_000
+            stamp = t["builtin_interfaces/msg/Time"](sec=log // 10**9, nanosec=log % 10**9)
+            header = t["std_msgs/msg/Header"](seq=i, stamp=stamp, frame_id="")
+            goal_id = t["actionlib_msgs/msg/GoalID"](stamp=stamp, id=f"goal-{i}")
+            point = t["trajectory_msgs/msg/JointTrajectoryPoint"](
+                positions=np.array([0.1 * i, -0.2, 0.3, 0.04 - 0.005 * i]), velocities=np.array([], dtype=np.float64),
+                accelerations=np.array([], dtype=np.float64), effort=np.array([], dtype=np.float64),
+                time_from_start=t["builtin_interfaces/msg/Duration"](sec=1, nanosec=0))
+            trajectory = t["trajectory_msgs/msg/JointTrajectory"](header=header, joint_names=JOINTS + ["finger_joint"],
+                                                                   points=[point])
+            goal = t["control_msgs/msg/FollowJointTrajectoryGoal"](trajectory=trajectory, path_tolerance=[],
+                                                                   goal_tolerance=[], goal_time_tolerance=zero)
+            msg = t["control_msgs/msg/FollowJointTrajectoryActionGoal"](header=header, goal_id=goal_id, goal=goal)
+            writer.write(goal_topic, log, ts.serialize_ros1(msg, "control_msgs/msg/FollowJointTrajectoryActionGoal"))
+            command = t["control_msgs/msg/GripperCommand"](position=0.08 if i % 2 else 0.0, max_effort=40.0)
+            grip = t["control_msgs/msg/GripperCommandActionGoal"](
+                header=header, goal_id=goal_id, goal=t["control_msgs/msg/GripperCommandGoal"](command=command))
+            writer.write(grip_topic, log + 1_000, ts.serialize_ros1(grip, "control_msgs/msg/GripperCommandActionGoal"))
+            jog = t["control_msgs/msg/JointJog"](header=header, joint_names=JOINTS, displacements=np.array([], dtype=np.float64),
+                                                 velocities=np.array([0.1, 0.0, -0.1 * i]), duration=0.0)
+            writer.write(jog_topic, log + 2_000, ts.serialize_ros1(jog, "control_msgs/msg/JointJog"))
+
+
 def noise(rng, height, width, channels):
     """A textured frame: not black, not frozen, well exposed (uniform noise)."""
     shape = (height, width, channels) if channels > 1 else (height, width)
@@ -482,6 +543,7 @@ def main():
     write_bare_mcap(out / "two_takes.mcap", sorted(take + later + starts, key=lambda item: item[2]), m, "zstd", chunk_size=2048)
     write_urdf_bag(out, m)
     write_panda_bag(out, m)
+    write_control_bag(out / "control.bag")
     write_ros1(out / "lz4.bag", "lz4")
     write_ros1(out / "bz2.bag", "bz2")
     write_ros1(out / "plain.bag", "none", chunk_threshold=1024)
@@ -535,9 +597,11 @@ def bench(size_mb, path, joints_only=False):
 if __name__ == "__main__":
     if len(sys.argv) in (4, 5) and sys.argv[1] == "--bench":
         bench(int(sys.argv[2]), sys.argv[3], joints_only=sys.argv[4:] == ["--joints-only"])
-    elif len(sys.argv) in (2, 3) and sys.argv[1] == "--panda":
-        write_panda_bag(Path(sys.argv[2]) if len(sys.argv) == 3 else
-                        Path(__file__).resolve().parent.parent / "crates/formats/roboqc_rosbag/tests/fixtures", Ros2Messages())
+    elif len(sys.argv) in (2, 3) and sys.argv[1] == "--kinds":
+        kinds_out = (Path(sys.argv[2]) if len(sys.argv) == 3 else
+                     Path(__file__).resolve().parent.parent / "crates/formats/roboqc_rosbag/tests/fixtures")
+        write_panda_bag(kinds_out, Ros2Messages())
+        write_control_bag(kinds_out / "control.bag")
     elif len(sys.argv) in (2, 3) and sys.argv[1] == "--pixels":
         write_pixel_fixtures(sys.argv[2] if len(sys.argv) == 3 else
                              Path(__file__).resolve().parent.parent / "crates/formats/roboqc_rosbag/tests/fixtures")

@@ -1,7 +1,8 @@
 //! Messages → episode: which topic becomes which stream, with which timestamps.
 //!
 //! Only topics with a typed view are decoded (`JointState`, images, poses, twists, wrenches,
-//! IMU, odometry, TF, trajectories, `std_msgs` numbers); every other topic is counted (type,
+//! IMU, odometry, TF, trajectories, `control_msgs` trajectory and gripper goals and joint jogs,
+//! `std_msgs` numbers); every other topic is counted (type,
 //! messages, rate) into the metadata without decoding a byte, which keeps a pass over a bag
 //! full of point clouds cheap.
 //!
@@ -315,7 +316,7 @@ impl Builder {
                     topic_count,
                     integrity.messages
                 ),
-                "roboqc maps sensor_msgs (JointState, Image, CompressedImage, Imu), geometry_msgs (Pose/Twist/Wrench[Stamped]), nav_msgs/Odometry, tf2_msgs/TFMessage, trajectory_msgs/JointTrajectory and std_msgs numbers; per-topic counts and rates are in the metadata",
+                "roboqc maps sensor_msgs (JointState, Image, CompressedImage, Imu), geometry_msgs (Pose/Twist/Wrench[Stamped]), nav_msgs/Odometry, tf2_msgs/TFMessage, trajectory_msgs/JointTrajectory, control_msgs (FollowJointTrajectory and GripperCommand goals, JointJog) and std_msgs numbers; per-topic counts and rates are in the metadata",
             ));
         }
     }
@@ -502,6 +503,7 @@ fn record(sink: &mut Sink, typed: Typed, log_time: i64) {
     }
 }
 
+#[expect(clippy::too_many_lines, reason = "one short arm per typed view")]
 fn record_series(map: &mut BTreeMap<String, Series>, typed: Typed, log: i64) {
     let metres = |series: &mut Series| series.unit = Some("m");
     match typed {
@@ -590,6 +592,16 @@ fn record_series(map: &mut BTreeMap<String, Series>, typed: Typed, log: i64) {
                     log,
                 );
             }
+        }
+        Typed::GripperCommand(command) => {
+            let names = ["position".to_owned(), "max_effort".to_owned()];
+            let row = [command.position, command.max_effort];
+            series(map, "").push(&names, &row, command.header.stamp_nanos, log);
+        }
+        Typed::JointJog(jog) => {
+            let stamp = jog.header.stamp_nanos;
+            series(map, "displacements").push(&jog.joint_names, &jog.displacements, stamp, log);
+            series(map, "velocities").push(&jog.joint_names, &jog.velocities, stamp, log);
         }
         Typed::MultiArray(array) => {
             series(map, "").push(&array.labels, &array.data, None, log);

@@ -10,6 +10,9 @@
 //! - a topic named `cmd`, `command` or `action` holds commands: joint positions, trajectory
 //!   points and numbers sent to a controller (`/forward_position_controller/commands`) are
 //!   absolute actions (a gripper's are gripper commands), velocities (`cmd_vel`) delta actions;
+//!   `control_msgs` say so by their type, whatever the topic: a `FollowJointTrajectory` goal's
+//!   points are absolute actions, a `GripperCommand`'s `position` a gripper command, a
+//!   `JointJog` delta actions;
 //! - a pose, odometry or transform is an end effector's only when its topic or child frame says
 //!   so (`ee`, `eef`, `end_effector`, `tool`, `tcp`, `gripper`, `hand` as a word of the name);
 //!   a robot base's odometry, a SLAM pose or an IMU is [`ColumnKind::Other`].
@@ -74,7 +77,24 @@ pub(crate) fn column_kinds(origin: &Origin<'_>, names: &[String]) -> Vec<ColumnK
             // judge it against position limits.
             _ => all(Other),
         },
-        "trajectory_msgs/JointTrajectory" => by_joint(AbsoluteAction, GripperCommand),
+        "trajectory_msgs/JointTrajectory"
+        | "control_msgs/FollowJointTrajectoryGoal"
+        | "control_msgs/FollowJointTrajectoryActionGoal" => {
+            by_joint(AbsoluteAction, GripperCommand)
+        }
+        "control_msgs/GripperCommand"
+        | "control_msgs/GripperCommandGoal"
+        | "control_msgs/GripperCommandActionGoal" => names
+            .iter()
+            .map(|name| {
+                if name == "position" {
+                    GripperCommand
+                } else {
+                    Other
+                }
+            })
+            .collect(),
+        "control_msgs/JointJog" => all(DeltaAction),
         "geometry_msgs/PoseStamped"
         | "geometry_msgs/Pose"
         | "geometry_msgs/PoseWithCovarianceStamped" => {

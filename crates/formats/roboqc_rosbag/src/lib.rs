@@ -13,7 +13,8 @@
 //! connection headers, the `.db3` `message_definitions` table; built-in definitions of the
 //! common types for older `.db3` files) by a hand-written CDR and ROS 1 decoder ([`msg`]), then
 //! mapped to streams by message type (see `episode.rs`): joint states, cameras (frames are
-//! referenced, never decoded here), poses, twists, wrenches, IMU, odometry, TF, trajectories.
+//! referenced, never decoded here), poses, twists, wrenches, IMU, odometry, TF, trajectories,
+//! `control_msgs` goals.
 //! Each numeric column gets the [`roboqc_model::ColumnKind`] its message field, joint or frame
 //! name says (`kinds.rs`): a `JointState`'s `velocity` is a joint velocity, a
 //! `panda_finger_joint1` position a gripper's, `cmd_vel` a delta action.

@@ -190,6 +190,31 @@ pub struct JointTrajectory {
     pub points: Vec<TrajectoryPoint>,
 }
 
+/// `control_msgs/GripperCommand`, alone or inside a `GripperCommandGoal` or (ROS 1)
+/// `GripperCommandActionGoal`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GripperCommand {
+    /// Header (the action goal's; empty for a bare command).
+    pub header: Header,
+    /// `position`: the commanded opening.
+    pub position: f64,
+    /// `max_effort`.
+    pub max_effort: f64,
+}
+
+/// `control_msgs/JointJog`: joint displacements or velocities a servo node is told to make.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct JointJog {
+    /// Header.
+    pub header: Header,
+    /// Joint names.
+    pub joint_names: Vec<String>,
+    /// `displacements` (often empty).
+    pub displacements: Vec<f64>,
+    /// `velocities` (often empty).
+    pub velocities: Vec<f64>,
+}
+
 /// `std_msgs/*MultiArray`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct MultiArray {
@@ -222,8 +247,13 @@ pub enum Typed {
     Odometry(Odometry),
     /// `tf2_msgs/TFMessage`, `tf/tfMessage`.
     Tf(TfMessage),
-    /// `trajectory_msgs/JointTrajectory`.
+    /// `trajectory_msgs/JointTrajectory`, also the trajectory of a `control_msgs`
+    /// `FollowJointTrajectoryGoal` / (ROS 1) `FollowJointTrajectoryActionGoal`.
     JointTrajectory(JointTrajectory),
+    /// `control_msgs/GripperCommand` and its goals.
+    GripperCommand(GripperCommand),
+    /// `control_msgs/JointJog`.
+    JointJog(JointJog),
     /// `std_msgs/{Float64,Float32,Int*,UInt*,Bool}MultiArray`.
     MultiArray(MultiArray),
     /// `std_msgs/{Float64,Float32,Int*,UInt*,Bool}`: one number.
@@ -250,6 +280,8 @@ enum Kind {
     Odometry,
     Tf,
     JointTrajectory,
+    GripperCommand,
+    JointJog,
     MultiArray,
     Scalar,
     Text,
@@ -269,7 +301,13 @@ fn kind_of(type_name: &str) -> Option<Kind> {
         "geometry_msgs/WrenchStamped" | "geometry_msgs/Wrench" => Kind::Wrench,
         "nav_msgs/Odometry" => Kind::Odometry,
         "tf2_msgs/TFMessage" | "tf/tfMessage" => Kind::Tf,
-        "trajectory_msgs/JointTrajectory" => Kind::JointTrajectory,
+        "trajectory_msgs/JointTrajectory"
+        | "control_msgs/FollowJointTrajectoryGoal"
+        | "control_msgs/FollowJointTrajectoryActionGoal" => Kind::JointTrajectory,
+        "control_msgs/GripperCommand"
+        | "control_msgs/GripperCommandGoal"
+        | "control_msgs/GripperCommandActionGoal" => Kind::GripperCommand,
+        "control_msgs/JointJog" => Kind::JointJog,
         name if name.starts_with("std_msgs/") && name.ends_with("MultiArray") => Kind::MultiArray,
         "std_msgs/Float64" | "std_msgs/Float32" | "std_msgs/Int8" | "std_msgs/Int16"
         | "std_msgs/Int32" | "std_msgs/Int64" | "std_msgs/UInt8" | "std_msgs/UInt16"
@@ -378,29 +416,60 @@ pub fn view(type_name: &str, message: &Struct<'_>) -> Option<Typed> {
                 })
                 .collect(),
         }),
-        Kind::JointTrajectory => Typed::JointTrajectory(JointTrajectory {
+        Kind::JointTrajectory => {
+            // A goal's trajectory is at `goal.trajectory` (ROS 1 action goal) or `trajectory`;
+            // its own stamp is often zero ("start now"), so the goal's header comes first.
+            let goal = message.child("goal").unwrap_or(message);
+            let trajectory = goal.child("trajectory").unwrap_or(goal);
+            let header = Header::of(message)
+                .filter(|header| header.stamp_nanos.is_some_and(|stamp| stamp != 0))
+                .or_else(|| Header::of(trajectory))
+                .unwrap_or_default();
+            Typed::JointTrajectory(JointTrajectory {
+                header,
+                joint_names: trajectory.get("joint_names")?.strings(),
+                points: trajectory
+                    .get("points")?
+                    .items()
+                    .iter()
+                    .filter_map(Value::as_struct)
+                    .map(|point| TrajectoryPoint {
+                        positions: point
+                            .get("positions")
+                            .map(Value::floats)
+                            .unwrap_or_default(),
+                        velocities: point
+                            .get("velocities")
+                            .map(Value::floats)
+                            .unwrap_or_default(),
+                        time_from_start_nanos: point
+                            .get("time_from_start")
+                            .and_then(Value::stamp_nanos)
+                            .unwrap_or(0),
+                    })
+                    .collect(),
+            })
+        }
+        Kind::GripperCommand => {
+            let goal = message.child("goal").unwrap_or(message);
+            let command = goal.child("command").unwrap_or(goal);
+            Typed::GripperCommand(GripperCommand {
+                header: Header::of(message).unwrap_or_default(),
+                position: command.f64("position")?,
+                max_effort: command.f64("max_effort").unwrap_or(f64::NAN),
+            })
+        }
+        Kind::JointJog => Typed::JointJog(JointJog {
             header: Header::of(message).unwrap_or_default(),
             joint_names: message.get("joint_names")?.strings(),
-            points: message
-                .get("points")?
-                .items()
-                .iter()
-                .filter_map(Value::as_struct)
-                .map(|point| TrajectoryPoint {
-                    positions: point
-                        .get("positions")
-                        .map(Value::floats)
-                        .unwrap_or_default(),
-                    velocities: point
-                        .get("velocities")
-                        .map(Value::floats)
-                        .unwrap_or_default(),
-                    time_from_start_nanos: point
-                        .get("time_from_start")
-                        .and_then(Value::stamp_nanos)
-                        .unwrap_or(0),
-                })
-                .collect(),
+            displacements: message
+                .get("displacements")
+                .map(Value::floats)
+                .unwrap_or_default(),
+            velocities: message
+                .get("velocities")
+                .map(Value::floats)
+                .unwrap_or_default(),
         }),
         Kind::MultiArray => Typed::MultiArray(MultiArray {
             labels: message
@@ -526,6 +595,8 @@ mod tests {
         assert!(is_known("sensor_msgs/JointState"));
         assert!(is_known("std_msgs/Float64MultiArray"));
         assert!(is_known("tf/tfMessage"));
+        assert!(is_known("control_msgs/FollowJointTrajectoryActionGoal"));
+        assert!(is_known("control_msgs/JointJog"));
         assert!(!is_known("sensor_msgs/LaserScan"));
     }
 }

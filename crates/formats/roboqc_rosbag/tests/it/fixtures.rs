@@ -448,6 +448,7 @@ fn a_folder_of_bags_is_a_dataset_of_episodes() {
         [
             "bad_crc.mcap",
             "bz2.bag",
+            "control.bag",
             "json.mcap",
             "lz4.bag",
             "lz4.mcap",
@@ -683,5 +684,61 @@ fn joint_state_fields_and_joint_names_give_the_column_kinds() {
     assert_eq!(
         episode.roles.ee_position,
         Some(ChannelRef::whole("/tf/panda_link0->panda_hand/position"))
+    );
+}
+
+#[test]
+fn control_msgs_commands_are_actions() {
+    // MoveIt-style trajectory goals (three arm joints and a finger), gripper command goals and
+    // servo JointJog velocities, in a ROS 1 bag.
+    let episode = only_episode(&fixture("control.bag"), &ReadOptions::default());
+    assert!(episode.read_issues.is_empty(), "{}", issues(&episode));
+    let expected = expect(vec![
+        (
+            "/arm_controller/follow_joint_trajectory/goal/positions",
+            Holds::Columns(vec![AbsoluteAction, GripperCommand]),
+            8,
+        ),
+        (
+            "/gripper_controller/gripper_cmd/goal",
+            Holds::Columns(vec![GripperCommand, Other]),
+            8,
+        ),
+        (
+            "/servo_node/delta_joint_cmds/velocities",
+            all(DeltaAction),
+            8,
+        ),
+    ]);
+    assert_eq!(layout(&episode), expected);
+    let goal = numeric(
+        &episode,
+        "/arm_controller/follow_joint_trajectory/goal/positions",
+    );
+    assert_eq!(goal.names(), ["shoulder", "elbow", "wrist", "finger_joint"]);
+    assert_eq!(goal.row(2).unwrap(), [0.2, -0.2, 0.3, 0.03]);
+    let gripper = numeric(&episode, "/gripper_controller/gripper_cmd/goal");
+    assert_eq!(gripper.names(), ["position", "max_effort"]);
+    assert_eq!(gripper.column(0)[..2], [0.0, 0.08]);
+    // The goals' header stamps are the capture times.
+    let stream = episode
+        .stream("/gripper_controller/gripper_cmd/goal")
+        .unwrap();
+    assert_eq!(stream.timestamps.provenance, TimeProvenance::Capture);
+    assert_eq!(
+        episode.roles.action,
+        Some(ChannelRef::whole(
+            "/arm_controller/follow_joint_trajectory/goal/positions"
+        ))
+    );
+    assert_eq!(
+        episode.roles.grippers,
+        [
+            ChannelRef::columns(
+                "/arm_controller/follow_joint_trajectory/goal/positions",
+                vec![3]
+            ),
+            ChannelRef::columns("/gripper_controller/gripper_cmd/goal", vec![0]),
+        ]
     );
 }
