@@ -15,6 +15,7 @@ mod describe;
 mod dynamic_libraries;
 mod exit_codes;
 mod json_report;
+mod read_only;
 mod real_data;
 mod stored_pixels;
 mod watch;
