@@ -8,8 +8,10 @@
 //! For the bench dataset of `bench/run.sh` (`target/bench-data/lerobot_1000`, made by
 //! `scripts/make_sample_dataset.py --episodes 1000 --no-videos --no-defects --length-secs 10`)
 //! or a real one (`$ROBOQC_REAL_DATA_DIR/g1_lerobot_v21`). Run it on a warm page cache: the
-//! first pass warms it.
+//! first pass warms it. It first prints a digest of everything the episodes hold, to show that
+//! two builds read the same.
 
+use std::hash::{DefaultHasher, Hash as _, Hasher as _};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -47,6 +49,14 @@ fn main() -> ExitCode {
         entries.len(),
         files.len()
     );
+    // Everything read (values, kinds, timestamps, declarations, issues, errors), hashed from its
+    // `Debug` text (`f64`'s is exact), outside the timed passes: two builds of the reader that
+    // print the same digest read the same episodes.
+    let mut digest = DefaultHasher::new();
+    for entry in entries {
+        format!("{:?}", dataset.read_episode(entry)).hash(&mut digest);
+    }
+    println!("digest of everything read: {:016x}", digest.finish());
     let mut times = Vec::with_capacity(passes);
     for pass in 1..=passes {
         let start = Instant::now();
