@@ -3,8 +3,10 @@
 //!
 //! Why: a LeRobot episode file is ~30 kB of float32 scalars and `list<float32>` vectors, and
 //! decoding it into Arrow record batches (a `FixedSizeListArray` built from levels, validity
-//! bitmaps, then our copy into `f64`) cost more than the page decoding itself. Here the decoded
-//! values, definition levels and repetition levels go straight into the column's `f64` values.
+//! bitmaps, then our copy into `f64`) cost more than the page decoding itself. Here the values,
+//! definition levels and repetition levels that `ColumnReaderImpl::read_records` decodes go
+//! straight into the column's `f64` values. Decoding pages (encodings, compression, page
+//! headers) stays the crate's: this module only puts decoded levels and values into rows.
 //!
 //! What it does not do: anything whose Arrow reading is not the same value for value. Only
 //! whole files (no row selection), and only columns whose Arrow type (from the same metadata,
@@ -15,20 +17,17 @@
 //! lists, legacy two-level lists, zero rows, a decoding error) [`read`] answers `None` and the
 //! caller reads the whole table through Arrow, so every message and edge case stays that path's.
 
-use std::cell::Cell;
 use std::sync::Arc;
 
 use arrow_schema::{DataType, Schema};
-use bytes::Bytes;
 use parquet::basic::{LogicalType, Repetition, Type as PhysicalType};
 use parquet::column::reader::{ColumnReader, ColumnReaderImpl};
 use parquet::data_type::DataType as ParquetType;
-use parquet::file::metadata::{ParquetMetaData, RowGroupMetaData};
+use parquet::file::metadata::ParquetMetaData;
 use parquet::file::properties::ReaderProperties;
 use parquet::file::reader::{ChunkReader, RowGroupReader as _};
 use parquet::file::serialized_reader::SerializedRowGroupReader;
 
-use crate::pages::{Compression, Layout, Levels};
 use crate::table::{Column, Request, Table};
 
 /// How a column's values sit in the file.
@@ -40,7 +39,7 @@ enum Shape {
     List {
         items: usize,
         /// Definition level of a present but empty list: lower is a null row.
-        present: u8,
+        present: i16,
     },
 }
 
@@ -50,27 +49,16 @@ struct Plan {
     /// Index of its leaf among the file's leaf columns.
     leaf: usize,
     shape: Shape,
-    physical: PhysicalType,
-    /// Levels are at most 3 in the shapes read here: a byte holds them.
-    max_def: u8,
-    max_rep: u8,
+    max_def: i16,
+    max_rep: i16,
 }
 
-impl Plan {
-    /// How [`crate::pages`] decodes the column's chunk of `rows` rows (`None`: a chunk too
-    /// large to count its entries).
-    fn layout(self, rows: usize) -> Option<Layout> {
-        let items = match self.shape {
-            Shape::Scalar => 1,
-            Shape::List { items, .. } => items,
-        };
-        Some(Layout {
-            physical: self.physical,
-            max_def: self.max_def,
-            max_rep: self.max_rep,
-            max_entries: rows.checked_mul(items)?,
-        })
-    }
+/// One column chunk's levels, as the column reader decodes them (empty where the column's
+/// maximum level is 0).
+#[derive(Debug, Default)]
+struct Levels {
+    def: Vec<i16>,
+    rep: Vec<i16>,
 }
 
 /// Reads every request from a whole file, or `None` when some requested column is not a
@@ -124,32 +112,8 @@ pub(crate) fn read<R: ChunkReader + 'static>(
         })
         .collect();
 
-    // The level buffers of the last file read on this thread, grown to a LeRobot chunk's
-    // size once instead of from empty for every file.
-    crate::spare::with(&SPARE_LEVELS, |levels| {
-        read_groups(reader, file, &plans, &mut columns, levels)
-    })?;
-    Some(Table {
-        rows,
-        columns,
-        present,
-    })
-}
-
-thread_local! {
-    /// The [`Levels`] the last [`read`] on this thread decoded into, kept for the next file.
-    static SPARE_LEVELS: Cell<Levels> = Cell::new(Levels::default());
-}
-
-/// The planned columns of every row group, appended to `columns`.
-fn read_groups<R: ChunkReader + 'static>(
-    reader: &Arc<R>,
-    file: &ParquetMetaData,
-    plans: &[Option<Plan>],
-    columns: &mut [(String, Result<Column, String>)],
-    levels: &mut Levels,
-) -> Option<()> {
     let properties = Arc::new(ReaderProperties::builder().build());
+    let mut levels = Levels::default();
     for group in 0..file.num_row_groups() {
         let group_rows = usize::try_from(file.row_group(group).num_rows()).ok()?;
         let group_reader = SerializedRowGroupReader::new(
@@ -165,59 +129,15 @@ fn read_groups<R: ChunkReader + 'static>(
             };
             let values = &mut column.values;
             let kept = values.len();
-            // The chunk's bytes decoded here first, straight into the column; then the crate's
-            // pages decoded here, for a compression not undone here; the crate's column reader
-            // for what the pages decline.
-            let layout = plan.layout(group_rows);
-            let decoded = layout
-                .zip(chunk_bytes(&**reader, file.row_group(group), plan.leaf))
-                .and_then(|(layout, (bytes, compression))| {
-                    crate::pages::decode_chunk_bytes(
-                        &bytes,
-                        compression,
-                        layout,
-                        &mut *levels,
-                        values,
-                    )
-                })
-                .and_then(|()| assemble(*plan, group_rows, levels, values, kept))
-                .or_else(|| {
-                    values.truncate(kept);
-                    let pages = group_reader.get_column_page_reader(plan.leaf).ok()?;
-                    crate::pages::decode_chunk(pages, layout?, &mut *levels, values)?;
-                    assemble(*plan, group_rows, levels, values, kept)
-                });
-            if decoded.is_some() {
-                continue;
-            }
-            values.truncate(kept);
-            read_with_column_reader(&group_reader, *plan, group_rows, levels, values)?;
-            assemble(*plan, group_rows, levels, values, kept)?;
+            read_chunk(&group_reader, *plan, group_rows, &mut levels, values)?;
+            assemble(*plan, group_rows, &levels, values, kept)?;
         }
     }
-    Some(())
-}
-
-/// One column chunk's bytes (page headers and pages, the footer's byte range as the crate's
-/// page reader takes it) and their compression, when [`crate::pages::decode_chunk_bytes`]
-/// undoes it.
-fn chunk_bytes(
-    reader: &impl ChunkReader,
-    group: &RowGroupMetaData,
-    leaf: usize,
-) -> Option<(Bytes, Compression)> {
-    let column = group.columns().get(leaf)?;
-    let compression = match column.compression() {
-        parquet::basic::Compression::UNCOMPRESSED => Compression::Uncompressed,
-        parquet::basic::Compression::SNAPPY => Compression::Snappy,
-        _ => return None,
-    };
-    let start = column
-        .dictionary_page_offset()
-        .unwrap_or(column.data_page_offset());
-    let length = usize::try_from(column.compressed_size()).ok()?;
-    let bytes = reader.get_bytes(u64::try_from(start).ok()?, length).ok()?;
-    Some((bytes, compression))
+    Some(Table {
+        rows,
+        columns,
+        present,
+    })
 }
 
 /// The plan for the parquet root column `root` (the Arrow field of the same index), if its
@@ -270,8 +190,7 @@ fn plan(
         return scalar.then_some(Plan {
             leaf,
             shape: Shape::Scalar,
-            physical,
-            max_def: u8::try_from(max_def).ok()?,
+            max_def,
             max_rep: 0,
         });
     }
@@ -295,24 +214,21 @@ fn plan(
         && root_repetition != Repetition::REPEATED
         && descriptor.path().parts().len() == 3
         && descriptor.max_rep_level() == 1;
-    let present = u8::from(root_repetition == Repetition::OPTIONAL);
-    let element_def = u8::from(element.get_basic_info().repetition() == Repetition::OPTIONAL);
-    let max_def = u8::try_from(max_def).ok()?;
+    let present = i16::from(root_repetition == Repetition::OPTIONAL);
+    let element_def = i16::from(element.get_basic_info().repetition() == Repetition::OPTIONAL);
     let items = request.dims?;
     (standard && same_type(child_type) && items > 0 && max_def == present + 1 + element_def)
         .then_some(Plan {
             leaf,
             shape: Shape::List { items, present },
-            physical,
             max_def,
             max_rep: 1,
         })
 }
 
 /// Reads one column chunk of `rows` records with the parquet crate's column reader: its
-/// levels into `levels`, its values appended to `values`. The path for pages that
-/// [`crate::pages`] declines.
-fn read_with_column_reader(
+/// levels into `levels`, its non-null values appended to `values`.
+fn read_chunk(
     group: &SerializedRowGroupReader<'_, impl ChunkReader + 'static>,
     plan: Plan,
     rows: usize,
@@ -331,7 +247,7 @@ fn read_with_column_reader(
     }
 }
 
-/// [`read_with_column_reader`] for one physical type.
+/// [`read_chunk`] for one physical type.
 fn read_records<T: ParquetType>(
     mut reader: ColumnReaderImpl<T>,
     plan: Plan,
@@ -343,12 +259,19 @@ where
     T::T: Copy,
 {
     let mut values: Vec<T::T> = Vec::new();
-    let mut def: Option<Vec<i16>> = (plan.max_def > 0).then(Vec::new);
-    let mut rep: Option<Vec<i16>> = (plan.max_rep > 0).then(Vec::new);
+    levels.def.clear();
+    levels.rep.clear();
+    let mut def = (plan.max_def > 0).then_some(&mut levels.def);
+    let mut rep = (plan.max_rep > 0).then_some(&mut levels.rep);
     let mut read = 0;
     while read < rows {
         let (records, _, _) = reader
-            .read_records(rows - read, def.as_mut(), rep.as_mut(), &mut values)
+            .read_records(
+                rows - read,
+                def.as_deref_mut(),
+                rep.as_deref_mut(),
+                &mut values,
+            )
             .ok()?;
         if records == 0 {
             break;
@@ -359,20 +282,6 @@ where
         return None;
     }
     out.extend(values.iter().map(|&value| convert(value)));
-    let bytes = |levels: Option<Vec<i16>>| -> Option<Vec<u8>> {
-        levels
-            .unwrap_or_default()
-            .into_iter()
-            .map(|level| u8::try_from(level).ok())
-            .collect()
-    };
-    levels.def = bytes(def)?;
-    levels.rep = bytes(rep)?;
-    levels.row_starts = levels
-        .rep
-        .iter()
-        .map(|&level| usize::from(level == 0))
-        .sum();
     Some(())
 }
 
@@ -386,12 +295,7 @@ fn assemble(
     out: &mut Vec<f64>,
     start: usize,
 ) -> Option<()> {
-    let Levels {
-        def,
-        rep,
-        row_starts,
-        ..
-    } = levels;
+    let Levels { def, rep } = levels;
     let values = out.len() - start;
     match plan.shape {
         Shape::Scalar => {
@@ -417,7 +321,7 @@ fn assemble(
             let dense = entries == rows * items
                 && (def.len() == entries || plan.max_def == 0)
                 && values == entries
-                && whole_rows(rep, items, *row_starts);
+                && whole_rows(rep, items);
             if dense {
                 return Some(()); // no nulls and `items` values in every row
             }
@@ -427,14 +331,13 @@ fn assemble(
     }
 }
 
-/// Whether repetition levels `rep` (0 or 1: a list's maximum is 1), of which `row_starts` are
-/// 0, are rows of exactly `items` entries each: 0, 1, 1, ... over and over. That is: a 0 at
-/// every `items`-th entry, and no other 0. The zeros are counted where the levels are decoded
-/// ([`Levels::row_starts`]): counting them again here was most of this module's time.
-fn whole_rows(rep: &[u8], items: usize, row_starts: usize) -> bool {
+/// Whether repetition levels `rep` (0 or 1: a list's maximum is 1) are rows of exactly `items`
+/// entries each: 0, 1, 1, ... over and over. That is: a 0 at every `items`-th entry, and no
+/// other 0.
+fn whole_rows(rep: &[i16], items: usize) -> bool {
     let rows = rep.len() / items;
     rows * items == rep.len()
-        && row_starts == rows
+        && rep.iter().filter(|&&level| level == 0).count() == rows
         && rep.iter().step_by(items).all(|&level| level == 0)
 }
 
@@ -445,12 +348,12 @@ fn whole_rows(rep: &[u8], items: usize, row_starts: usize) -> bool {
 fn append_lists(
     values: &[f64],
     levels: &Levels,
-    max_def: u8,
+    max_def: i16,
     items: usize,
-    present: u8,
+    present: i16,
     out: &mut Vec<f64>,
 ) -> Option<()> {
-    let Levels { def, rep, .. } = levels;
+    let Levels { def, rep } = levels;
     if def.len() != rep.len() {
         return None;
     }
@@ -626,106 +529,9 @@ mod tests {
         },
     ];
 
-    /// Every planned column chunk of `bytes` decoded both ways: by [`crate::pages`] and by the
-    /// parquet crate's column reader. Asserts that they agree (values bit for bit, levels)
-    /// wherever the pages decode, and answers how many chunks decoded and how many declined.
-    fn chunks_both_ways(bytes: &Bytes, requests: &[Request<'_>]) -> (usize, usize) {
-        use parquet::arrow::arrow_reader::{ArrowReaderMetadata, ArrowReaderOptions};
-        use parquet::file::properties::ReaderProperties;
-        use parquet::file::reader::RowGroupReader as _;
-        use parquet::file::serialized_reader::SerializedRowGroupReader;
-
-        use super::{Levels, chunk_bytes, plan, read_with_column_reader};
-
-        let reader = Arc::new(bytes.clone());
-        let metadata = ArrowReaderMetadata::load(&*reader, ArrowReaderOptions::default()).unwrap();
-        let file = metadata.metadata();
-        let schema = metadata.schema();
-        let properties = Arc::new(ReaderProperties::builder().build());
-        let (mut decoded, mut declined) = (0, 0);
-        for request in requests {
-            let Ok(root) = schema.index_of(request.name) else {
-                continue;
-            };
-            let Some(plan) = plan(file, root, schema.field(root).data_type(), request) else {
-                continue;
-            };
-            for group in 0..file.num_row_groups() {
-                let rows = file.row_group(group).num_rows() as usize;
-                let group_reader = SerializedRowGroupReader::new(
-                    Arc::clone(&reader),
-                    file.row_group(group),
-                    file.page_index_for_row_group(group),
-                    Arc::clone(&properties),
-                )
-                .unwrap();
-                let layout = plan.layout(rows).unwrap();
-                // The chunk's bytes read here, where the compression is one undone here.
-                let own = chunk_bytes(&*reader, file.row_group(group), plan.leaf).map(
-                    |(bytes, compression)| {
-                        let (mut levels, mut values) = (Levels::default(), Vec::new());
-                        let ok = crate::pages::decode_chunk_bytes(
-                            &bytes,
-                            compression,
-                            layout,
-                            &mut levels,
-                            &mut values,
-                        );
-                        ok.map(|()| (levels, values))
-                    },
-                );
-                let (mut pages, mut pages_values) = (Levels::default(), Vec::new());
-                let ok = crate::pages::decode_chunk(
-                    group_reader.get_column_page_reader(plan.leaf).unwrap(),
-                    layout,
-                    &mut pages,
-                    &mut pages_values,
-                );
-                let (mut crate_reader, mut crate_values) = (Levels::default(), Vec::new());
-                read_with_column_reader(
-                    &group_reader,
-                    plan,
-                    rows,
-                    &mut crate_reader,
-                    &mut crate_values,
-                )
-                .unwrap();
-                let bits = |v: &[f64]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-                let at = format!("{} row group {group}", request.name);
-                if let Some(own) = own {
-                    // Declined exactly where the crate's pages are.
-                    assert_eq!(own.is_some(), ok.is_some(), "own page reader on {at}");
-                    if let Some((levels, values)) = own {
-                        assert_eq!(bits(&values), bits(&crate_values), "own values of {at}");
-                        assert_eq!(levels.def, crate_reader.def, "own def levels of {at}");
-                        assert_eq!(levels.rep, crate_reader.rep, "own rep levels of {at}");
-                        assert_eq!(levels.row_starts, crate_reader.row_starts, "{at}");
-                    }
-                }
-                if ok.is_none() {
-                    declined += 1;
-                    continue;
-                }
-                decoded += 1;
-                assert_eq!(bits(&pages_values), bits(&crate_values), "values of {at}");
-                assert_eq!(pages.def, crate_reader.def, "definition levels of {at}");
-                assert_eq!(pages.rep, crate_reader.rep, "repetition levels of {at}");
-                assert_eq!(
-                    pages.row_starts, crate_reader.row_starts,
-                    "rows begun in {at}"
-                );
-            }
-        }
-        (decoded, declined)
-    }
-
     #[test]
     fn whole_rows_are_exactly_items_entries_each() {
-        // With the zeros counted as the decoder counts them.
-        let whole_rows = |rep: &[u8], items| {
-            let row_starts = rep.iter().map(|&level| usize::from(level == 0)).sum();
-            super::whole_rows(rep, items, row_starts)
-        };
+        use super::whole_rows;
         assert!(whole_rows(&[0, 1, 1, 0, 1, 1], 3));
         assert!(whole_rows(&[0, 0, 0], 1));
         assert!(whole_rows(&[], 3));
@@ -753,21 +559,9 @@ mod tests {
                         .set_write_batch_size(4)
                         .build();
                     let bytes = write(&batch, properties);
+                    // (arrow-rs writes DELTA_BINARY_PACKED integers in v2 files without a
+                    // dictionary.)
                     let table = assert_same(&bytes, &REQUESTS);
-                    let (decoded, declined) = chunks_both_ways(&bytes, &REQUESTS);
-                    // arrow-rs writes DELTA_BINARY_PACKED integers in v2 files without a
-                    // dictionary: those chunks go to the crate's reader.
-                    let expected_declined = if !dictionary && version == WriterVersion::PARQUET_2_0
-                    {
-                        2 * 23_usize.div_ceil(row_group)
-                    } else {
-                        0
-                    };
-                    assert_eq!(
-                        declined, expected_declined,
-                        "{row_group} {dictionary} {version:?}"
-                    );
-                    assert_eq!(decoded + declined, 6 * 23_usize.div_ceil(row_group));
                     assert_eq!(table.rows, 23);
                     let state = table.column("observation.state").unwrap().as_ref().unwrap();
                     assert_eq!(state.values.len(), 23 * 3);
@@ -893,8 +687,6 @@ mod tests {
                 .collect();
             if leaf_table(bytes.clone(), &requests).is_some() {
                 assert_same(&bytes, &requests);
-                let (_, declined) = chunks_both_ways(&bytes, &requests);
-                assert_eq!(declined, 0, "{file}: pyarrow's pages decode here");
                 read += 1;
             }
         }
@@ -904,51 +696,110 @@ mod tests {
         );
     }
 
+    /// The values `tests/fixtures/generate.py`'s `pages()` gives pyarrow to write, row by row,
+    /// as this crate reads them (a null as NaN): `observation.state` (3 per row), `action` (2),
+    /// `timestamp`, `frame_index`, `task_index`. pyarrow turns Python floats into float32 by
+    /// rounding to nearest, as `as f32` does.
+    fn pyarrow_pages_values(row: usize) -> [Vec<f64>; 5] {
+        let state = if row % 9 == 4 {
+            vec![f64::NAN; 3]
+        } else {
+            (0..3)
+                .map(|i| {
+                    if (row, i) == (7, 1) {
+                        f64::NAN
+                    } else {
+                        f64::from(((row % 5) as f64 * 0.5 + f64::from(i)) as f32)
+                    }
+                })
+                .collect()
+        };
+        // `-row * 1e-3` negates the integer, so row 0 is +0.0.
+        let action = vec![row as f64 * 0.125, -(row as i64) as f64 * 1e-3];
+        let timestamp = if row == 11 {
+            f64::NAN
+        } else {
+            f64::from((row as f64 / 30.0) as f32)
+        };
+        let task_index = if row == 3 { f64::NAN } else { (row % 4) as f64 };
+        [
+            state,
+            action,
+            vec![timestamp],
+            vec![row as f64],
+            vec![task_index],
+        ]
+    }
+
+    /// The `pages/` fixtures, written by pyarrow in five page layouts (data pages v1 and v2,
+    /// dictionary and plain values, a dictionary overflowing into plain pages, byte-stream-split
+    /// floats; Snappy, zstd, none), read as `read_table` reads a LeRobot file: every value is
+    /// the one pyarrow was given, bit for bit, and the same as the Arrow path's.
     #[test]
-    fn pyarrow_page_layouts_decode_as_the_crate_reads_them() {
+    fn pyarrow_page_layouts_read_as_pyarrow_wrote_them() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/pages");
-        // The fixtures have no `dense` or `observation.effort` column: both read as absent.
-        let requests = &REQUESTS;
-        // Row groups of 17 rows: 3 row groups × 5 columns.
-        for (file, declined) in [
-            ("v1_dictionary_snappy", 0),
-            ("v2_dictionary_zstd", 0),
-            ("v2_plain_uncompressed", 0),
-            ("v1_dictionary_overflow", 0),
-            // Byte-stream-split floats (state, timestamp) are the crate reader's.
-            ("v1_byte_stream_split", 6),
+        let requests = [
+            Request {
+                name: "observation.state",
+                dims: Some(3),
+            },
+            Request {
+                name: "action",
+                dims: Some(2),
+            },
+            Request {
+                name: "timestamp",
+                dims: Some(1),
+            },
+            Request {
+                name: "frame_index",
+                dims: Some(1),
+            },
+            Request {
+                name: "task_index",
+                dims: Some(1),
+            },
+        ];
+        let rows = 41;
+        let expected: Vec<Vec<u64>> = (0..requests.len())
+            .map(|column| {
+                (0..rows)
+                    .flat_map(|row| pyarrow_pages_values(row)[column].clone())
+                    .map(f64::to_bits)
+                    .collect()
+            })
+            .collect();
+        for file in [
+            "v1_dictionary_snappy",
+            "v2_dictionary_zstd",
+            "v2_plain_uncompressed",
+            "v1_dictionary_overflow",
+            "v1_byte_stream_split",
         ] {
-            let bytes = Bytes::from(std::fs::read(root.join(format!("{file}.parquet"))).unwrap());
-            let table = assert_same(&bytes, requests);
-            assert_eq!(table.rows, 41, "{file}");
-            assert_eq!(
-                chunks_both_ways(&bytes, requests),
-                (15 - declined, declined),
-                "{file}"
-            );
-            let state = table.column("observation.state").unwrap().as_ref().unwrap();
-            assert!(
-                state.values[4 * 3..5 * 3].iter().all(|v| v.is_nan()),
-                "{file}: null row"
-            );
-            assert!(state.values[7 * 3 + 1].is_nan(), "{file}: null item");
-            assert_eq!(
-                state.values[8 * 3 + 2].to_bits(),
-                3.5f64.to_bits(),
-                "{file}"
-            );
-            let timestamp = table.column("timestamp").unwrap().as_ref().unwrap();
-            assert!(timestamp.values[11].is_nan(), "{file}");
-            let expected = f64::from(12.0f32 / 30.0);
-            assert_eq!(timestamp.values[12].to_bits(), expected.to_bits(), "{file}");
+            let path = root.join(format!("{file}.parquet"));
+            let bytes = Bytes::from(std::fs::read(&path).unwrap());
+            // Through the column readers, and the same through Arrow.
+            assert_same(&bytes, &requests);
+            let table = crate::table::read_table(&path, &requests, None).unwrap();
+            assert_eq!(table.rows, rows, "{file}");
+            for ((request, expected), (name, column)) in
+                requests.iter().zip(&expected).zip(&table.columns)
+            {
+                assert_eq!(request.name, name);
+                let column = column.as_ref().unwrap();
+                assert_eq!(Some(column.dims), request.dims, "{file} {name}");
+                let read: Vec<u64> = column.values.iter().map(|v| v.to_bits()).collect();
+                assert_eq!(&read, expected, "{file} {name}");
+            }
         }
     }
 
     /// The data files of the real LeRobot datasets (`ROBOQC_REAL_DATA_DIR`, see
-    /// `shared/data/real/README.md`): every numeric chunk decodes through the page decoder,
-    /// and as the crate's column reader reads it.
+    /// `shared/data/real/README.md`, all written by pyarrow): every file is read through the
+    /// column readers, every column at the width its Arrow reading gives, and bit for bit as
+    /// the Arrow path reads it.
     #[test]
-    fn real_lerobot_files_decode_here_as_the_crate_reads_them() {
+    fn real_lerobot_files_read_through_the_column_readers_as_through_arrow() {
         let Some(real) = std::env::var_os("ROBOQC_REAL_DATA_DIR") else {
             eprintln!("skipped: set ROBOQC_REAL_DATA_DIR to run the real-data tests");
             return;
@@ -956,6 +807,7 @@ mod tests {
         let real = std::path::PathBuf::from(real);
         for dataset in [
             "g1_lerobot_v21",
+            "so101_record_test_v30",
             "open50_lerobot_v30",
             "rerun_lerobot_v30_apple_storage",
         ] {
@@ -971,14 +823,10 @@ mod tests {
                     }
                 }
             }
-            let (mut decoded, mut declined) = (0, 0);
+            let mut values = 0;
             for file in &files {
                 let bytes = Bytes::from(std::fs::read(file).unwrap());
-                // Every column, at the width its Arrow reading gives.
-                let names: Vec<String> = {
-                    let all = arrow_table(bytes.clone(), &[]).unwrap();
-                    all.present
-                };
+                let names = arrow_table(bytes.clone(), &[]).unwrap().present;
                 let widths: Vec<Option<usize>> = names
                     .iter()
                     .map(|name| {
@@ -996,16 +844,15 @@ mod tests {
                         })
                     })
                     .collect();
-                let (yes, no) = chunks_both_ways(&bytes, &requests);
-                decoded += yes;
-                declined += no;
+                let table = assert_same(&bytes, &requests);
+                values += table
+                    .columns
+                    .iter()
+                    .filter_map(|(_, column)| Some(column.as_ref().ok()?.values.len()))
+                    .sum::<usize>();
             }
-            eprintln!(
-                "{dataset}: {} files, {decoded} chunks decoded, {declined} declined",
-                files.len()
-            );
-            assert!(!files.is_empty() && decoded >= files.len(), "{dataset}");
-            assert_eq!(declined, 0, "{dataset}: pyarrow's pages decode here");
+            eprintln!("{dataset}: {} files, {values} values", files.len());
+            assert!(!files.is_empty() && values > 0, "{dataset}");
         }
     }
 }

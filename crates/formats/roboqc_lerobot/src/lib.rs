@@ -24,8 +24,6 @@ mod image_rows;
 mod info;
 mod leaf_columns;
 mod meta;
-mod pages;
-mod spare;
 mod stats;
 mod table;
 mod video;

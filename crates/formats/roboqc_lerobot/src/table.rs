@@ -3,7 +3,7 @@
 use std::fs::File;
 use std::io::Read as _;
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use arrow_array::cast::AsArray;
 use arrow_array::types::{
@@ -11,14 +11,13 @@ use arrow_array::types::{
     UInt16Type, UInt32Type, UInt64Type,
 };
 use arrow_array::{Array, RecordBatch};
-use arrow_schema::{DataType, SchemaRef};
+use arrow_schema::DataType;
 use bytes::{Buf as _, Bytes};
 use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::{
     ArrowReaderMetadata, ArrowReaderOptions, ParquetRecordBatchReaderBuilder,
 };
 use parquet::errors::ParquetError;
-use parquet::file::metadata::{ParquetMetaData, ParquetMetaDataReader, ParquetStatisticsPolicy};
 use parquet::file::reader::{ChunkReader, Length};
 use parquet::file::statistics::Statistics;
 
@@ -87,6 +86,8 @@ pub(crate) struct Selection {
 /// A whole-episode file (v2) of up to [`IN_MEMORY_MAX_BYTES`] is read with one `read` call and
 /// decoded from memory: reading it through `File` costs a `dup`, a seek, a read and a `close`
 /// per column chunk, which for LeRobot's small per-episode files took longer than the decoding.
+/// Its plain numeric columns are read by [`crate::leaf_columns`]; anything else about it (or a
+/// file of many episodes) goes through Arrow.
 pub(crate) fn read_table(
     path: &Path,
     requests: &[Request<'_>],
@@ -98,223 +99,43 @@ pub(crate) fn read_table(
         // Exactly the length just read, in one `read`: `read_to_end` would ask the size again
         // and read in growing pieces (three reads for a 37 kB file). A file that changed
         // meanwhile fails to read or to decode.
-        let mut buffer = ReadBuffer::take(usize::try_from(length).unwrap_or(0));
-        file.read_exact(buffer.filled_mut())
+        let mut bytes = vec![0; usize::try_from(length).unwrap_or(0)];
+        file.read_exact(&mut bytes)
             .map_err(|error| format!("not a readable parquet file: {error}"))?;
-        let memory = InMemory(Bytes::from_owner(buffer));
-        let metadata = load_whole_file_metadata(&memory)?;
-        // Plain numeric columns go straight from the column readers into `f64`; anything
-        // else (or anything unusual about them) is read through Arrow.
+        let memory = InMemory(Bytes::from(bytes));
+        let metadata = load_metadata(&memory)?;
         if let Some(table) = crate::leaf_columns::read(
             &Arc::new(memory.clone()),
-            &metadata.footer,
-            &metadata.schema,
+            metadata.metadata(),
+            metadata.schema(),
             requests,
         ) {
             return Ok(table);
         }
-        read_table_with(memory, metadata.into_arrow()?, requests, selection)
+        read_table_with(memory, metadata, requests, selection)
     } else {
-        let metadata = load_metadata(&file, ArrowReaderOptions::default())?;
+        let metadata = load_metadata(&file)?;
         read_table_with(file, metadata, requests, selection)
     }
 }
 
-/// A whole file's bytes in a buffer that goes back to its thread for the next file once the
-/// last [`Bytes`] over it is dropped.
-///
-/// Why: a fresh `vec![0; length]` per file is zeroed only to be overwritten by the read, and
-/// for the bench's 1000 files of ~32 kB that zeroing (and the allocation) cost ~35 M
-/// instructions, a tenth of reading them. A reused buffer is zeroed once, where it grows;
-/// `Read::read_buf` into uninitialised capacity would avoid even that but is unstable, and a
-/// `take(length).read_to_end` into reserved capacity reads in two pieces. Buffers larger than
-/// [`REUSED_MAX_BYTES`] are not kept, so an odd large file does not stay resident.
-struct ReadBuffer {
-    /// Initialised bytes; the file's are the first `length`.
-    bytes: Vec<u8>,
-    length: usize,
-}
-
-impl ReadBuffer {
-    /// This thread's spare buffer (or a new one), at least `length` bytes long.
-    fn take(length: usize) -> Self {
-        let mut bytes = crate::spare::take(&SPARE_READ_BUFFER);
-        if bytes.len() < length {
-            bytes.resize(length, 0);
-        }
-        Self { bytes, length }
-    }
-
-    /// The `length` bytes to read the file into (whatever an earlier file left there).
-    fn filled_mut(&mut self) -> &mut [u8] {
-        let length = self.length;
-        &mut self.bytes[..length]
-    }
-}
-
-impl AsRef<[u8]> for ReadBuffer {
-    fn as_ref(&self) -> &[u8] {
-        &self.bytes[..self.length]
-    }
-}
-
-impl Drop for ReadBuffer {
-    fn drop(&mut self) {
-        if self.bytes.len() <= REUSED_MAX_BYTES {
-            crate::spare::give_back(&SPARE_READ_BUFFER, std::mem::take(&mut self.bytes));
-        }
-    }
-}
-
-/// Read buffers up to this size are kept for the next file (LeRobot v2 episodes are ~30 kB).
-const REUSED_MAX_BYTES: usize = 1 << 20;
-
-thread_local! {
-    /// The buffer the last whole-file read on this thread returned (see [`ReadBuffer`]).
-    static SPARE_READ_BUFFER: std::cell::Cell<Vec<u8>> = const { std::cell::Cell::new(Vec::new()) };
-}
-
 /// The file's footer and Arrow schema, as [`ParquetRecordBatchReaderBuilder::try_new`] reads
-/// them (with [`ArrowReaderOptions::default`]).
-fn load_metadata<R: ChunkReader>(
-    reader: &R,
-    options: ArrowReaderOptions,
-) -> Result<ArrowReaderMetadata, String> {
-    ArrowReaderMetadata::load(reader, options)
+/// them.
+fn load_metadata<R: ChunkReader>(reader: &R) -> Result<ArrowReaderMetadata, String> {
+    ArrowReaderMetadata::load(reader, ArrowReaderOptions::default())
         .map_err(|error| format!("not a readable parquet file: {error}"))
 }
-
-/// [`load_metadata`] with [`ArrowReaderOptions::default`], without column chunk statistics
-/// (whole files need none), and except that the Arrow schema embedded in the
-/// footer (`ARROW:schema`, base64 of an Arrow IPC message) is decoded only when it differs from
-/// the last file's: every file of a dataset carries the same one, and decoding it (base64,
-/// flatbuffer verification, IPC to Arrow types) cost as much as the rest of the footer.
-///
-/// The schema decoded from the same parquet schema and the same `ARROW:schema` text is the same
-/// schema, so it is handed back as it is, and as the supplied schema (which the parquet crate
-/// checks against the file, type by type) if the file is read through Arrow. Only the
-/// schema-level key-value metadata may then be another file's; nothing here reads it.
-fn load_whole_file_metadata(memory: &InMemory) -> Result<WholeFileMetadata, String> {
-    let options = ArrowReaderOptions::default();
-    // The footer as `ArrowReaderMetadata::load` decodes it.
-    let footer = ParquetMetaDataReader::new()
-        .with_column_index_policy(options.column_index_policy())
-        .with_offset_index_policy(options.offset_index_policy())
-        .with_column_index_mask(options.column_index_mask().clone())
-        .with_offset_index_mask(options.offset_index_mask().clone())
-        .with_metadata_options(Some(
-            options
-                .metadata_options()
-                .clone()
-                // Whole files are read without row selection: nothing looks at a chunk's
-                // min/max or size statistics, and decoding them was a tenth of the footer.
-                .with_column_stats_policy(ParquetStatisticsPolicy::SkipAll)
-                .with_size_stats_policy(ParquetStatisticsPolicy::SkipAll),
-            // (Encoding statistics are read: skipping them with the crate's generic skip
-            // measured dearer than reading them as a mask.)
-        ))
-        .parse_and_finish(memory)
-        .map(Arc::new)
-        .map_err(|error| format!("not a readable parquet file: {error}"))?;
-    let file = footer.file_metadata();
-    let embedded = file
-        .key_value_metadata()
-        .and_then(|pairs| pairs.iter().find(|pair| pair.key == ARROW_SCHEMA_KEY))
-        .and_then(|pair| pair.value.clone());
-    let Some(embedded) = embedded else {
-        return ArrowReaderMetadata::try_new(footer, options)
-            .map(WholeFileMetadata::from)
-            .map_err(|error| format!("not a readable parquet file: {error}"));
-    };
-    let parquet_schema = file.schema_descr().root_schema_ptr();
-    let last = LAST_ARROW_SCHEMA
-        .lock()
-        .ok()
-        .and_then(|last| last.clone())
-        .filter(|last| last.embedded == embedded && *last.parquet_schema == *parquet_schema);
-    if let Some(last) = last {
-        return Ok(WholeFileMetadata {
-            footer,
-            schema: Arc::clone(&last.schema),
-            arrow: None,
-        });
-    }
-    let metadata = ArrowReaderMetadata::try_new(footer, options)
-        .map_err(|error| format!("not a readable parquet file: {error}"))?;
-    if let Ok(mut last) = LAST_ARROW_SCHEMA.lock() {
-        *last = Some(Arc::new(DecodedArrowSchema {
-            embedded,
-            parquet_schema,
-            schema: Arc::clone(metadata.schema()),
-        }));
-    }
-    Ok(metadata.into())
-}
-
-/// A whole file's footer and Arrow schema, from [`load_whole_file_metadata`].
-///
-/// The Arrow reader's own metadata ([`ArrowReaderMetadata`], which works out how every Arrow
-/// field is read from its parquet leaves) is built only for a file that is read through Arrow:
-/// [`crate::leaf_columns`] needs the footer and the schema alone, and for a schema reused from
-/// the last file building it was ~10 M instructions per 1000 files for nothing.
-struct WholeFileMetadata {
-    footer: Arc<ParquetMetaData>,
-    schema: SchemaRef,
-    /// Already built when the schema was decoded for this file.
-    arrow: Option<ArrowReaderMetadata>,
-}
-
-impl From<ArrowReaderMetadata> for WholeFileMetadata {
-    fn from(arrow: ArrowReaderMetadata) -> Self {
-        Self {
-            footer: Arc::clone(arrow.metadata()),
-            schema: Arc::clone(arrow.schema()),
-            arrow: Some(arrow),
-        }
-    }
-}
-
-impl WholeFileMetadata {
-    /// The Arrow reader's metadata: with the reused schema supplied, or (should the parquet
-    /// crate not accept it for this file) decoded afresh.
-    fn into_arrow(self) -> Result<ArrowReaderMetadata, String> {
-        if let Some(arrow) = self.arrow {
-            return Ok(arrow);
-        }
-        let options = ArrowReaderOptions::default();
-        ArrowReaderMetadata::try_new(
-            Arc::clone(&self.footer),
-            options.clone().with_schema(self.schema),
-        )
-        .or_else(|_| ArrowReaderMetadata::try_new(self.footer, options))
-        .map_err(|error| format!("not a readable parquet file: {error}"))
-    }
-}
-
-/// The footer key under which parquet writers embed the Arrow schema.
-const ARROW_SCHEMA_KEY: &str = "ARROW:schema";
-
-/// An Arrow schema decoded from a footer, with what it was decoded from.
-struct DecodedArrowSchema {
-    /// The `ARROW:schema` text.
-    embedded: String,
-    parquet_schema: parquet::schema::types::TypePtr,
-    schema: arrow_schema::SchemaRef,
-}
-
-/// The last [`DecodedArrowSchema`] (one entry: a run reads one dataset, whose files share it).
-static LAST_ARROW_SCHEMA: Mutex<Option<Arc<DecodedArrowSchema>>> = Mutex::new(None);
 
 /// A file's bytes read through [`crate::leaf_columns`] only (`None`: it declines), for tests
 /// that compare it with [`arrow_table`].
 #[cfg(test)]
 pub(crate) fn leaf_table(bytes: Bytes, requests: &[Request<'_>]) -> Option<Table> {
     let memory = InMemory(bytes);
-    let metadata = load_whole_file_metadata(&memory).ok()?;
+    let metadata = load_metadata(&memory).ok()?;
     crate::leaf_columns::read(
         &Arc::new(memory),
-        &metadata.footer,
-        &metadata.schema,
+        metadata.metadata(),
+        metadata.schema(),
         requests,
     )
 }
@@ -323,8 +144,8 @@ pub(crate) fn leaf_table(bytes: Bytes, requests: &[Request<'_>]) -> Option<Table
 #[cfg(test)]
 pub(crate) fn arrow_table(bytes: Bytes, requests: &[Request<'_>]) -> Result<Table, String> {
     let memory = InMemory(bytes);
-    let metadata = load_whole_file_metadata(&memory)?;
-    read_table_with(memory, metadata.into_arrow()?, requests, None)
+    let metadata = load_metadata(&memory)?;
+    read_table_with(memory, metadata, requests, None)
 }
 
 /// Files up to this size are read into memory whole (a v2 episode without images is ~30 kB).
@@ -833,89 +654,6 @@ mod tests {
         };
         let error = append_rows(&ragged, &[0, 1], &mut column).unwrap_err();
         assert!(error.contains("1 values where 2"), "{error}");
-    }
-
-    #[test]
-    fn a_read_buffer_is_reused_and_holds_only_its_file() {
-        let mut first = ReadBuffer::take(10);
-        first.filled_mut().fill(7);
-        let first = Bytes::from_owner(first);
-        let address = first.as_ptr();
-        drop(first);
-        // The next, shorter file gets the same memory, cut to its length.
-        let second = ReadBuffer::take(4);
-        assert_eq!(second.as_ref(), [7; 4]);
-        assert_eq!(second.as_ref().as_ptr(), address);
-        drop(second);
-        // Files read one after another, longest first, read as each does alone.
-        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
-        let mut files: Vec<_> = [
-            "v21/data/chunk-000/episode_000000.parquet",
-            "v21/data/chunk-000/episode_000001.parquet",
-            "v21/data/chunk-000/episode_000002.parquet",
-        ]
-        .iter()
-        .map(|file| root.join(file))
-        .collect();
-        files.sort_by_key(|file| std::cmp::Reverse(std::fs::metadata(file).unwrap().len()));
-        let requests = [
-            Request {
-                name: "observation.state",
-                dims: None,
-            },
-            Request {
-                name: "timestamp",
-                dims: Some(1),
-            },
-        ];
-        for file in &files {
-            let read = read_table(file, &requests, None).unwrap();
-            let alone = arrow_table(Bytes::from(std::fs::read(file).unwrap()), &requests).unwrap();
-            assert_eq!(read.rows, alone.rows, "{}", file.display());
-            assert_eq!(read.columns, alone.columns, "{}", file.display());
-        }
-    }
-
-    #[test]
-    fn a_reused_arrow_schema_equals_a_fresh_decode() {
-        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
-        let files = [
-            "v21/data/chunk-000/episode_000000.parquet",
-            "v21/data/chunk-000/episode_000001.parquet",
-            "v21/data/chunk-000/episode_000002.parquet",
-            "v30/data/chunk-000/file-000.parquet",
-        ];
-        // Twice through: the second pass and repeated files hit the cache, the schema that
-        // differs (episode 1 stores `observation.effort` as strings) does not.
-        for file in files.iter().chain(&files).chain(&files[2..]) {
-            let memory = InMemory(Bytes::from(std::fs::read(root.join(file)).unwrap()));
-            let fresh = ArrowReaderMetadata::load(&memory, ArrowReaderOptions::default()).unwrap();
-            let cached = load_whole_file_metadata(&memory).unwrap();
-            assert_eq!(cached.schema.fields(), fresh.schema().fields(), "{file}");
-            assert_eq!(
-                cached.footer.file_metadata().schema_descr().root_schema(),
-                fresh
-                    .metadata()
-                    .file_metadata()
-                    .schema_descr()
-                    .root_schema()
-            );
-            // And as the Arrow reader takes it, when a file is read through Arrow.
-            let cached = cached.into_arrow().unwrap();
-            assert_eq!(cached.schema().fields(), fresh.schema().fields(), "{file}");
-            assert_eq!(
-                cached
-                    .metadata()
-                    .file_metadata()
-                    .schema_descr()
-                    .root_schema(),
-                fresh
-                    .metadata()
-                    .file_metadata()
-                    .schema_descr()
-                    .root_schema()
-            );
-        }
     }
 
     #[test]
