@@ -11,9 +11,10 @@
 //!
 //! The rules, in the order they are tried:
 //! - the feature: `action`/`actions` (and `action.*`) are actions, `observation.state`/`state`
-//!   (and `observation.state.*`) states, `observation.velocity` joint velocities,
+//!   (and `observation.state.*`, unless an end-effector part such as DROID's
+//!   `observation.state.cartesian_position`) states, `observation.velocity` joint velocities,
 //!   `observation.effort` joint efforts, `observation.eef*`/`observation.ee_pos*` end-effector
-//!   positions; any other `observation.*` feature is judged by its name as a column would be
+//!   positions (orientations where named: `observation.eef_quat`); any other `observation.*` feature is judged by its name as a column would be
 //!   (`observation.joint_vel` holds velocities, `observation.wrench` force/torque); anything
 //!   else (`next.reward`, `complementary_info.*`) is [`ColumnKind::Other`];
 //! - a state column: a velocity name (`*.vel`, `*_vel`, `velocity`) is a joint velocity, an
@@ -90,7 +91,12 @@ fn feature_role(feature: &str) -> FeatureRole {
         return FeatureRole::Action;
     }
     if under("observation.state") || lower == "state" {
-        return FeatureRole::State;
+        // DROID-style parts of the state: `observation.state.cartesian_position`.
+        let part = lower.strip_prefix("observation.state.").map(Name::new);
+        return match part {
+            Some(part) if part.is_end_effector() => end_effector_role(&part),
+            _ => FeatureRole::State,
+        };
     }
     if lower == "observation.velocity" {
         return FeatureRole::Fixed(ColumnKind::JointVelocity);
@@ -103,17 +109,23 @@ fn feature_role(feature: &str) -> FeatureRole {
     };
     let name = Name::new(tail);
     if name.is_end_effector() {
-        let default = if name.is_orientation(true) {
-            ColumnKind::EeOrientation
-        } else {
-            ColumnKind::EePosition
-        };
-        return FeatureRole::EndEffector { default };
+        return end_effector_role(&name);
     }
     if name.is_force_torque() {
         return FeatureRole::Fixed(ColumnKind::ForceTorque);
     }
     FeatureRole::Fixed(name.state_kind().unwrap_or(ColumnKind::Other))
+}
+
+/// An end-effector feature: positions, or orientations when its name says so
+/// (`observation.eef_quat`).
+fn end_effector_role(name: &Name) -> FeatureRole {
+    let default = if name.is_orientation(true) {
+        ColumnKind::EeOrientation
+    } else {
+        ColumnKind::EePosition
+    };
+    FeatureRole::EndEffector { default }
 }
 
 /// A column or feature name, lower-cased and split into words.
@@ -163,9 +175,11 @@ impl Name {
             .any(|part| self.lower.contains(part))
     }
 
-    /// `eef`, `ee_pos`, `ee`, `tcp`, `end_effector` (`eef` also inside a word: `eef0`).
+    /// `eef`, `ee_pos`, `ee`, `tcp`, `end_effector`, `cartesian` (`eef` also inside a word:
+    /// `eef0`).
     fn is_end_effector(&self) -> bool {
         self.lower.contains("eef")
+            || self.lower.contains("cartesian")
             || self.lower.contains("end_effector")
             || self.lower.contains("endeffector")
             || self.has_word(&["ee", "tcp"])
