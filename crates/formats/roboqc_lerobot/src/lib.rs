@@ -12,7 +12,12 @@
 //!
 //! [`read_image_cells`] reads some cells of an `image` feature back, for the pixel checks.
 //!
-//! What it does not: decode video or PNG pixels, write anything, download missing files, or read
+//! Parquet is decoded by the `parquet` crate alone: the plain numeric columns of a whole
+//! episode file through its column readers, straight into `f64` rows (`leaf_columns`),
+//! anything else, and the episodes of a shared v3.0 file, through Arrow (`table`). The
+//! example `read_episodes` measures reading alone (episodes/s, one thread).
+//!
+//! What it does not: decode video or PNG pixels, decode parquet pages itself, write anything, download missing files, or read
 //! pre-v2 datasets (HF `datasets` arrow + `meta_data/`), which it refuses with a hint on how to
 //! convert them. It runs no checks: it only says what the files hold.
 //!
