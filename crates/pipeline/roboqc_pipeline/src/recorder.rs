@@ -426,6 +426,8 @@ fn commit(
             )
         })
         .collect();
-    store.write_results(run_id, &records)?;
+    for record in &records {
+        store.write_result(run_id, record)?;
+    }
     Ok(group.iter().filter(|message| !message.amends).count())
 }
