@@ -41,8 +41,10 @@ fi
 log="$(mktemp)"
 trap 'rm -f "$log"; [ -n "${pg_started:-}" ] && scripts/start-postgres.sh --stop' EXIT
 cargo test --workspace --locked "${real[@]}" 2>&1 | tee "$log"
-echo "== cargo test --no-default-features (no HDF5, no FFmpeg)" >&2
-cargo test --workspace --locked --no-default-features "${real[@]}" 2>&1 | tee -a "$log"
+echo "== --no-default-features (no HDF5, no FFmpeg): the binary builds, the libraries' tests pass" >&2
+# The app's own tests assume the default build (they check HDF5 fixtures and decoded video).
+cargo build -p roboqc --locked --no-default-features
+cargo test --workspace --locked --no-default-features --exclude roboqc "${real[@]}" 2>&1 | tee -a "$log"
 # One closing line for the whole suite (cargo prints one per test binary, the last often a
 # doc-test run with 0 tests).
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1); if ($i ~ /^ignored;?$/) s += $(i-1) } }
