@@ -64,6 +64,16 @@ enum Content {
 
 /// Reads the episode a plan points at.
 pub fn read(plan: &Plan, index: u64, ctx: &Context<'_>) -> Result<Episode, EpisodeReadError> {
+    read_with(plan, index, ctx, &mut |path| File::open(path))
+}
+
+/// [`read`], opening the file with `open` (a worker keeps its last file open between demos).
+pub fn read_with(
+    plan: &Plan,
+    index: u64,
+    ctx: &Context<'_>,
+    open: &mut dyn FnMut(&Path) -> hdf5::Result<File>,
+) -> Result<Episode, EpisodeReadError> {
     let fail = |message: String, hint: &str| EpisodeReadError {
         path: plan.file.clone(),
         stream: None,
@@ -77,7 +87,7 @@ pub fn read(plan: &Plan, index: u64, ctx: &Context<'_>) -> Result<Episode, Episo
              re-export it",
         )
     })?;
-    let file = File::open(&plan.file).map_err(|error| {
+    let file = open(&plan.file).map_err(|error| {
         fail(
             format!("cannot open the HDF5 file: {error}"),
             "check that the file exists, is readable and is complete",

@@ -151,6 +151,7 @@ pub(crate) enum Reply {
 pub fn run_worker() -> ExitCode {
     let mut input = BufReader::new(std::io::stdin().lock());
     let mut output = BufWriter::new(std::io::stdout().lock());
+    let mut last_file = LastFile::default();
     loop {
         let bytes = match read_frame(&mut input) {
             Ok(Some(bytes)) => bytes,
@@ -158,7 +159,7 @@ pub fn run_worker() -> ExitCode {
             Err(_) => return ExitCode::FAILURE,
         };
         let reply = match postcard::from_bytes::<Request>(&bytes) {
-            Ok(request) => serve(request),
+            Ok(request) => serve(request, &mut last_file),
             Err(error) => Reply::Invalid(format!("cannot decode the request: {error}")),
         };
         let encoded = postcard::to_allocvec(&reply).or_else(|error| {
@@ -173,7 +174,7 @@ pub fn run_worker() -> ExitCode {
     }
 }
 
-fn serve(request: Request) -> Reply {
+fn serve(request: Request, last_file: &mut LastFile) -> Reply {
     match request {
         Request::List { path, label } => Reply::Listed(crate::list_file(&path, &label)),
         Request::Read {
@@ -186,8 +187,52 @@ fn serve(request: Request) -> Reply {
                 dataset: &dataset,
                 options: &options,
             };
-            Reply::Read(Box::new(read_in_process(&plan, index, &ctx)))
+            let read = catch_unwind(AssertUnwindSafe(|| {
+                episode::read_with(&plan, index, &ctx, &mut |path| last_file.open(path))
+            }))
+            .unwrap_or_else(|_| Err(panicked(&plan)));
+            Reply::Read(Box::new(read))
         }
+    }
+}
+
+/// The file the worker read last, kept open: robomimic files hold thousands of demos, and
+/// opening the file again for each (superblock, root group, metadata cache) was a large part
+/// of a demo's cost. Reused only while its size, modification time and inode are the same,
+/// so a file rewritten in place (`roboqc watch`) is opened afresh.
+#[derive(Default)]
+struct LastFile {
+    open: Option<(PathBuf, FileStamp, hdf5::File)>,
+}
+
+/// What tells a file apart from the one that was at its path before.
+type FileStamp = (u64, Option<std::time::SystemTime>, u64);
+
+fn stamp(path: &Path) -> Option<FileStamp> {
+    let metadata = std::fs::metadata(path).ok()?;
+    #[cfg(unix)]
+    let inode = std::os::unix::fs::MetadataExt::ino(&metadata);
+    #[cfg(not(unix))]
+    let inode = 0;
+    Some((metadata.len(), metadata.modified().ok(), inode))
+}
+
+impl LastFile {
+    fn open(&mut self, path: &Path) -> hdf5::Result<hdf5::File> {
+        let now = stamp(path);
+        if let Some((open_path, open_stamp, file)) = &self.open
+            && open_path == path
+            && now.is_some()
+            && Some(*open_stamp) == now
+        {
+            return Ok(file.clone());
+        }
+        self.open = None;
+        let file = hdf5::File::open(path)?;
+        if let Some(now) = now {
+            self.open = Some((path.to_path_buf(), now, file.clone()));
+        }
+        Ok(file)
     }
 }
 
@@ -638,14 +683,17 @@ pub(crate) fn read_in_process(
     index: u64,
     ctx: &Context<'_>,
 ) -> Result<Episode, EpisodeReadError> {
-    catch_unwind(AssertUnwindSafe(|| episode::read(plan, index, ctx))).unwrap_or_else(|_| {
-        Err(EpisodeReadError {
-            path: plan.file.clone(),
-            stream: None,
-            message: "the HDF5 reader panicked on this episode".to_owned(),
-            hint: "this is a bug in roboqc; please report it with the file".to_owned(),
-        })
-    })
+    catch_unwind(AssertUnwindSafe(|| episode::read(plan, index, ctx)))
+        .unwrap_or_else(|_| Err(panicked(plan)))
+}
+
+fn panicked(plan: &Plan) -> EpisodeReadError {
+    EpisodeReadError {
+        path: plan.file.clone(),
+        stream: None,
+        message: "the HDF5 reader panicked on this episode".to_owned(),
+        hint: "this is a bug in roboqc; please report it with the file".to_owned(),
+    }
 }
 
 #[cfg(test)]
