@@ -59,31 +59,15 @@ fn collect(group: &Group, prefix: &str, skip: &[&str], out: &mut Vec<String>, de
     }
 }
 
-/// The dataset at `path` under `group`, if there is one.
+/// The dataset at `path` under `group`, if there is one. One `H5Dopen`, which fails (quietly:
+/// `hdf5-metno` silences the library's error stack) on a missing link, a missing intermediate
+/// group or a group; checking each link and the object type first cost two more library calls
+/// per dataset, a fifth of reading a robomimic demo.
 pub fn dataset(group: &Group, path: &str) -> Option<Dataset> {
-    if !link_chain_exists(group, path) {
+    if path.split('/').all(str::is_empty) {
         return None;
     }
-    match group.loc_type_by_name(path) {
-        Ok(LocationType::Dataset) => group.dataset(path).ok(),
-        _ => None,
-    }
-}
-
-/// Whether `path` under `group` exists, checked one component at a time because HDF5 reports
-/// an error (not `false`) when an intermediate group is missing.
-fn link_chain_exists(group: &Group, path: &str) -> bool {
-    let mut so_far = String::new();
-    for part in path.split('/').filter(|part| !part.is_empty()) {
-        if !so_far.is_empty() {
-            so_far.push('/');
-        }
-        so_far.push_str(part);
-        if !group.link_exists(&so_far) {
-            return false;
-        }
-    }
-    !so_far.is_empty()
+    group.dataset(path).ok()
 }
 
 /// The shape of a dataset (`[]` for a scalar; empty as well when the library fails).
