@@ -1,6 +1,9 @@
 //! Reading through worker processes (`src/worker.rs`): the same episodes as in-process, and a
 //! worker that crashes or hangs costs only its own episode.
 //!
+//! `tests/hostile/corrupt_string_attr.hdf5` (written by `tests/fixtures/generate.py`) makes
+//! Debian's libhdf5 segfault for real: it is read only through workers, never in-process.
+//!
 //! A hang is made with a named pipe put where a listed file was: libhdf5's `open` of a FIFO
 //! without a writer blocks. A crash is a real `SIGABRT` sent to the worker blocked there, which
 //! is what glibc's `free(): invalid pointer` or a failed assertion in libhdf5 raise. (A sent
@@ -114,6 +117,54 @@ fn workers_read_what_in_process_reading_reads() {
         Vec::<u32>::new(),
         "no worker outlives its pool"
     );
+}
+
+#[test]
+fn a_file_that_crashes_libhdf5_costs_only_its_episode() {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let hostile = fixtures_dir()
+        .parent()
+        .expect("tests/")
+        .join("hostile/corrupt_string_attr.hdf5");
+    std::fs::copy(&hostile, dir.path().join("a_hostile.hdf5")).unwrap();
+    std::fs::copy(
+        fixtures_dir().join("robomimic_lift.hdf5"),
+        dir.path().join("b_robomimic.hdf5"),
+    )
+    .unwrap();
+    let dataset = Hdf5Dataset::open_with(
+        dir.path(),
+        &ReadOptions::default(),
+        Some(workers("segfault", 2, Duration::from_mins(1))),
+    )
+    .unwrap();
+    let ids: Vec<&str> = dataset.entries().iter().map(|e| e.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "a_hostile.hdf5:demo_0",
+            "b_robomimic.hdf5:demo_0",
+            "b_robomimic.hdf5:demo_1",
+            "b_robomimic.hdf5:demo_2"
+        ],
+        "listing reads no attribute the damage is in"
+    );
+    let results: Vec<_> = dataset
+        .entries()
+        .iter()
+        .map(|entry| dataset.read_episode(entry))
+        .collect();
+    let error = results[0].as_ref().unwrap_err();
+    assert!(error.path.ends_with("a_hostile.hdf5"), "{error}");
+    assert_eq!(
+        error.message,
+        "reading stopped: the HDF5 library crashed on this file (killed by SIGSEGV (signal 11))"
+    );
+    for (result, steps) in results[1..].iter().zip([10, 12, 0]) {
+        let episode = result.as_ref().unwrap();
+        let eef = episode.stream("obs/robot0_eef_pos").unwrap();
+        assert_eq!(eef.len(), steps);
+    }
 }
 
 #[test]
