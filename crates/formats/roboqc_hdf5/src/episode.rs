@@ -119,6 +119,7 @@ pub fn read_with(
         consumed: Vec::new(),
         action: None,
         masks: &plan.masks,
+        opened: std::collections::BTreeMap::new(),
     };
     ctx.dataset.clone_into(&mut reader.episode.meta.dataset);
     reader.episode.meta.episode_index = index;
@@ -145,6 +146,8 @@ struct EpisodeReader<'a> {
     action: Option<ActionConvention>,
     /// The filter keys listing this demo.
     masks: &'a [String],
+    /// Datasets opened while listing the episode group, by path.
+    opened: std::collections::BTreeMap<String, hdf5::Dataset>,
 }
 
 impl EpisodeReader<'_> {
@@ -166,6 +169,25 @@ impl EpisodeReader<'_> {
         }
         self.assign_roles();
         self.check_empty();
+    }
+
+    /// The datasets of the episode group (paths relative to it, `skip`: first-level groups
+    /// left out), opened once and kept for [`EpisodeReader::dataset`].
+    fn list_datasets(&mut self, skip: &[&str]) -> Vec<String> {
+        let found = h5::datasets_opened(self.group, skip);
+        let paths = found.iter().map(|(path, _)| path.clone()).collect();
+        for (path, dataset) in found {
+            self.opened.entry(path).or_insert(dataset);
+        }
+        paths
+    }
+
+    /// The dataset at `path`, from those already opened when it is one of them.
+    fn dataset(&self, path: &str) -> Option<hdf5::Dataset> {
+        match self.opened.get(path) {
+            Some(dataset) => Some(dataset.clone()),
+            None => h5::dataset(self.group, path),
+        }
     }
 
     fn issue(&mut self, kind: ReadIssueKind, stream: Option<&str>, message: String, hint: &str) {
@@ -363,12 +385,10 @@ impl EpisodeReader<'_> {
             );
             (path.clone(), Some(*factor))
         } else if self.layout == Layout::Generic {
-            let found = h5::datasets_recursive(self.group, &[])
-                .into_iter()
-                .find(|path| {
-                    let name = path.rsplit('/').next().unwrap_or(path);
-                    matches!(name, "timestamp" | "timestamps" | "time")
-                });
+            let found = self.list_datasets(&[]).into_iter().find(|path| {
+                let name = path.rsplit('/').next().unwrap_or(path);
+                matches!(name, "timestamp" | "timestamps" | "time")
+            });
             match found {
                 Some(path) => (path, None),
                 None => return,
@@ -376,7 +396,7 @@ impl EpisodeReader<'_> {
         } else {
             return;
         };
-        let Some(dataset) = h5::dataset(self.group, &path) else {
+        let Some(dataset) = self.dataset(&path) else {
             self.issue(
                 ReadIssueKind::MissingStream,
                 Some(&path),
@@ -449,7 +469,7 @@ impl EpisodeReader<'_> {
     /// Adds the dataset at `path` as a stream called `name`. Pixels are never read: a camera
     /// is a reference to the dataset with its count and size from the shape.
     fn add_stream(&mut self, name: &str, path: &str, content: Option<Content>) {
-        let Some(dataset) = h5::dataset(self.group, path) else {
+        let Some(dataset) = self.dataset(path) else {
             return;
         };
         self.consumed.push(path.to_owned());
@@ -603,7 +623,7 @@ impl EpisodeReader<'_> {
             .map(|(name, path)| (name.clone(), path.clone()))
             .collect();
         for (name, path) in configured {
-            if h5::dataset(self.group, &path).is_none() {
+            if self.dataset(&path).is_none() {
                 self.issue(
                     ReadIssueKind::MissingStream,
                     Some(&name),
@@ -624,7 +644,7 @@ impl EpisodeReader<'_> {
     fn read_demo_streams(&mut self) {
         // `next_obs/*` repeats `obs/*` shifted by one step (robomimic stores it for offline RL);
         // reading it would only duplicate every observation stream.
-        let paths = h5::datasets_recursive(self.group, &["next_obs"]);
+        let paths = self.list_datasets(&["next_obs"]);
         if self.layout == Layout::Robomimic && !paths.iter().any(|path| path == "actions") {
             self.issue(
                 ReadIssueKind::MissingStream,
@@ -661,7 +681,7 @@ impl EpisodeReader<'_> {
     }
 
     fn read_aloha_streams(&mut self) {
-        let paths = h5::datasets_recursive(self.group, &[]);
+        let paths = self.list_datasets(&[]);
         let length = self.episode_length(&paths, "action");
         let mut unaligned = Vec::new();
         for path in paths {
@@ -692,7 +712,8 @@ impl EpisodeReader<'_> {
     }
 
     fn read_generic_streams(&mut self) {
-        let paths: Vec<String> = h5::datasets_recursive(self.group, &[])
+        let paths: Vec<String> = self
+            .list_datasets(&[])
             .into_iter()
             .filter(|path| !self.is_consumed(path))
             .collect();
@@ -716,7 +737,8 @@ impl EpisodeReader<'_> {
     }
 
     fn first_dim(&self, path: &str) -> Option<usize> {
-        h5::dataset(self.group, path).and_then(|ds| h5::shape(&ds).first().copied())
+        self.dataset(path)
+            .and_then(|ds| h5::shape(&ds).first().copied())
     }
 
     /// Steps in the episode: the main dataset's first dimension, else the declared count, else

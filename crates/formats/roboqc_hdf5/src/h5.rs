@@ -59,6 +59,46 @@ fn collect(group: &Group, prefix: &str, skip: &[&str], out: &mut Vec<String>, de
     }
 }
 
+/// Every dataset under `group`, recursively, opened, with its path relative to `group`;
+/// `skip` names first-level groups not to descend into. Each member is opened as a dataset
+/// first and as a group only when that fails, instead of asking its type first
+/// (`H5Oget_info_by_name`) and opening it later again: the type queries and the second opens
+/// were a third of reading a robomimic demo.
+pub fn datasets_opened(group: &Group, skip: &[&str]) -> Vec<(String, Dataset)> {
+    let mut out = Vec::new();
+    collect_opened(group, "", skip, &mut out, 0);
+    out
+}
+
+fn collect_opened(
+    group: &Group,
+    prefix: &str,
+    skip: &[&str],
+    out: &mut Vec<(String, Dataset)>,
+    depth: usize,
+) {
+    if depth > 16 {
+        return;
+    }
+    let mut names = group.member_names().unwrap_or_default();
+    names.sort();
+    let mut groups = Vec::new();
+    for name in names {
+        if depth == 0 && skip.contains(&name.as_str()) {
+            continue;
+        }
+        match group.dataset(&name) {
+            Ok(dataset) => out.push((format!("{prefix}{name}"), dataset)),
+            Err(_) => groups.push(name),
+        }
+    }
+    for name in groups {
+        if let Ok(child) = group.group(&name) {
+            collect_opened(&child, &format!("{prefix}{name}/"), skip, out, depth + 1);
+        }
+    }
+}
+
 /// The dataset at `path` under `group`, if there is one. One `H5Dopen`, which fails (quietly:
 /// `hdf5-metno` silences the library's error stack) on a missing link, a missing intermediate
 /// group or a group; checking each link and the object type first cost two more library calls
