@@ -382,6 +382,15 @@ impl Worker {
             return Err(std::io::Error::other("the worker's pipes were not created"));
         };
         let (sender, replies) = std::sync::mpsc::channel();
+        let stderr_tail = Arc::new(Mutex::new(VecDeque::new()));
+        // Built before its threads, so that a thread that cannot start drops (and so reaps)
+        // the worker.
+        let worker = Self {
+            child,
+            stdin: Some(BufWriter::new(stdin)),
+            replies,
+            stderr_tail: Arc::clone(&stderr_tail),
+        };
         // Replies are read on a thread so that the caller can wait with a timeout (std pipes
         // have none); the thread ends at the worker's end of stdout.
         std::thread::Builder::new()
@@ -400,8 +409,6 @@ impl Worker {
                     }
                 }
             })?;
-        let stderr_tail = Arc::new(Mutex::new(VecDeque::new()));
-        let tail = Arc::clone(&stderr_tail);
         std::thread::Builder::new()
             .name("hdf5-worker-stderr".to_owned())
             .spawn(move || {
@@ -411,18 +418,13 @@ impl Worker {
                     if read == 0 {
                         return;
                     }
-                    let mut tail = tail.lock().unwrap_or_else(PoisonError::into_inner);
+                    let mut tail = stderr_tail.lock().unwrap_or_else(PoisonError::into_inner);
                     tail.extend(buffer.iter().take(read));
                     let excess = tail.len().saturating_sub(STDERR_TAIL_BYTES);
                     tail.drain(..excess);
                 }
             })?;
-        Ok(Self {
-            child,
-            stdin: Some(BufWriter::new(stdin)),
-            replies,
-            stderr_tail,
-        })
+        Ok(worker)
     }
 
     /// Sends one request and waits for its reply, at most `budget`. On `Err` the worker is
