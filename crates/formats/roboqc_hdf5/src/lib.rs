@@ -12,9 +12,14 @@
 //!   the shape), timestamps (recorded when the file has them, otherwise nominal from the
 //!   control rate, with what was assumed written into the metadata), stream roles and metadata.
 //!
-//! Where a worker command is configured ([`set_worker_command`], [`init_from_args`]), files
-//! are listed and episodes read in worker processes ([`worker`](crate::Workers) explains why:
-//! libhdf5's global lock, and crashes on hostile files); otherwise in-process.
+//! Where a worker command is configured ([`init_from_args`], [`set_worker_command`],
+//! [`Hdf5Dataset::open_with`]), files are listed and episodes read in worker processes: the
+//! embedding binary re-executed with [`WORKER_ARG`], one per job. libhdf5 serialises every call
+//! under one global lock, so threads of one process cannot read HDF5 on two cores, and a hostile
+//! file that makes the library segfault or abort must not end the run: a worker that dies costs
+//! only its episode (an [`EpisodeReadError`] naming the file), a request over its budget is
+//! stopped the same way, and the pool starts a new worker. Without a configured command,
+//! everything is read in-process.
 //!
 //! What it does not do: it never decodes pixels or JPEG rows, never writes, and does not judge
 //! the data. Problems it meets (a missing `actions`, a string dataset, an empty demo, a file it
