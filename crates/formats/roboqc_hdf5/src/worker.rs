@@ -55,8 +55,8 @@ pub struct Workers {
     pub program: PathBuf,
     /// Its arguments (`[WORKER_ARG]` for a binary whose `main` calls [`init_from_args`]).
     pub args: Vec<OsString>,
-    /// Number of workers; `None`: the run's job count (`rayon::current_num_threads()`), read
-    /// each time a worker is wanted.
+    /// Number of workers; `None`: the run's job count (`rayon::current_num_threads()` on a
+    /// rayon pool, else the number of cores), read each time a worker is wanted.
     pub count: Option<usize>,
     /// Time budget of one request.
     pub budget: Duration,
@@ -530,10 +530,18 @@ impl Pool {
         }
     }
 
+    /// The configured count, else the job count: the size of the rayon pool the caller runs
+    /// on, or the number of cores outside one (asking rayon there would start its global pool).
     fn capacity(&self) -> usize {
         self.workers
             .count
-            .unwrap_or_else(rayon::current_num_threads)
+            .unwrap_or_else(|| {
+                if rayon::current_thread_index().is_some() {
+                    rayon::current_num_threads()
+                } else {
+                    std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+                }
+            })
             .max(1)
     }
 

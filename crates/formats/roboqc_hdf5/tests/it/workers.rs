@@ -264,3 +264,42 @@ fn a_single_file_that_hangs_while_listed_fails_to_open() {
         "{text}"
     );
 }
+
+#[test]
+fn as_many_workers_as_the_rayon_pool_has_threads() {
+    let dir = fixtures_dir();
+    let mut config = workers("jobs", 1, Duration::from_mins(1));
+    config.count = None;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap();
+    let dataset = pool
+        .install(|| Hdf5Dataset::open_with(&dir, &ReadOptions::default(), Some(config)))
+        .unwrap();
+    let read = std::sync::atomic::AtomicUsize::new(0);
+    let most = std::sync::atomic::AtomicUsize::new(0);
+    pool.install(|| {
+        rayon::scope(|scope| {
+            for _ in 0..12 {
+                scope.spawn(|_| {
+                    for entry in dataset.entries() {
+                        let _ = dataset.read_episode(entry);
+                    }
+                    read.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    most.fetch_max(
+                        worker_pids("jobs").len(),
+                        std::sync::atomic::Ordering::Relaxed,
+                    );
+                });
+            }
+        });
+    });
+    assert_eq!(read.into_inner(), 12);
+    assert!(most.into_inner() <= 3, "never more workers than jobs");
+    // Three threads asked at once from the start: one worker each, all kept for reuse (this
+    // machine has 2 cores, so the count is the pool's, not the cores').
+    assert_eq!(worker_pids("jobs").len(), 3);
+    drop(dataset);
+    assert_eq!(worker_pids("jobs"), Vec::<u32>::new());
+}
