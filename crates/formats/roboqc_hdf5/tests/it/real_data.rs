@@ -268,6 +268,32 @@ fn read_every_real_hdf5_file() {
     );
 }
 
+#[test]
+fn real_files_read_the_same_through_workers() {
+    let Some(dir) = real_dir() else { return };
+    let workers = roboqc_hdf5::Workers {
+        program: PathBuf::from(env!("CARGO_BIN_EXE_roboqc_hdf5_worker")),
+        args: Vec::new(),
+        count: Some(2),
+        budget: std::time::Duration::from_mins(1),
+    };
+    for folder in ["robosuite_demos", "danny_xarm_teleop_hdf5"] {
+        let path = dir.join(folder);
+        let options = ReadOptions::default();
+        let local = Hdf5Dataset::open_with(&path, &options, None).unwrap();
+        let remote = Hdf5Dataset::open_with(&path, &options, Some(workers.clone())).unwrap();
+        assert_eq!(remote.entries(), local.entries(), "{folder}");
+        for entry in local.entries() {
+            assert_eq!(
+                format!("{:?}", remote.read_episode(entry)),
+                format!("{:?}", local.read_episode(entry)),
+                "{folder} {}",
+                entry.id
+            );
+        }
+    }
+}
+
 fn collect(dir: &std::path::Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
