@@ -14,6 +14,10 @@ use std::time::Instant;
 use roboqc_hdf5::{Hdf5Dataset, WORKER_ARG, Workers};
 use roboqc_model::{Episode, ReadOptions};
 
+/// `roboqc`'s allocator (its `main.rs` says why), in the reader and in its workers alike.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     if std::env::args_os()
         .nth(1)

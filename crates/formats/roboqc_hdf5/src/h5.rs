@@ -150,11 +150,33 @@ pub fn read_f64(dataset: &Dataset) -> Result<Vec<f64>, NumericFail> {
         .and_then(|dtype| dtype.to_descriptor())
         .map_err(|error| NumericFail::Unreadable(error.to_string()))?;
     let unreadable = |error: hdf5::Error| NumericFail::Unreadable(error.to_string());
+    // Each number type is read as itself and widened here: asking HDF5 for doubles makes it
+    // convert, and every converting read allocates and zeroes a 1 MB conversion buffer (a
+    // twentieth of reading a robomimic demo, whose `dones` are int64). Sizes compare as
+    // numbers so that an `f16` feature of the binding cannot make the match non-exhaustive;
+    // any other width is left to HDF5's conversion.
     match descriptor {
-        // HDF5 converts every integer and float width to a native double itself.
-        TypeDescriptor::Integer(_) | TypeDescriptor::Unsigned(_) | TypeDescriptor::Float(_) => {
-            dataset.read_raw::<f64>().map_err(unreadable)
+        TypeDescriptor::Integer(size) => match size as usize {
+            1 => widened::<i8>(dataset, f64::from),
+            2 => widened::<i16>(dataset, f64::from),
+            4 => widened::<i32>(dataset, f64::from),
+            8 => widened::<i64>(dataset, |value| value as f64),
+            _ => dataset.read_raw::<f64>(),
         }
+        .map_err(unreadable),
+        TypeDescriptor::Unsigned(size) => match size as usize {
+            1 => widened::<u8>(dataset, f64::from),
+            2 => widened::<u16>(dataset, f64::from),
+            4 => widened::<u32>(dataset, f64::from),
+            8 => widened::<u64>(dataset, |value| value as f64),
+            _ => dataset.read_raw::<f64>(),
+        }
+        .map_err(unreadable),
+        TypeDescriptor::Float(size) => match size as usize {
+            4 => widened::<f32>(dataset, f64::from),
+            _ => dataset.read_raw::<f64>(),
+        }
+        .map_err(unreadable),
         // h5py stores numpy bools as an int8 enum {FALSE, TRUE}; hdf5-metno maps that to bool.
         TypeDescriptor::Boolean => dataset
             .read_raw::<bool>()
@@ -165,6 +187,14 @@ pub fn read_f64(dataset: &Dataset) -> Result<Vec<f64>, NumericFail> {
             type_words(&other)
         ))),
     }
+}
+
+/// A dataset of `T` read as stored and widened to `f64` here.
+fn widened<T: hdf5::H5Type + Copy>(
+    dataset: &Dataset,
+    widen: fn(T) -> f64,
+) -> hdf5::Result<Vec<f64>> {
+    Ok(dataset.read_raw::<T>()?.into_iter().map(widen).collect())
 }
 
 fn type_words(descriptor: &TypeDescriptor) -> String {
