@@ -62,8 +62,8 @@ fn collect(group: &Group, prefix: &str, skip: &[&str], out: &mut Vec<String>, de
 /// Every dataset under `group`, recursively, opened, with its path relative to `group`;
 /// `skip` names first-level groups not to descend into. Each member is opened as a dataset
 /// first and as a group only when that fails, instead of asking its type first
-/// (`H5Oget_info_by_name`) and opening it later again: the type queries and the second opens
-/// were a third of reading a robomimic demo.
+/// (`H5Oget_info_by_name`, 12 % of a profile of reading robomimic demos) and opening it again
+/// for each later look-up.
 pub fn datasets_opened(group: &Group, skip: &[&str]) -> Vec<(String, Dataset)> {
     let mut out = Vec::new();
     collect_opened(group, "", skip, &mut out, 0);
@@ -102,7 +102,7 @@ fn collect_opened(
 /// The dataset at `path` under `group`, if there is one. One `H5Dopen`, which fails (quietly:
 /// `hdf5-metno` silences the library's error stack) on a missing link, a missing intermediate
 /// group or a group; checking each link and the object type first cost two more library calls
-/// per dataset, a fifth of reading a robomimic demo.
+/// per dataset.
 pub fn dataset(group: &Group, path: &str) -> Option<Dataset> {
     if path.split('/').all(str::is_empty) {
         return None;
