@@ -335,6 +335,7 @@ fn describe_status(status: ExitStatus) -> String {
         use std::os::unix::process::ExitStatusExt;
         if let Some(signal) = status.signal() {
             let name = match signal {
+                2 => "SIGINT",
                 4 => "SIGILL",
                 6 => "SIGABRT",
                 7 => "SIGBUS",
@@ -368,12 +369,19 @@ const STDERR_TAIL_BYTES: usize = 4096;
 
 impl Worker {
     fn spawn(workers: &Workers) -> std::io::Result<Self> {
-        let mut child = Command::new(&workers.program)
+        let mut command = Command::new(&workers.program);
+        command
             .args(&workers.args)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()?;
+            .stderr(Stdio::piped());
+        // A process group of its own: Ctrl-C in the terminal signals the whole foreground
+        // group, and `roboqc watch` stops between episodes on it; a worker in that group would
+        // die mid-read and its episode would be reported as a crash. The worker still ends
+        // with its parent, at the end of its stdin.
+        #[cfg(unix)]
+        std::os::unix::process::CommandExt::process_group(&mut command, 0);
+        let mut child = command.spawn()?;
         let (Some(stdin), Some(stdout), Some(stderr)) =
             (child.stdin.take(), child.stdout.take(), child.stderr.take())
         else {

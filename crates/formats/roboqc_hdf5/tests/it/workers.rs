@@ -110,7 +110,24 @@ fn workers_read_what_in_process_reading_reads() {
         "the truncated file still reads as an error"
     );
     // Seven entries from four threads at a time, but never more than two workers.
-    assert!(worker_pids("same").len() <= 2);
+    let pids = worker_pids("same");
+    assert!(!pids.is_empty() && pids.len() <= 2, "{pids:?}");
+    // Each in a process group of its own, out of reach of the terminal's Ctrl-C.
+    let group = |pid: &str| {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        // `pid (comm) state ppid pgrp …`
+        stat.rsplit_once(')')
+            .and_then(|(_, rest)| rest.split_whitespace().nth(2).map(str::to_owned))
+    };
+    let ours = group("self");
+    for pid in &pids {
+        assert_eq!(
+            group(&pid.to_string()),
+            Some(pid.to_string()),
+            "worker {pid}"
+        );
+        assert_ne!(group(&pid.to_string()), ours);
+    }
     drop(remote);
     assert_eq!(
         worker_pids("same"),
