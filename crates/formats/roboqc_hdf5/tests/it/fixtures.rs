@@ -282,6 +282,57 @@ fn aloha_raw_images_and_grippers() {
 }
 
 #[test]
+fn robosuite_actions_follow_the_named_controller() {
+    use ColumnKind as K;
+    let dataset = open("robosuite_raw.hdf5");
+    assert_eq!(dataset.format().version, "robosuite");
+    let ids: Vec<&str> = dataset.entries().iter().map(|e| e.id.as_str()).collect();
+    assert_eq!(ids, ["demo_1", "demo_2"]);
+    let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
+    assert!(episode.read_issues.is_empty(), "{:?}", episode.read_issues);
+    let mut actions = vec![K::DeltaAction; 6];
+    actions.push(K::GripperCommand);
+    assert_eq!(kinds(&episode, "actions"), actions);
+    assert_eq!(
+        extra(&episode, "action_convention"),
+        Some("delta (OSC_POSE, env_info controller_configs)")
+    );
+    // The torques robosuite's controller applied at each joint: joint efforts.
+    assert_eq!(kinds(&episode, "joint_torques"), [K::JointEffort; 7]);
+    assert_eq!(kinds(&episode, "states"), [K::Other; 10]);
+    assert_eq!(episode.roles.action, Some(ChannelRef::whole("actions")));
+    assert_eq!(
+        episode.roles.grippers,
+        [ChannelRef::columns("actions", vec![6])]
+    );
+    assert_eq!(episode.meta.robot_type.as_deref(), Some("Panda"));
+    assert_eq!(episode.meta.fps, Some(20.0), "robosuite's default rate");
+    assert_eq!(extra(&episode, "omitted_attrs"), Some("model_file"));
+}
+
+#[test]
+fn robosuite_without_a_controller_assumes_osc_deltas() {
+    use ColumnKind as K;
+    let dataset = open("robosuite_twoarm_bare.hdf5");
+    let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
+    let mut arm = vec![K::DeltaAction; 6];
+    arm.push(K::GripperCommand);
+    assert_eq!(kinds(&episode, "actions"), [arm.clone(), arm].concat());
+    assert!(
+        extra(&episode, "action_convention").is_some_and(|text| text.contains("assumed")),
+        "{:?}",
+        extra(&episode, "action_convention")
+    );
+    assert_eq!(
+        episode.roles.grippers,
+        [
+            ChannelRef::columns("actions", vec![6]),
+            ChannelRef::columns("actions", vec![13])
+        ]
+    );
+}
+
+#[test]
 fn aloha_jpeg_rows_are_referenced_as_jpeg() {
     let dataset = open("aloha_jpeg.hdf5");
     let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
@@ -433,10 +484,13 @@ fn directory_dataset_keeps_unreadable_file_as_entry() {
             "robomimic_lift.hdf5:demo_0",
             "robomimic_lift.hdf5:demo_1",
             "robomimic_lift.hdf5:demo_2",
+            "robosuite_raw.hdf5:demo_1",
+            "robosuite_raw.hdf5:demo_2",
+            "robosuite_twoarm_bare.hdf5:demo_0",
             "truncated.hdf5",
         ]
     );
-    let truncated = &dataset.entries()[6];
+    let truncated = &dataset.entries()[9];
     assert_eq!(truncated.declared_length, None);
     let error = dataset.read_episode(truncated).unwrap_err();
     assert!(error.path.ends_with("truncated.hdf5"));
