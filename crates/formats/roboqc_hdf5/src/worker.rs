@@ -12,9 +12,10 @@
 //! and replies cross the worker's stdin / stdout as frames: a little-endian `u32` length, then
 //! a `postcard` encoding of [`Request`] or [`Reply`] (the model's serde derives). One request
 //! is in flight per worker; workers start when first needed, up to the run's job count (rayon's
-//! `current_num_threads`), are reused across episodes, and exit when their stdin closes (when
-//! the pool is dropped, or the parent dies). A request that outlives its budget kills the
-//! worker. Without a configured worker command (library tests, other embedders) nothing here
+//! `current_num_threads`), are reused across episodes, run in a process group of their own (so
+//! a terminal's Ctrl-C reaches only the parent, which decides when to stop), and exit when their
+//! stdin closes (when the pool is dropped, or the parent dies). A request that outlives its
+//! budget kills the worker. Without a configured worker command (library tests, other embedders) nothing here
 //! runs and episodes are read in-process, as before.
 //!
 //! What it does not do: it does not retry an episode whose worker died (a crash on a file is
