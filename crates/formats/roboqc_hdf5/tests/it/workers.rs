@@ -175,7 +175,9 @@ fn a_file_that_crashes_libhdf5_costs_only_its_episode() {
     assert!(error.path.ends_with("a_hostile.hdf5"), "{error}");
     assert_eq!(
         error.message,
-        "reading stopped: the HDF5 library crashed on this file (killed by SIGSEGV (signal 11))"
+        "reading stopped: the HDF5 library crashed on this file (killed by SIGSEGV (signal 11))",
+        "Debian's libhdf5 1.10.8 segfaults on this file; a libhdf5 that does not needs another \
+         corruption in tests/fixtures/generate.py to keep this test meaningful"
     );
     for (result, steps) in results[1..].iter().zip([10, 12, 0]) {
         let episode = result.as_ref().unwrap();
