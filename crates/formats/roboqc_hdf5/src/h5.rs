@@ -59,31 +59,55 @@ fn collect(group: &Group, prefix: &str, skip: &[&str], out: &mut Vec<String>, de
     }
 }
 
-/// The dataset at `path` under `group`, if there is one.
-pub fn dataset(group: &Group, path: &str) -> Option<Dataset> {
-    if !link_chain_exists(group, path) {
-        return None;
+/// Every dataset under `group`, recursively, opened, with its path relative to `group`;
+/// `skip` names first-level groups not to descend into. Each member is opened as a dataset
+/// first and as a group only when that fails, instead of asking its type first
+/// (`H5Oget_info_by_name`, 12 % of a profile of reading robomimic demos) and opening it again
+/// for each later look-up.
+pub fn datasets_opened(group: &Group, skip: &[&str]) -> Vec<(String, Dataset)> {
+    let mut out = Vec::new();
+    collect_opened(group, "", skip, &mut out, 0);
+    out
+}
+
+fn collect_opened(
+    group: &Group,
+    prefix: &str,
+    skip: &[&str],
+    out: &mut Vec<(String, Dataset)>,
+    depth: usize,
+) {
+    if depth > 16 {
+        return;
     }
-    match group.loc_type_by_name(path) {
-        Ok(LocationType::Dataset) => group.dataset(path).ok(),
-        _ => None,
+    let mut names = group.member_names().unwrap_or_default();
+    names.sort();
+    let mut groups = Vec::new();
+    for name in names {
+        if depth == 0 && skip.contains(&name.as_str()) {
+            continue;
+        }
+        match group.dataset(&name) {
+            Ok(dataset) => out.push((format!("{prefix}{name}"), dataset)),
+            Err(_) => groups.push(name),
+        }
+    }
+    for name in groups {
+        if let Ok(child) = group.group(&name) {
+            collect_opened(&child, &format!("{prefix}{name}/"), skip, out, depth + 1);
+        }
     }
 }
 
-/// Whether `path` under `group` exists, checked one component at a time because HDF5 reports
-/// an error (not `false`) when an intermediate group is missing.
-fn link_chain_exists(group: &Group, path: &str) -> bool {
-    let mut so_far = String::new();
-    for part in path.split('/').filter(|part| !part.is_empty()) {
-        if !so_far.is_empty() {
-            so_far.push('/');
-        }
-        so_far.push_str(part);
-        if !group.link_exists(&so_far) {
-            return false;
-        }
+/// The dataset at `path` under `group`, if there is one. One `H5Dopen`, which fails (quietly:
+/// `hdf5-metno` silences the library's error stack) on a missing link, a missing intermediate
+/// group or a group; checking each link and the object type first cost two more library calls
+/// per dataset.
+pub fn dataset(group: &Group, path: &str) -> Option<Dataset> {
+    if path.split('/').all(str::is_empty) {
+        return None;
     }
-    !so_far.is_empty()
+    group.dataset(path).ok()
 }
 
 /// The shape of a dataset (`[]` for a scalar; empty as well when the library fails).
@@ -126,11 +150,33 @@ pub fn read_f64(dataset: &Dataset) -> Result<Vec<f64>, NumericFail> {
         .and_then(|dtype| dtype.to_descriptor())
         .map_err(|error| NumericFail::Unreadable(error.to_string()))?;
     let unreadable = |error: hdf5::Error| NumericFail::Unreadable(error.to_string());
+    // Each number type is read as itself and widened here: asking HDF5 for doubles makes it
+    // convert, and every converting read allocates and zeroes a 1 MB conversion buffer (a
+    // twentieth of reading a robomimic demo, whose `dones` are int64). Sizes compare as
+    // numbers so that an `f16` feature of the binding cannot make the match non-exhaustive;
+    // any other width is left to HDF5's conversion.
     match descriptor {
-        // HDF5 converts every integer and float width to a native double itself.
-        TypeDescriptor::Integer(_) | TypeDescriptor::Unsigned(_) | TypeDescriptor::Float(_) => {
-            dataset.read_raw::<f64>().map_err(unreadable)
+        TypeDescriptor::Integer(size) => match size as usize {
+            1 => widened::<i8>(dataset, f64::from),
+            2 => widened::<i16>(dataset, f64::from),
+            4 => widened::<i32>(dataset, f64::from),
+            8 => widened::<i64>(dataset, |value| value as f64),
+            _ => dataset.read_raw::<f64>(),
         }
+        .map_err(unreadable),
+        TypeDescriptor::Unsigned(size) => match size as usize {
+            1 => widened::<u8>(dataset, f64::from),
+            2 => widened::<u16>(dataset, f64::from),
+            4 => widened::<u32>(dataset, f64::from),
+            8 => widened::<u64>(dataset, |value| value as f64),
+            _ => dataset.read_raw::<f64>(),
+        }
+        .map_err(unreadable),
+        TypeDescriptor::Float(size) => match size as usize {
+            4 => widened::<f32>(dataset, f64::from),
+            _ => dataset.read_raw::<f64>(),
+        }
+        .map_err(unreadable),
         // h5py stores numpy bools as an int8 enum {FALSE, TRUE}; hdf5-metno maps that to bool.
         TypeDescriptor::Boolean => dataset
             .read_raw::<bool>()
@@ -141,6 +187,14 @@ pub fn read_f64(dataset: &Dataset) -> Result<Vec<f64>, NumericFail> {
             type_words(&other)
         ))),
     }
+}
+
+/// A dataset of `T` read as stored and widened to `f64` here.
+fn widened<T: hdf5::H5Type + Copy>(
+    dataset: &Dataset,
+    widen: fn(T) -> f64,
+) -> hdf5::Result<Vec<f64>> {
+    Ok(dataset.read_raw::<T>()?.into_iter().map(widen).collect())
 }
 
 fn type_words(descriptor: &TypeDescriptor) -> String {

@@ -12,9 +12,10 @@
 //! and replies cross the worker's stdin / stdout as frames: a little-endian `u32` length, then
 //! a `postcard` encoding of [`Request`] or [`Reply`] (the model's serde derives). One request
 //! is in flight per worker; workers start when first needed, up to the run's job count (rayon's
-//! `current_num_threads`), are reused across episodes, and exit when their stdin closes (when
-//! the pool is dropped, or the parent dies). A request that outlives its budget kills the
-//! worker. Without a configured worker command (library tests, other embedders) nothing here
+//! `current_num_threads`), are reused across episodes, run in a process group of their own (so
+//! a terminal's Ctrl-C reaches only the parent, which decides when to stop), and exit when their
+//! stdin closes (when the pool is dropped, or the parent dies). A request that outlives its
+//! budget kills the worker. Without a configured worker command (library tests, other embedders) nothing here
 //! runs and episodes are read in-process, as before.
 //!
 //! What it does not do: it does not retry an episode whose worker died (a crash on a file is
@@ -55,8 +56,8 @@ pub struct Workers {
     pub program: PathBuf,
     /// Its arguments (`[WORKER_ARG]` for a binary whose `main` calls [`init_from_args`]).
     pub args: Vec<OsString>,
-    /// Number of workers; `None`: the run's job count (`rayon::current_num_threads()`), read
-    /// each time a worker is wanted.
+    /// Number of workers; `None`: the run's job count (`rayon::current_num_threads()` on a
+    /// rayon pool, else the number of cores), read each time a worker is wanted.
     pub count: Option<usize>,
     /// Time budget of one request.
     pub budget: Duration,
@@ -151,6 +152,7 @@ pub(crate) enum Reply {
 pub fn run_worker() -> ExitCode {
     let mut input = BufReader::new(std::io::stdin().lock());
     let mut output = BufWriter::new(std::io::stdout().lock());
+    let mut last_file = LastFile::default();
     loop {
         let bytes = match read_frame(&mut input) {
             Ok(Some(bytes)) => bytes,
@@ -158,7 +160,7 @@ pub fn run_worker() -> ExitCode {
             Err(_) => return ExitCode::FAILURE,
         };
         let reply = match postcard::from_bytes::<Request>(&bytes) {
-            Ok(request) => serve(request),
+            Ok(request) => serve(request, &mut last_file),
             Err(error) => Reply::Invalid(format!("cannot decode the request: {error}")),
         };
         let encoded = postcard::to_allocvec(&reply).or_else(|error| {
@@ -173,7 +175,7 @@ pub fn run_worker() -> ExitCode {
     }
 }
 
-fn serve(request: Request) -> Reply {
+fn serve(request: Request, last_file: &mut LastFile) -> Reply {
     match request {
         Request::List { path, label } => Reply::Listed(crate::list_file(&path, &label)),
         Request::Read {
@@ -186,8 +188,52 @@ fn serve(request: Request) -> Reply {
                 dataset: &dataset,
                 options: &options,
             };
-            Reply::Read(Box::new(read_in_process(&plan, index, &ctx)))
+            let read = catch_unwind(AssertUnwindSafe(|| {
+                episode::read_with(&plan, index, &ctx, &mut |path| last_file.open(path))
+            }))
+            .unwrap_or_else(|_| Err(panicked(&plan)));
+            Reply::Read(Box::new(read))
         }
+    }
+}
+
+/// The file the worker read last, kept open: robomimic files hold thousands of demos, and
+/// opening the file again for each (superblock, root group, metadata cache) was a large part
+/// of a demo's cost. Reused only while its size, modification time and inode are the same,
+/// so a file rewritten in place (`roboqc watch`) is opened afresh.
+#[derive(Default)]
+struct LastFile {
+    open: Option<(PathBuf, FileStamp, hdf5::File)>,
+}
+
+/// What tells a file apart from the one that was at its path before.
+type FileStamp = (u64, Option<std::time::SystemTime>, u64);
+
+fn stamp(path: &Path) -> Option<FileStamp> {
+    let metadata = std::fs::metadata(path).ok()?;
+    #[cfg(unix)]
+    let inode = std::os::unix::fs::MetadataExt::ino(&metadata);
+    #[cfg(not(unix))]
+    let inode = 0;
+    Some((metadata.len(), metadata.modified().ok(), inode))
+}
+
+impl LastFile {
+    fn open(&mut self, path: &Path) -> hdf5::Result<hdf5::File> {
+        let now = stamp(path);
+        if let Some((open_path, open_stamp, file)) = &self.open
+            && open_path == path
+            && now.is_some()
+            && Some(*open_stamp) == now
+        {
+            return Ok(file.clone());
+        }
+        self.open = None;
+        let file = hdf5::File::open(path)?;
+        if let Some(now) = now {
+            self.open = Some((path.to_path_buf(), now, file.clone()));
+        }
+        Ok(file)
     }
 }
 
@@ -290,6 +336,7 @@ fn describe_status(status: ExitStatus) -> String {
         use std::os::unix::process::ExitStatusExt;
         if let Some(signal) = status.signal() {
             let name = match signal {
+                2 => "SIGINT",
                 4 => "SIGILL",
                 6 => "SIGABRT",
                 7 => "SIGBUS",
@@ -323,12 +370,19 @@ const STDERR_TAIL_BYTES: usize = 4096;
 
 impl Worker {
     fn spawn(workers: &Workers) -> std::io::Result<Self> {
-        let mut child = Command::new(&workers.program)
+        let mut command = Command::new(&workers.program);
+        command
             .args(&workers.args)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()?;
+            .stderr(Stdio::piped());
+        // A process group of its own: Ctrl-C in the terminal signals the whole foreground
+        // group, and `roboqc watch` stops between episodes on it; a worker in that group would
+        // die mid-read and its episode would be reported as a crash. The worker still ends
+        // with its parent, at the end of its stdin.
+        #[cfg(unix)]
+        std::os::unix::process::CommandExt::process_group(&mut command, 0);
+        let mut child = command.spawn()?;
         let (Some(stdin), Some(stdout), Some(stderr)) =
             (child.stdin.take(), child.stdout.take(), child.stderr.take())
         else {
@@ -337,6 +391,15 @@ impl Worker {
             return Err(std::io::Error::other("the worker's pipes were not created"));
         };
         let (sender, replies) = std::sync::mpsc::channel();
+        let stderr_tail = Arc::new(Mutex::new(VecDeque::new()));
+        // Built before its threads, so that a thread that cannot start drops (and so reaps)
+        // the worker.
+        let worker = Self {
+            child,
+            stdin: Some(BufWriter::new(stdin)),
+            replies,
+            stderr_tail: Arc::clone(&stderr_tail),
+        };
         // Replies are read on a thread so that the caller can wait with a timeout (std pipes
         // have none); the thread ends at the worker's end of stdout.
         std::thread::Builder::new()
@@ -355,8 +418,6 @@ impl Worker {
                     }
                 }
             })?;
-        let stderr_tail = Arc::new(Mutex::new(VecDeque::new()));
-        let tail = Arc::clone(&stderr_tail);
         std::thread::Builder::new()
             .name("hdf5-worker-stderr".to_owned())
             .spawn(move || {
@@ -366,18 +427,13 @@ impl Worker {
                     if read == 0 {
                         return;
                     }
-                    let mut tail = tail.lock().unwrap_or_else(PoisonError::into_inner);
+                    let mut tail = stderr_tail.lock().unwrap_or_else(PoisonError::into_inner);
                     tail.extend(buffer.iter().take(read));
                     let excess = tail.len().saturating_sub(STDERR_TAIL_BYTES);
                     tail.drain(..excess);
                 }
             })?;
-        Ok(Self {
-            child,
-            stdin: Some(BufWriter::new(stdin)),
-            replies,
-            stderr_tail,
-        })
+        Ok(worker)
     }
 
     /// Sends one request and waits for its reply, at most `budget`. On `Err` the worker is
@@ -483,10 +539,18 @@ impl Pool {
         }
     }
 
+    /// The configured count, else the job count: the size of the rayon pool the caller runs
+    /// on, or the number of cores outside one (asking rayon there would start its global pool).
     fn capacity(&self) -> usize {
         self.workers
             .count
-            .unwrap_or_else(rayon::current_num_threads)
+            .unwrap_or_else(|| {
+                if rayon::current_thread_index().is_some() {
+                    rayon::current_num_threads()
+                } else {
+                    std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+                }
+            })
             .max(1)
     }
 
@@ -638,14 +702,17 @@ pub(crate) fn read_in_process(
     index: u64,
     ctx: &Context<'_>,
 ) -> Result<Episode, EpisodeReadError> {
-    catch_unwind(AssertUnwindSafe(|| episode::read(plan, index, ctx))).unwrap_or_else(|_| {
-        Err(EpisodeReadError {
-            path: plan.file.clone(),
-            stream: None,
-            message: "the HDF5 reader panicked on this episode".to_owned(),
-            hint: "this is a bug in roboqc; please report it with the file".to_owned(),
-        })
-    })
+    catch_unwind(AssertUnwindSafe(|| episode::read(plan, index, ctx)))
+        .unwrap_or_else(|_| Err(panicked(plan)))
+}
+
+fn panicked(plan: &Plan) -> EpisodeReadError {
+    EpisodeReadError {
+        path: plan.file.clone(),
+        stream: None,
+        message: "the HDF5 reader panicked on this episode".to_owned(),
+        hint: "this is a bug in roboqc; please report it with the file".to_owned(),
+    }
 }
 
 #[cfg(test)]

@@ -1,6 +1,9 @@
 //! Reading through worker processes (`src/worker.rs`): the same episodes as in-process, and a
 //! worker that crashes or hangs costs only its own episode.
 //!
+//! `tests/hostile/corrupt_string_attr.hdf5` (written by `tests/fixtures/generate.py`) makes
+//! Debian's libhdf5 segfault for real: it is read only through workers, never in-process.
+//!
 //! A hang is made with a named pipe put where a listed file was: libhdf5's `open` of a FIFO
 //! without a writer blocks. A crash is a real `SIGABRT` sent to the worker blocked there, which
 //! is what glibc's `free(): invalid pointer` or a failed assertion in libhdf5 raise. (A sent
@@ -107,13 +110,80 @@ fn workers_read_what_in_process_reading_reads() {
         "the truncated file still reads as an error"
     );
     // Seven entries from four threads at a time, but never more than two workers.
-    assert!(worker_pids("same").len() <= 2);
+    let pids = worker_pids("same");
+    assert!(!pids.is_empty() && pids.len() <= 2, "{pids:?}");
+    // Each in a process group of its own, out of reach of the terminal's Ctrl-C.
+    let group = |pid: &str| {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        // `pid (comm) state ppid pgrp …`
+        stat.rsplit_once(')')
+            .and_then(|(_, rest)| rest.split_whitespace().nth(2).map(str::to_owned))
+    };
+    let ours = group("self");
+    for pid in &pids {
+        assert_eq!(
+            group(&pid.to_string()),
+            Some(pid.to_string()),
+            "worker {pid}"
+        );
+        assert_ne!(group(&pid.to_string()), ours);
+    }
     drop(remote);
     assert_eq!(
         worker_pids("same"),
         Vec::<u32>::new(),
         "no worker outlives its pool"
     );
+}
+
+#[test]
+fn a_file_that_crashes_libhdf5_costs_only_its_episode() {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let hostile = fixtures_dir()
+        .parent()
+        .expect("tests/")
+        .join("hostile/corrupt_string_attr.hdf5");
+    std::fs::copy(&hostile, dir.path().join("a_hostile.hdf5")).unwrap();
+    std::fs::copy(
+        fixtures_dir().join("robomimic_lift.hdf5"),
+        dir.path().join("b_robomimic.hdf5"),
+    )
+    .unwrap();
+    let dataset = Hdf5Dataset::open_with(
+        dir.path(),
+        &ReadOptions::default(),
+        Some(workers("segfault", 2, Duration::from_mins(1))),
+    )
+    .unwrap();
+    let ids: Vec<&str> = dataset.entries().iter().map(|e| e.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "a_hostile.hdf5:demo_0",
+            "b_robomimic.hdf5:demo_0",
+            "b_robomimic.hdf5:demo_1",
+            "b_robomimic.hdf5:demo_2"
+        ],
+        "listing reads no attribute the damage is in"
+    );
+    let results: Vec<_> = dataset
+        .entries()
+        .iter()
+        .map(|entry| dataset.read_episode(entry))
+        .collect();
+    let error = results[0].as_ref().unwrap_err();
+    assert!(error.path.ends_with("a_hostile.hdf5"), "{error}");
+    assert_eq!(
+        error.message,
+        "reading stopped: the HDF5 library crashed on this file (killed by SIGSEGV (signal 11))",
+        "Debian's libhdf5 1.10.8 segfaults on this file; a libhdf5 that does not needs another \
+         corruption in tests/fixtures/generate.py to keep this test meaningful"
+    );
+    for (result, steps) in results[1..].iter().zip([10, 12, 0]) {
+        let episode = result.as_ref().unwrap();
+        let eef = episode.stream("obs/robot0_eef_pos").unwrap();
+        assert_eq!(eef.len(), steps);
+    }
 }
 
 #[test]
@@ -212,4 +282,43 @@ fn a_single_file_that_hangs_while_listed_fails_to_open() {
         text.contains("reading stopped after 1 s") && text.contains("stuck.hdf5"),
         "{text}"
     );
+}
+
+#[test]
+fn as_many_workers_as_the_rayon_pool_has_threads() {
+    let dir = fixtures_dir();
+    let mut config = workers("jobs", 1, Duration::from_mins(1));
+    config.count = None;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap();
+    let dataset = pool
+        .install(|| Hdf5Dataset::open_with(&dir, &ReadOptions::default(), Some(config)))
+        .unwrap();
+    let read = std::sync::atomic::AtomicUsize::new(0);
+    let most = std::sync::atomic::AtomicUsize::new(0);
+    pool.install(|| {
+        rayon::scope(|scope| {
+            for _ in 0..12 {
+                scope.spawn(|_| {
+                    for entry in dataset.entries() {
+                        let _ = dataset.read_episode(entry);
+                    }
+                    read.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    most.fetch_max(
+                        worker_pids("jobs").len(),
+                        std::sync::atomic::Ordering::Relaxed,
+                    );
+                });
+            }
+        });
+    });
+    assert_eq!(read.into_inner(), 12);
+    assert!(most.into_inner() <= 3, "never more workers than jobs");
+    // Three threads asked at once from the start: one worker each, all kept for reuse (this
+    // machine has 2 cores, so the count is the pool's, not the cores').
+    assert_eq!(worker_pids("jobs").len(), 3);
+    drop(dataset);
+    assert_eq!(worker_pids("jobs"), Vec::<u32>::new());
 }
