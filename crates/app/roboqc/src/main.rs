@@ -21,6 +21,13 @@ use crate::cli::{Cli, Command, ConfigCommand, SpecCommand};
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() -> ExitCode {
+    // `roboqc __hdf5-worker`: this process is one of the HDF5 reading workers the pipeline
+    // starts (libhdf5 serialises every call and a corrupt file can crash it, so HDF5 is read in
+    // processes of their own); otherwise this configures the workers for the run.
+    #[cfg(feature = "hdf5")]
+    if let Some(code) = roboqc_hdf5::init_from_args() {
+        return code;
+    }
     let cli = Cli::parse();
     let mut stdout = std::io::stdout().lock();
     let outcome = match &cli.command {

@@ -10,8 +10,8 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
-use std::time::{Duration, Instant};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use roboqc_report::EpisodeReport;
 use roboqc_store::{
@@ -369,9 +369,7 @@ fn write_all(
     loop {
         let received = match opened {
             Some(at) => receiver.recv_timeout(GROUP_WAIT.saturating_sub(at.elapsed())),
-            None => receiver
-                .recv()
-                .map_err(|_| RecvTimeoutError::Disconnected),
+            None => receiver.recv().map_err(|_| RecvTimeoutError::Disconnected),
         };
         let closed = match received {
             Ok(message) => {

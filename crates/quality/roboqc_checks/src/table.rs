@@ -135,7 +135,6 @@ macro_rules! check_table {
 }
 pub(crate) use check_table;
 
-
 /// The table line of a check by code or name (case-insensitive).
 pub fn entry(key: &str) -> Option<&'static TableEntry> {
     CHECKS.iter().find(|entry| {

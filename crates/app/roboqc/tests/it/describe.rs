@@ -297,9 +297,15 @@ fn the_check_table_the_template_and_explain_agree() {
     let checks = checks.as_array().unwrap();
     assert_eq!(checks.len(), ALL_CODES.len());
     for check in checks {
-        let (code, name) = (check["code"].as_str().unwrap(), check["name"].as_str().unwrap());
+        let (code, name) = (
+            check["code"].as_str().unwrap(),
+            check["name"].as_str().unwrap(),
+        );
         let explained = roboqc(["explain", code]).expect_code(0).stdout;
-        assert!(explained.starts_with(&format!("{code} {name} (")), "{explained}");
+        assert!(
+            explained.starts_with(&format!("{code} {name} (")),
+            "{explained}"
+        );
         // Every setting the template gives the check, explain shows with the same value.
         let settings = sections.get(name).cloned().unwrap_or_default();
         for setting in &settings {
@@ -336,12 +342,17 @@ fn explain_shows_the_settings_in_force_beside_their_defaults() {
         spec.as_os_str(),
     ])
     .expect_code(0);
-    assert!(run.stdout.contains("  fail = 0.05   (default 0.02)"), "{}", run.stdout);
+    assert!(
+        run.stdout.contains("  fail = 0.05   (default 0.02)"),
+        "{}",
+        run.stdout
+    );
     assert!(run.stdout.contains("  warn = 0.01\n"), "{}", run.stdout);
     // A check that judges columns says which kinds.
     let run = roboqc(["explain", "V002"]).expect_code(0);
     assert!(
-        run.stdout.contains("Judges columns of kind: joint_position, joint_velocity"),
+        run.stdout
+            .contains("Judges columns of kind: joint_position, joint_velocity"),
         "{}",
         run.stdout
     );

@@ -47,7 +47,10 @@ fn no_command_writes_into_a_dataset() {
         ("LeRobot with damaged files", lerobot_fixture("v21_broken")),
         ("robomimic HDF5", hdf5_fixture("robomimic_lift.hdf5")),
         ("ALOHA HDF5", hdf5_fixture("aloha_jpeg.hdf5")),
-        ("RLDS", workspace().join("crates/formats/roboqc_rlds/tests/fixtures/clean")),
+        (
+            "RLDS",
+            workspace().join("crates/formats/roboqc_rlds/tests/fixtures/clean"),
+        ),
         ("rosbag2 SQLite", rosbag.join("ros2_db3")),
         ("rosbag2 MCAP", rosbag.join("ros2_mcap")),
         ("bare MCAP", rosbag.join("lz4.mcap")),
@@ -62,10 +65,32 @@ fn no_command_writes_into_a_dataset() {
         let db = db.as_os_str();
         let runs: Vec<Vec<&OsStr>> = vec![
             vec![OsStr::new("check"), copy, OsStr::new("--db"), db],
-            vec![OsStr::new("check"), copy, OsStr::new("--format"), OsStr::new("json"), OsStr::new("--no-db")],
-            vec![OsStr::new("check"), copy, OsStr::new("--all-frames"), OsStr::new("--no-db")],
-            vec![OsStr::new("watch"), copy, OsStr::new("--once"), OsStr::new("--db"), db],
-            vec![OsStr::new("config"), OsStr::new("show"), OsStr::new("--dataset"), copy],
+            vec![
+                OsStr::new("check"),
+                copy,
+                OsStr::new("--format"),
+                OsStr::new("json"),
+                OsStr::new("--no-db"),
+            ],
+            vec![
+                OsStr::new("check"),
+                copy,
+                OsStr::new("--all-frames"),
+                OsStr::new("--no-db"),
+            ],
+            vec![
+                OsStr::new("watch"),
+                copy,
+                OsStr::new("--once"),
+                OsStr::new("--db"),
+                db,
+            ],
+            vec![
+                OsStr::new("config"),
+                OsStr::new("show"),
+                OsStr::new("--dataset"),
+                copy,
+            ],
         ];
         for args in runs {
             let run = roboqc(args.clone());
