@@ -58,6 +58,10 @@ impl FramePlan {
 
 /// Decoding a plan may cost at most this many times its frame count (frames through the decoder,
 /// pre-roll included) before the bursts are moved to keyframes ([`FramePlan::keyframe_aligned`]).
+#[cfg_attr(
+    not(any(feature = "video", test)),
+    expect(dead_code, reason = "only video decoding moves plans onto keyframes")
+)]
 pub const MAX_DECODE_FACTOR: usize = 4;
 
 impl FramePlan {

@@ -15,8 +15,8 @@ mod sync;
 use std::path::PathBuf;
 
 use roboqc_model::{
-    ChannelRef, Episode, EpisodeMetadata, FrameData, FrameSource, NumericData, Stream, StreamData,
-    StreamRoles, Timestamps,
+    ChannelRef, ColumnKind, Episode, EpisodeMetadata, FrameData, FrameSource, NumericData, Stream,
+    StreamData, StreamRoles, Timestamps,
 };
 
 pub(crate) fn fixture(name: &str) -> PathBuf {
@@ -56,16 +56,15 @@ pub(crate) fn episode(cameras: Vec<Stream>, joints: Option<Vec<Vec<f64>>>) -> Ep
         let count = rows.len();
         let data = NumericData::new(dims, rows.into_iter().flatten().collect(), vec![]).unwrap();
         for (name, kind) in [
-            ("observation.state"::JointPosition),
-            ("action"::Action),
+            ("observation.state", ColumnKind::JointPosition),
+            ("action", ColumnKind::AbsoluteAction),
         ] {
             streams.push(Stream {
                 name: name.to_owned(),
-                kind,
                 timestamps: Timestamps::nominal(count, 30.0),
                 frame_index: Some((0..count as i64).collect()),
                 unit: Some("rad".to_owned()),
-                data: StreamData::Numeric(data.clone()),
+                data: StreamData::Numeric(data.clone().with_kind(kind)),
             });
         }
         roles.action = Some(ChannelRef::whole("action"));
