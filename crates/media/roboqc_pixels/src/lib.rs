@@ -37,7 +37,7 @@ pub use episode::{
     EpisodeDecoded, EpisodeRequest, decode_episode, decode_episode_with, motion_energy_camera,
 };
 pub use plan::FramePlan;
-pub use still::{decode_compressed, decode_raw};
+pub use still::{StillError, decode_compressed, decode_raw};
 pub use thumbnail::{RgbImage, ThumbnailError, tile_thumbnails, write_png};
 #[cfg(feature = "video")]
 pub use video::{VideoProbe, probe_video};

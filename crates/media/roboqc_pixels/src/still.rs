@@ -11,26 +11,95 @@ use crate::working::{luma_from_rgb, to_working};
 /// A decoded still: the working image, and colour for a thumbnail when the source has it.
 pub(crate) type Still = (FrameImage, Option<RgbImage>);
 
+/// Why one image does not decode. The caller knows which frame and file it is (a
+/// `FrameFailure` says both), so no variant repeats them.
+#[derive(Debug, thiserror::Error)]
+pub enum StillError {
+    /// The bytes are not a recognisable image.
+    #[error("not a JPEG or PNG image: {source}")]
+    NotAnImage {
+        /// The `image` crate's error.
+        source: image::ImageError,
+    },
+    /// An image format other than JPEG and PNG.
+    #[error("{format:?} images are not supported (JPEG and PNG are)")]
+    UnsupportedFormat {
+        /// The format sniffed from the bytes.
+        format: ImageFormat,
+    },
+    /// A JPEG without its end-of-image marker: cut off in transport or by a short write.
+    #[error("the JPEG ends before its end-of-image marker: the frame is truncated ({len} bytes)")]
+    TruncatedJpeg {
+        /// The bytes there are.
+        len: usize,
+    },
+    /// A JPEG or PNG whose data does not decode.
+    #[error("the {format:?} image cannot be decoded: {source}")]
+    Undecodable {
+        /// JPEG or PNG.
+        format: ImageFormat,
+        /// The `image` crate's error.
+        source: image::ImageError,
+    },
+    /// A size the working format cannot hold (zero, or too large).
+    #[error("the image has an unusable size {width}×{height}")]
+    UnusableSize {
+        /// Width in pixels.
+        width: u32,
+        /// Height in pixels.
+        height: u32,
+    },
+    /// A raw `sensor_msgs/Image` encoding roboqc does not decode (Bayer, YUV 4:2:2, …).
+    #[error("the raw encoding `{encoding}` is not supported")]
+    UnsupportedEncoding {
+        /// The encoding.
+        encoding: String,
+    },
+    /// Fewer raw bytes than the size, encoding and row length need.
+    #[error(
+        "{len} bytes do not hold a {width}×{height} {encoding} image with rows of {step} bytes"
+    )]
+    ShortRaw {
+        /// The bytes there are.
+        len: usize,
+        /// Width in pixels.
+        width: u32,
+        /// Height in pixels.
+        height: u32,
+        /// The encoding.
+        encoding: String,
+        /// Row length in bytes.
+        step: usize,
+    },
+    /// A ROS `compressedDepth` PNG (quantised inverse depth) that does not decode.
+    #[error("the compressedDepth PNG cannot be decoded: {source}")]
+    InverseDepthPng {
+        /// The `image` crate's error.
+        source: image::ImageError,
+    },
+    /// A ROS `compressedDepth` PNG that is not 16-bit grey.
+    #[error("the compressedDepth PNG is not 16-bit grey (it is {color:?})")]
+    InverseDepthNotGrey16 {
+        /// What it is.
+        color: image::ColorType,
+    },
+}
+
 /// Decodes JPEG or PNG bytes (the format is sniffed from the bytes). For a depth stream
 /// (`depth`), a 16-bit PNG holds millimetres (the ROS and `RealSense` convention) and 0 is
 /// invalid; an 8-bit image in a depth stream is judged as grey.
-pub fn decode_compressed(bytes: &[u8], depth: bool) -> Result<Still, String> {
-    let format =
-        image::guess_format(bytes).map_err(|error| format!("not a JPEG or PNG image: {error}"))?;
+pub fn decode_compressed(bytes: &[u8], depth: bool) -> Result<Still, StillError> {
+    let format = image::guess_format(bytes).map_err(|source| StillError::NotAnImage { source })?;
     if !matches!(format, ImageFormat::Jpeg | ImageFormat::Png) {
-        return Err(format!(
-            "{format:?} images are not supported (JPEG and PNG are)"
-        ));
+        return Err(StillError::UnsupportedFormat { format });
     }
     if format == ImageFormat::Jpeg && !has_end_of_image(bytes) {
         // The JPEG decoder fills a cut-off scan with grey and succeeds, so a frame truncated in
         // transport (a dropped packet, a short write) would be judged as a real picture.
-        return Err(
-            "the JPEG ends before its end-of-image marker: the frame is truncated".to_owned(),
-        );
+        return Err(StillError::TruncatedJpeg { len: bytes.len() });
     }
     let image = image::load_from_memory_with_format(bytes, format)
-        .map_err(|error| format!("the {format:?} image cannot be decoded: {error}"))?;
+        .map_err(|source| StillError::Undecodable { format, source })?;
     let (width, height) = (image.width(), image.height());
     match image {
         DynamicImage::ImageLuma16(grey) if depth => {
@@ -48,7 +117,7 @@ pub fn decode_compressed(bytes: &[u8], depth: bool) -> Result<Still, String> {
             let rgb = other.to_rgb8();
             let luma = luma_from_rgb(rgb.as_raw(), 3, false);
             let working = to_working(width, height, width as usize, &luma, false)
-                .ok_or_else(|| format!("the image has an unusable size {width}×{height}"))?;
+                .ok_or(StillError::UnusableSize { width, height })?;
             Ok((FrameImage::Luma(working), Some(rgb)))
         }
     }
@@ -89,10 +158,12 @@ pub fn decode_raw(
     height: u32,
     step: Option<usize>,
     big_endian: bool,
-) -> Result<Still, String> {
+) -> Result<Still, StillError> {
     let (cols, lines) = (width as usize, height as usize);
     let Some(bytes_per_pixel) = raw_bytes_per_pixel(encoding) else {
-        return Err(format!("the raw encoding `{encoding}` is not supported"));
+        return Err(StillError::UnsupportedEncoding {
+            encoding: encoding.to_owned(),
+        });
     };
     let step = step.unwrap_or(cols * bytes_per_pixel);
     if cols == 0
@@ -100,10 +171,13 @@ pub fn decode_raw(
         || step < cols * bytes_per_pixel
         || bytes.len() < step * (lines - 1) + cols * bytes_per_pixel
     {
-        return Err(format!(
-            "{} bytes do not hold a {width}×{height} {encoding} image with rows of {step} bytes",
-            bytes.len()
-        ));
+        return Err(StillError::ShortRaw {
+            len: bytes.len(),
+            width,
+            height,
+            encoding: encoding.to_owned(),
+            step,
+        });
     }
     let rows = || {
         bytes
@@ -174,7 +248,7 @@ pub fn decode_raw(
                 }
             };
             let working = to_working(width, height, cols, &luma, false)
-                .ok_or_else(|| format!("the image has an unusable size {width}×{height}"))?;
+                .ok_or(StillError::UnusableSize { width, height })?;
             let rgb = rgb.and_then(|data| RgbImage::from_raw(width, height, data));
             Ok((FrameImage::Luma(working), rgb))
         }
@@ -252,8 +326,18 @@ mod tests {
             .write_to(&mut std::io::Cursor::new(&mut jpeg), ImageFormat::Jpeg)
             .unwrap();
         assert!(decode_compressed(&jpeg, false).is_ok());
-        let message = decode_compressed(&jpeg[..jpeg.len() / 2], false).unwrap_err();
-        assert!(message.contains("truncated"), "{message}");
+        let error = decode_compressed(&jpeg[..jpeg.len() / 2], false).unwrap_err();
+        assert!(
+            matches!(error, StillError::TruncatedJpeg { len } if len == jpeg.len() / 2),
+            "{error:?}"
+        );
+        let message = error.to_string();
+        assert!(
+            message.starts_with(
+                "the JPEG ends before its end-of-image marker: the frame is truncated"
+            ),
+            "{message}"
+        );
         let mut padded = jpeg.clone();
         padded.extend([0_u8; 300]);
         assert!(decode_compressed(&padded, false).is_ok());

@@ -15,6 +15,8 @@
 //! exact plan is always used and `decoded_frames` is the number of frames wanted.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Display;
+use std::path::Path;
 
 use image::RgbImage;
 use roboqc_model::{
@@ -23,7 +25,7 @@ use roboqc_model::{
 
 use crate::camera::{DecodeRequest, Decoded};
 use crate::plan::FramePlan;
-use crate::still::{Still, decode_compressed, decode_raw};
+use crate::still::{Still, StillError, decode_compressed, decode_raw};
 use crate::working::{grid_difference, motion_grid};
 
 /// Decodes the planned frames of a stored-frame source through `reader`.
@@ -56,37 +58,35 @@ pub(crate) fn decode(
             return;
         }
         decoded.decoded_frames += 1;
-        match frame.and_then(|frame| decode_frame(frame, depth)) {
-            Ok((image, rgb)) => {
-                if motion
-                    .as_ref()
-                    .is_some_and(|motion| motion.contains(&index))
-                    && let FrameImage::Luma(luma) = &image
-                {
-                    grids.insert(index, motion_grid(luma));
-                }
-                if plan.thumbnails.contains(&index)
-                    && let Some(rgb) = rgb.or_else(|| grey_rgb(&image))
-                {
-                    thumbnails.insert(index, rgb);
-                }
-                if plan.frames.binary_search(&index).is_ok() {
-                    decoded.pixels.frames.push(DecodedFrame { index, image });
-                }
-            }
-            Err(message) => decoded.pixels.failures.push(FrameFailure {
-                index: Some(index),
-                path: Some(path.clone()),
-                message: format!("frame {index}: {message}"),
-            }),
+        // The reader's reason or the decoder's: either is this frame's failure, with the
+        // source's path beside it.
+        let (image, rgb) = match frame.map(|frame| decode_frame(frame, depth)) {
+            Ok(Ok(still)) => still,
+            Ok(Err(error)) => return frame_failed(decoded, index, &path, &error),
+            Err(error) => return frame_failed(decoded, index, &path, &error),
+        };
+        if motion
+            .as_ref()
+            .is_some_and(|motion| motion.contains(&index))
+            && let FrameImage::Luma(luma) = &image
+        {
+            grids.insert(index, motion_grid(luma));
+        }
+        if plan.thumbnails.contains(&index)
+            && let Some(rgb) = rgb.or_else(|| grey_rgb(&image))
+        {
+            thumbnails.insert(index, rgb);
+        }
+        if plan.frames.binary_search(&index).is_ok() {
+            decoded.pixels.frames.push(DecodedFrame { index, image });
         }
     };
     let result = reader.read(source, &wanted, &mut visit);
     match result {
-        Err(message) => decoded.pixels.failures.push(FrameFailure {
+        Err(error) => decoded.pixels.failures.push(FrameFailure {
             index: None,
             path: Some(path.clone()),
-            message: format!("the frames cannot be read: {message}"),
+            message: format!("the frames cannot be read: {error}"),
         }),
         Ok(()) => {
             for &index in plan.frames.iter().filter(|index| !seen.contains(index)) {
@@ -119,9 +119,18 @@ pub(crate) fn decode(
         .collect();
 }
 
+/// Records why one frame was not decoded.
+fn frame_failed(decoded: &mut Decoded, index: usize, path: &Path, error: &dyn Display) {
+    decoded.pixels.failures.push(FrameFailure {
+        index: Some(index),
+        path: Some(path.to_path_buf()),
+        message: format!("frame {index}: {error}"),
+    });
+}
+
 /// One stored frame to the working format. A depth stream's `mono16` is millimetres (`RealSense`
 /// bags publish their depth as `mono16`), as `16UC1` is.
-fn decode_frame(frame: EncodedFrame<'_>, depth: bool) -> Result<Still, String> {
+fn decode_frame(frame: EncodedFrame<'_>, depth: bool) -> Result<Still, StillError> {
     match frame {
         EncodedFrame::Compressed(bytes) => decode_compressed(bytes, depth),
         EncodedFrame::InverseDepthPng {
@@ -156,11 +165,13 @@ fn decode_frame(frame: EncodedFrame<'_>, depth: bool) -> Result<Still, String> {
 
 /// A `32FC1` `compressedDepth` PNG: 16-bit quantised inverse depth, `a / (value - b)` metres, 0
 /// invalid (as `compressed_depth_image_transport` decodes it).
-fn decode_inverse_depth_png(bytes: &[u8], a: f32, b: f32) -> Result<Still, String> {
+fn decode_inverse_depth_png(bytes: &[u8], a: f32, b: f32) -> Result<Still, StillError> {
     let image = image::load_from_memory_with_format(bytes, image::ImageFormat::Png)
-        .map_err(|error| format!("the compressedDepth PNG cannot be decoded: {error}"))?;
+        .map_err(|source| StillError::InverseDepthPng { source })?;
     let image::DynamicImage::ImageLuma16(grey) = image else {
-        return Err("the compressedDepth PNG is not 16-bit grey".to_owned());
+        return Err(StillError::InverseDepthNotGrey16 {
+            color: image.color(),
+        });
     };
     let (width, height) = grey.dimensions();
     let metres = grey
@@ -311,7 +322,10 @@ mod tests {
         assert_eq!(decoded.pixels.frames.len(), plan.frames.len() - 1);
         assert_eq!(decoded.pixels.failures.len(), 1);
         assert_eq!(decoded.pixels.failures[0].index, Some(0));
-        assert!(decoded.pixels.failures[0].message.contains("truncated"));
+        assert_eq!(
+            decoded.pixels.failures[0].message,
+            "frame 0: truncated message"
+        );
         // The first thumbnail failed, the middle and last are there.
         assert_eq!(decoded.thumbnails.len(), 3);
         assert!(decoded.thumbnails[0].is_none() && decoded.thumbnails[2].is_some());
