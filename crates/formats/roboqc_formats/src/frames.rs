@@ -9,7 +9,7 @@
 
 use std::collections::{BTreeMap, VecDeque};
 
-use roboqc_model::{EncodedFrame, FrameReader, FrameSource, FrameVisit};
+use roboqc_model::{EncodedFrame, FrameReadError, FrameReader, FrameSource, FrameVisit};
 
 /// Reads the frames of bag messages, RLDS records and LeRobot table cells for one episode.
 #[derive(Debug, Clone, Copy, Default)]
@@ -43,7 +43,7 @@ impl FrameReader for StoredFrames {
         source: &FrameSource,
         wanted: &[usize],
         visit: &mut FrameVisit<'_>,
-    ) -> Result<(), String> {
+    ) -> Result<(), FrameReadError> {
         match source {
             FrameSource::BagMessages {
                 path,
@@ -64,7 +64,7 @@ impl FrameReader for StoredFrames {
                     let Some(frame) = index_of.get_mut(&time).and_then(VecDeque::pop_front) else {
                         return;
                     };
-                    let encoded = message.and_then(|message| {
+                    let encoded = message.map_err(FrameReadError::frame).and_then(|message| {
                         Ok(
                             if message.compressed && message.encoding.contains("compressedDepth") {
                                 compressed_depth(message.encoding, message.data)?
@@ -86,7 +86,7 @@ impl FrameReader for StoredFrames {
                     visit(frame, encoded);
                 })
                 .map(drop)
-                .map_err(|error| error.to_string())
+                .map_err(FrameReadError::container)
             }
             FrameSource::Record {
                 path,
@@ -104,33 +104,44 @@ impl FrameReader for StoredFrames {
                 &mut |frame, bytes| {
                     // The digest taken when the episode was read: a frame that no longer matches
                     // was changed on disk since, and is not judged.
-                    match frame_crc32c.get(frame) {
-                        Some(&digest) if digest != roboqc_rlds::frame_digest(bytes) => visit(
+                    let digests = frame_crc32c
+                        .get(frame)
+                        .map(|&read| (read, roboqc_rlds::frame_digest(bytes)));
+                    match digests {
+                        Some((read_crc32c, now_crc32c)) if read_crc32c != now_crc32c => visit(
                             frame,
-                            Err("its bytes changed since the episode was read".to_owned()),
+                            Err(FrameReadError::Changed {
+                                read_crc32c,
+                                now_crc32c,
+                            }),
                         ),
                         _ if bytes.is_empty() => {
-                            visit(
-                                frame,
-                                Err("the step holds no image bytes (an empty placeholder)"
-                                    .to_owned()),
-                            );
+                            visit(frame, Err(FrameReadError::EmptyPlaceholder));
                         }
                         _ => visit(frame, Ok(EncodedFrame::Compressed(bytes))),
                     }
                 },
             )
-            .map(drop),
+            .map(drop)
+            .map_err(FrameReadError::container),
             FrameSource::Table { path, column } => roboqc_lerobot::read_image_cells(
                 path,
                 column,
                 self.episode_index,
                 wanted,
-                &mut |frame, bytes| visit(frame, bytes.map(EncodedFrame::Compressed)),
+                &mut |frame, bytes| {
+                    visit(
+                        frame,
+                        bytes
+                            .map(EncodedFrame::Compressed)
+                            .map_err(FrameReadError::frame),
+                    );
+                },
             )
-            .map(drop),
+            .map(drop)
+            .map_err(FrameReadError::container),
             FrameSource::Video { .. } | FrameSource::Hdf5 { .. } | FrameSource::Missing { .. } => {
-                Err("these frames are not stored inside a bag, a record or a table".to_owned())
+                Err(FrameReadError::NotStored)
             }
         }
     }
@@ -141,13 +152,15 @@ impl FrameReader for StoredFrames {
 /// compression format as `int32`, then `depthQuantA`, `depthQuantB` as `float32`, little-endian)
 /// before a 16-bit PNG. `16UC1` PNGs hold millimetres as they are; `32FC1` ones quantised
 /// inverse depth. RVL-compressed depth (`compressedDepth rvl`) is not decoded.
-fn compressed_depth<'d>(format: &str, data: &'d [u8]) -> Result<EncodedFrame<'d>, String> {
+fn compressed_depth<'d>(format: &str, data: &'d [u8]) -> Result<EncodedFrame<'d>, FrameReadError> {
     if format.contains("rvl") {
-        return Err(format!("`{format}` (RVL-compressed depth) is not decoded"));
+        return Err(FrameReadError::UnsupportedDepthCompression {
+            format: format.to_owned(),
+        });
     }
     let (header, png) = data
         .split_at_checked(12)
-        .ok_or("the compressedDepth message is shorter than its 12-byte header")?;
+        .ok_or(FrameReadError::ShortDepthHeader { len: data.len() })?;
     let float = |at: usize| {
         header
             .get(at..at + 4)

@@ -20,7 +20,8 @@ use std::path::Path;
 
 use image::RgbImage;
 use roboqc_model::{
-    DecodedFrame, EncodedFrame, FrameFailure, FrameImage, FrameReader, FrameSource, LumaImage,
+    DecodedFrame, EncodedFrame, FrameFailure, FrameImage, FrameReadError, FrameReader, FrameSource,
+    LumaImage,
 };
 
 use crate::camera::{DecodeRequest, Decoded};
@@ -53,7 +54,7 @@ pub(crate) fn decode(
     let mut seen: BTreeSet<usize> = BTreeSet::new();
     let mut thumbnails: BTreeMap<usize, RgbImage> = BTreeMap::new();
     let mut grids: BTreeMap<usize, Vec<u8>> = BTreeMap::new();
-    let mut visit = |index: usize, frame: Result<EncodedFrame<'_>, String>| {
+    let mut visit = |index: usize, frame: Result<EncodedFrame<'_>, FrameReadError>| {
         if wanted.binary_search(&index).is_err() || !seen.insert(index) {
             return;
         }
@@ -260,6 +261,11 @@ mod tests {
     use super::*;
     use roboqc_model::FrameVisit;
 
+    /// What a container crate reports for a frame it cannot parse.
+    #[derive(Debug, thiserror::Error)]
+    #[error("truncated message")]
+    struct Truncated;
+
     /// Frames as a reader would store them: PNG bytes per index, `None` for a broken frame.
     struct Fake(Vec<Option<Vec<u8>>>);
 
@@ -273,12 +279,12 @@ mod tests {
             _source: &FrameSource,
             wanted: &[usize],
             visit: &mut FrameVisit<'_>,
-        ) -> Result<(), String> {
+        ) -> Result<(), FrameReadError> {
             // Deliver in reverse, to show that order does not matter.
             for &index in wanted.iter().rev() {
                 match self.0.get(index) {
                     Some(Some(bytes)) => visit(index, Ok(EncodedFrame::Compressed(bytes))),
-                    Some(None) => visit(index, Err("truncated message".to_owned())),
+                    Some(None) => visit(index, Err(FrameReadError::frame(Truncated))),
                     None => {}
                 }
             }

@@ -12,6 +12,8 @@
 //! stream them (one bag chunk, one table page, one record at a time) and only the sampled frames
 //! are ever decoded or kept.
 
+use std::error::Error;
+
 use crate::FrameSource;
 
 /// One stored frame, as its container keeps it, borrowed for the duration of one visit.
@@ -48,7 +50,69 @@ pub enum EncodedFrame<'a> {
 
 /// What a reader hands the decoder for one wanted frame: its bytes, or why they cannot be had
 /// (a message that does not parse, a row without image bytes).
-pub type FrameVisit<'v> = dyn FnMut(usize, Result<EncodedFrame<'_>, String>) + 'v;
+pub type FrameVisit<'v> = dyn FnMut(usize, Result<EncodedFrame<'_>, FrameReadError>) + 'v;
+
+/// Why a [`FrameReader`] cannot read a source (from [`FrameReader::read`]) or one frame of it
+/// (handed to the [`FrameVisit`]). The decoder reports it as a `FrameFailure` of the camera or
+/// of that frame, whose path is the source's, so no variant repeats the path.
+///
+/// Why the reading crate's own error is boxed: the model sits below the format crates and cannot
+/// name their error types, so an implementation passes its error as it is (`RosbagError`, …),
+/// and its message is the one shown.
+#[derive(Debug, thiserror::Error)]
+pub enum FrameReadError {
+    /// The container cannot be read at all (a missing or unparseable file): the reading crate's
+    /// own error.
+    #[error(transparent)]
+    Container(Box<dyn Error + Send + Sync>),
+    /// One stored frame cannot be had (a message that does not decode, a cell without image
+    /// bytes): the reading crate's own error.
+    #[error(transparent)]
+    Frame(Box<dyn Error + Send + Sync>),
+    /// The frame's bytes no longer match the digest taken when the episode was read: the file
+    /// changed since, so the frame is not judged.
+    #[error("its bytes changed since the episode was read")]
+    Changed {
+        /// The CRC-32C taken when the episode was read.
+        read_crc32c: u32,
+        /// The CRC-32C of the bytes now.
+        now_crc32c: u32,
+    },
+    /// The frame is stored as an empty placeholder (RLDS steps of a camera the robot lacks).
+    #[error("the step holds no image bytes (an empty placeholder)")]
+    EmptyPlaceholder,
+    /// A ROS `compressedDepth` image whose compression is not decoded (RVL).
+    #[error("`{format}` (RVL-compressed depth) is not decoded")]
+    UnsupportedDepthCompression {
+        /// The message's `format` field.
+        format: String,
+    },
+    /// A ROS `compressedDepth` image shorter than its 12-byte header.
+    #[error("the compressedDepth message is shorter than its 12-byte header ({len} bytes)")]
+    ShortDepthHeader {
+        /// The message's length in bytes.
+        len: usize,
+    },
+    /// This reader reads no frames of this kind of source.
+    #[error("no reader for frames stored in this container")]
+    NoReader,
+    /// The source keeps its frames in files of their own (a video, an HDF5 dataset), not inside
+    /// a bag, a record or a table.
+    #[error("these frames are not stored inside a bag, a record or a table")]
+    NotStored,
+}
+
+impl FrameReadError {
+    /// The reading crate's error for a whole source: its message, as it is.
+    pub fn container(error: impl Into<Box<dyn Error + Send + Sync>>) -> Self {
+        Self::Container(error.into())
+    }
+
+    /// The reading crate's error for one frame: its message, as it is.
+    pub fn frame(error: impl Into<Box<dyn Error + Send + Sync>>) -> Self {
+        Self::Frame(error.into())
+    }
+}
 
 /// Reads stored frames back from the container a [`FrameSource`] names.
 pub trait FrameReader: Sync {
@@ -65,7 +129,7 @@ pub trait FrameReader: Sync {
         source: &FrameSource,
         wanted: &[usize],
         visit: &mut FrameVisit<'_>,
-    ) -> Result<(), String>;
+    ) -> Result<(), FrameReadError>;
 }
 
 /// A reader that reads nothing: every source is reported as not decodable by this build.
@@ -82,7 +146,7 @@ impl FrameReader for NoFrameReader {
         _source: &FrameSource,
         _wanted: &[usize],
         _visit: &mut FrameVisit<'_>,
-    ) -> Result<(), String> {
-        Err("no reader for frames stored in this container".to_owned())
+    ) -> Result<(), FrameReadError> {
+        Err(FrameReadError::NoReader)
     }
 }

@@ -21,7 +21,7 @@ mod stream;
 mod urdf;
 
 pub use channel::{ChannelRef, ChannelRefError};
-pub use frames::{EncodedFrame, FrameReader, FrameVisit, NoFrameReader};
+pub use frames::{EncodedFrame, FrameReadError, FrameReader, FrameVisit, NoFrameReader};
 pub use kind::{ColumnKind, JointLimits, Quantity};
 pub use metadata::{
     Declared, DeclaredShape, EpisodeMetadata, ReadIssue, ReadIssueKind, parse_bool,
