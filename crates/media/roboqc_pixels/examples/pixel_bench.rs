@@ -52,7 +52,7 @@ fn main() {
     let probe = match probe_video(path.as_ref()) {
         Ok(probe) => probe,
         Err(error) => {
-            eprintln!("{path}: {error}");
+            eprintln!("{error}");
             std::process::exit(2);
         }
     };

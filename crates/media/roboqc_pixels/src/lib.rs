@@ -40,7 +40,7 @@ pub use plan::FramePlan;
 pub use still::{StillError, decode_compressed, decode_raw};
 pub use thumbnail::{RgbImage, ThumbnailError, tile_thumbnails, write_png};
 #[cfg(feature = "video")]
-pub use video::{VideoProbe, probe_video};
+pub use video::{AvError, FfmpegLoadError, VideoError, VideoErrorKind, VideoProbe, probe_video};
 pub use working::{WORKING_MAX_WIDTH, luma_from_rgb, to_working};
 
 /// Whether this build can decode MP4 video (the `video` feature).

@@ -24,8 +24,9 @@ mod ffmpeg_runtime;
 
 use std::collections::BTreeSet;
 use std::ffi::c_int;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+pub use ffmpeg_runtime::{AvError, FfmpegLoadError};
 use ffmpeg_runtime::{Decoder, Ffmpeg, Frame, Input, OpenError, Packet, Scaler};
 use ffmpeg_sys_next::AVPixelFormat;
 use image::RgbImage;
@@ -94,6 +95,101 @@ pub struct VideoProbe {
     pub fps: f64,
 }
 
+/// A video that cannot be probed (or decoded), and why.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{kind} ({})", path.display())]
+pub struct VideoError {
+    /// The file.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub kind: VideoErrorKind,
+}
+
+/// What went wrong with a video. A camera's failure (`FrameFailure`) says this, its path beside
+/// it; [`VideoError`] joins the two for [`probe_video`].
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum VideoErrorKind {
+    /// `FFmpeg` is not loaded: every video fails the same way.
+    #[error(transparent)]
+    Ffmpeg(#[from] FfmpegLoadError),
+    /// The file does not open as a media container (missing, not a video, cut before its index).
+    #[error("cannot open the video: {source}")]
+    Open {
+        /// `FFmpeg`'s error.
+        source: AvError,
+    },
+    /// The container holds no video track.
+    #[error("the file has no video track")]
+    NoVideoTrack,
+    /// The video track's codec parameters do not fit a decoder.
+    #[error("cannot read the codec parameters: {source}")]
+    CodecParameters {
+        /// `FFmpeg`'s error.
+        source: AvError,
+    },
+    /// This `FFmpeg` has no decoder for the track's codec, or it does not open.
+    #[error(
+        "no decoder for this video's codec ({codec}): {source}; install an FFmpeg build that decodes {codec}"
+    )]
+    NoDecoder {
+        /// `FFmpeg`'s name for the codec (`av1`, `h264`, `hevc`, …).
+        codec: String,
+        /// `FFmpeg`'s error.
+        source: AvError,
+    },
+    /// `FFmpeg` could not allocate a packet or a frame.
+    #[error("out of memory for FFmpeg's packet or frame")]
+    OutOfMemory,
+    /// Seeking to the episode's start in the file failed.
+    #[error("cannot seek to the episode's start ({from_secs} s): {source}")]
+    SeekToStart {
+        /// Where the episode starts in the file, seconds.
+        from_secs: f64,
+        /// `FFmpeg`'s error.
+        source: AvError,
+    },
+    /// Seeking to a run of wanted frames failed.
+    #[error("cannot seek to frame {frame}: {source}")]
+    Seek {
+        /// The frame (index in the episode).
+        frame: usize,
+        /// `FFmpeg`'s error.
+        source: AvError,
+    },
+    /// Reading the file stopped before its end (other than at damaged packets).
+    #[error("the file cannot be read to the end: {source}")]
+    Read {
+        /// `FFmpeg`'s error.
+        source: AvError,
+    },
+    /// Packets the demuxer or the decoder rejected (the frames around them may still decode).
+    #[error("{count} packet(s) were rejected by the decoder (first: {first})")]
+    RejectedPackets {
+        /// How many.
+        count: usize,
+        /// `FFmpeg`'s error for the first.
+        first: AvError,
+    },
+    /// A wanted frame never came out of the decoder.
+    #[error("frame {frame} did not come out of the decoder (corrupt or truncated stream)")]
+    FrameMissing {
+        /// The frame (index in the episode).
+        frame: usize,
+    },
+}
+
+impl From<OpenError> for VideoErrorKind {
+    fn from(error: OpenError) -> Self {
+        match error {
+            OpenError::Parameters(source) => Self::CodecParameters { source },
+            OpenError::Decoder { codec, error } => Self::NoDecoder {
+                codec,
+                source: error,
+            },
+        }
+    }
+}
+
 // The pixel formats the working image is taken from directly, or whose range is known.
 const YUV420P: c_int = AVPixelFormat::AV_PIX_FMT_YUV420P as c_int;
 const YUVJ420P: c_int = AVPixelFormat::AV_PIX_FMT_YUVJ420P as c_int;
@@ -120,17 +216,21 @@ fn rate_hz(rate: ffmpeg_runtime::Rational) -> Option<f64> {
 }
 
 /// Reads a video's codec, size, frame count and rate from its container.
-pub fn probe_video(path: &Path) -> Result<VideoProbe, String> {
+pub fn probe_video(path: &Path) -> Result<VideoProbe, VideoError> {
+    probe(path).map_err(|kind| VideoError {
+        path: path.to_path_buf(),
+        kind,
+    })
+}
+
+fn probe(path: &Path) -> Result<VideoProbe, VideoErrorKind> {
     let ff = ffmpeg_runtime::ffmpeg()?;
-    let input = Input::open(ff, path).map_err(|error| format!("cannot open: {error}"))?;
+    let input = Input::open(ff, path).map_err(|source| VideoErrorKind::Open { source })?;
     let (stream, info) = input
         .best_video_stream()
         .and_then(|index| Some((index, input.stream_info(index)?)))
-        .ok_or_else(|| "the file has no video track".to_owned())?;
-    let decoder = Decoder::open(&input, stream, None).map_err(|error| match error {
-        OpenError::Parameters(error) => format!("cannot read the codec parameters: {error}"),
-        OpenError::Decoder(error) => format!("no decoder for this codec: {error}"),
-    })?;
+        .ok_or(VideoErrorKind::NoVideoTrack)?;
+    let decoder = Decoder::open(&input, stream, None)?;
     let (width, height) = decoder.size();
     Ok(VideoProbe {
         codec: decoder.codec_name().unwrap_or_else(|| "unknown".to_owned()),
@@ -148,21 +248,26 @@ pub(crate) fn decode(request: &VideoRequest<'_>) -> VideoOutput {
 }
 
 /// [`decode`] with `FFmpeg` as loaded (or why it could not be).
-fn decode_with(ff: Result<&'static Ffmpeg, String>, request: &VideoRequest<'_>) -> VideoOutput {
+fn decode_with(
+    ff: Result<&'static Ffmpeg, FfmpegLoadError>,
+    request: &VideoRequest<'_>,
+) -> VideoOutput {
     let mut out = VideoOutput::default();
     let whole_failure = |message: String| FrameFailure {
         index: None,
         path: Some(request.path.to_path_buf()),
         message,
     };
-    let planned = match ff.and_then(|ff| Planned::new(ff, request).map(|planned| (ff, planned))) {
+    let planned = ff
+        .map_err(VideoErrorKind::from)
+        .and_then(|ff| Planned::new(ff, request).map(|planned| (ff, planned)));
+    let (ff, planned) = match planned {
         Ok(planned) => planned,
-        Err(message) => {
-            out.failures.push(whole_failure(message));
+        Err(error) => {
+            out.failures.push(whole_failure(error.to_string()));
             return out;
         }
     };
-    let (ff, planned) = planned;
     // One decoder per chunk, the chunks on rayon's pool (shared with the other cameras): a lone
     // chunk gets the request's decoder threads instead.
     let threads = if planned.chunks.len() > 1 {
@@ -186,6 +291,7 @@ fn decode_with(ff: Result<&'static Ffmpeg, String>, request: &VideoRequest<'_>) 
         Vec::new()
     };
     let (mut bad_packets, mut packet_error) = (0, None);
+    // Two chunks that stop for the same reason say it once.
     let mut errors: Vec<String> = Vec::new();
     for chunk in chunks {
         out.frames.extend(chunk.frames);
@@ -198,7 +304,7 @@ fn decode_with(ff: Result<&'static Ffmpeg, String>, request: &VideoRequest<'_>) 
         }
         bad_packets += chunk.bad_packets;
         packet_error = packet_error.or(chunk.packet_error);
-        if let Some(error) = chunk.error
+        if let Some(error) = chunk.error.map(|error| error.to_string())
             && !errors.contains(&error)
         {
             errors.push(error);
@@ -210,10 +316,12 @@ fn decode_with(ff: Result<&'static Ffmpeg, String>, request: &VideoRequest<'_>) 
     out.thumbnails.sort_by_key(|(index, _)| *index);
     out.thumbnails.dedup_by_key(|(index, _)| *index);
     out.failures.extend(errors.into_iter().map(whole_failure));
-    if let Some(error) = packet_error {
-        out.failures.push(whole_failure(format!(
-            "{bad_packets} packet(s) were rejected by the decoder (first: {error})"
-        )));
+    if let Some(first) = packet_error {
+        let rejected = VideoErrorKind::RejectedPackets {
+            count: bad_packets,
+            first,
+        };
+        out.failures.push(whole_failure(rejected.to_string()));
     }
     if request.motion_frames.is_some() {
         out.motion_energy = Some(energy);
@@ -234,7 +342,7 @@ fn decode_with(ff: Result<&'static Ffmpeg, String>, request: &VideoRequest<'_>) 
                 out.failures.push(FrameFailure {
                     index: Some(index),
                     path: Some(request.path.to_path_buf()),
-                    message: format!("frame {index} did not come out of the decoder (corrupt or truncated stream)"),
+                    message: VideoErrorKind::FrameMissing { frame: index }.to_string(),
                 });
             }
         }
@@ -326,13 +434,13 @@ struct Planned<'a> {
 }
 
 impl<'a> Planned<'a> {
-    fn new(ff: &'static Ffmpeg, request: &'a VideoRequest<'a>) -> Result<Self, String> {
-        let mut input = Input::open(ff, request.path)
-            .map_err(|error| format!("cannot open the video: {error}"))?;
+    fn new(ff: &'static Ffmpeg, request: &'a VideoRequest<'a>) -> Result<Self, VideoErrorKind> {
+        let mut input =
+            Input::open(ff, request.path).map_err(|source| VideoErrorKind::Open { source })?;
         let (stream_index, info) = input
             .best_video_stream()
             .and_then(|index| Some((index, input.stream_info(index)?)))
-            .ok_or_else(|| "the file has no video track".to_owned())?;
+            .ok_or(VideoErrorKind::NoVideoTrack)?;
         // Opened once here so that a missing decoder is one failure, not one per chunk.
         open_decoder(&input, stream_index, 1)?;
         let fps = match rate_hz(info.avg_frame_rate) {
@@ -355,8 +463,7 @@ impl<'a> Planned<'a> {
             fps,
             tolerance_secs: 0.45 * median_step,
         };
-        let mut packet =
-            Packet::new(ff).map_err(|_| "out of memory for FFmpeg's packet or frame".to_owned())?;
+        let mut packet = Packet::new(ff).map_err(|_| VideoErrorKind::OutOfMemory)?;
         let keyframes = scan_keyframes(&mut input, &mut packet, stream_index, &timeline)?;
         let mut frames = request.frames.to_vec();
         let mut thumbnails: BTreeSet<usize> = request.thumbnails.iter().copied().collect();
@@ -405,11 +512,12 @@ impl<'a> Planned<'a> {
     }
 }
 
-fn open_decoder(input: &Input, stream_index: usize, threads: usize) -> Result<Decoder, String> {
-    Decoder::open(input, stream_index, Some(threads.max(1))).map_err(|error| match error {
-        OpenError::Parameters(error) => format!("cannot read the codec parameters: {error}"),
-        OpenError::Decoder(error) => format!("no decoder for this video's codec: {error}"),
-    })
+fn open_decoder(
+    input: &Input,
+    stream_index: usize,
+    threads: usize,
+) -> Result<Decoder, VideoErrorKind> {
+    Ok(Decoder::open(input, stream_index, Some(threads.max(1)))?)
 }
 
 /// The keyframes of the episode's span, as frame indices, from the packet index (demux only:
@@ -419,13 +527,13 @@ fn scan_keyframes(
     packet: &mut Packet,
     stream_index: usize,
     timeline: &Timeline<'_>,
-) -> Result<Vec<usize>, String> {
+) -> Result<Vec<usize>, VideoErrorKind> {
     let from_secs = timeline.request.from_secs;
     if from_secs > 0.5 {
         let micros = (from_secs * 1e6) as i64;
         input
             .seek(i64::MIN, micros, micros + 1)
-            .map_err(|error| format!("cannot seek to the episode's start: {error}"))?;
+            .map_err(|source| VideoErrorKind::SeekToStart { from_secs, source })?;
     }
     let mut keys: Vec<usize> = Vec::new();
     loop {
@@ -520,9 +628,10 @@ struct ChunkOutput {
     energy: Vec<(usize, f32)>,
     decoded: usize,
     bad_packets: usize,
-    packet_error: Option<String>,
+    /// The first rejected packet's error.
+    packet_error: Option<AvError>,
     /// Why the chunk stopped early (cannot seek, cannot read on).
-    error: Option<String>,
+    error: Option<VideoErrorKind>,
 }
 
 /// One decoder over one chunk's runs of wanted frames.
@@ -550,19 +659,18 @@ impl<'a> Chunk<'a> {
         clippy::too_many_lines,
         reason = "one demux/decode loop with its seek decisions"
     )]
-    fn run(&mut self, ff: &'static Ffmpeg, threads: usize) -> Result<(), String> {
+    fn run(&mut self, ff: &'static Ffmpeg, threads: usize) -> Result<(), VideoErrorKind> {
         let planned = self.planned;
         let timeline = &planned.timeline;
         let request = timeline.request;
-        let mut input = Input::open(ff, request.path)
-            .map_err(|error| format!("cannot open the video: {error}"))?;
+        let mut input =
+            Input::open(ff, request.path).map_err(|source| VideoErrorKind::Open { source })?;
         let stream_index = input
             .best_video_stream()
-            .ok_or_else(|| "the file has no video track".to_owned())?;
+            .ok_or(VideoErrorKind::NoVideoTrack)?;
         let mut decoder = open_decoder(&input, stream_index, threads)?;
-        let no_memory = || "out of memory for FFmpeg's packet or frame".to_owned();
-        let mut packet = Packet::new(ff).map_err(|_| no_memory())?;
-        let mut frame = Frame::new(ff).ok_or_else(no_memory)?;
+        let mut packet = Packet::new(ff).map_err(|_| VideoErrorKind::OutOfMemory)?;
+        let mut frame = Frame::new(ff).ok_or(VideoErrorKind::OutOfMemory)?;
         let keyframes = &planned.keyframes;
         let keyframe_before = |index: usize| {
             keyframes
@@ -590,7 +698,10 @@ impl<'a> Chunk<'a> {
                 let micros = ((timeline.time_of(target) + timeline.tolerance_secs) * 1e6) as i64;
                 input
                     .seek(i64::MIN, micros.max(0), micros.max(0) + 1)
-                    .map_err(|error| format!("cannot seek to frame {target}: {error}"))?;
+                    .map_err(|source| VideoErrorKind::Seek {
+                        frame: target,
+                        source,
+                    })?;
                 decoder.flush();
                 since_seek = Some(0);
                 at_eof = false;
@@ -603,9 +714,7 @@ impl<'a> Chunk<'a> {
                         }
                         if let Err(error) = decoder.send(&packet) {
                             self.out.bad_packets += 1;
-                            self.out
-                                .packet_error
-                                .get_or_insert_with(|| error.to_string());
+                            self.out.packet_error.get_or_insert(error);
                             continue;
                         }
                     }
@@ -615,14 +724,10 @@ impl<'a> Chunk<'a> {
                     }
                     Err(error) if error.is_invalid_data() => {
                         self.out.bad_packets += 1;
-                        self.out
-                            .packet_error
-                            .get_or_insert_with(|| "invalid data".to_owned());
+                        self.out.packet_error.get_or_insert(error);
                         continue;
                     }
-                    Err(error) => {
-                        return Err(format!("the file cannot be read to the end: {error}"));
-                    }
+                    Err(source) => return Err(VideoErrorKind::Read { source }),
                 }
             }
             let mut received_any = false;
@@ -818,11 +923,31 @@ mod tests {
             motion_frames: Some((0, 12)),
             threads: 1,
         };
-        let reason = "video decoding needs FFmpeg 5's libavcodec.so.59 (…)".to_owned();
+        let reason = FfmpegLoadError::Version {
+            soname: "libavcodec.so.59".to_owned(),
+            found_major: 59,
+            found_minor: 18,
+            major: 59,
+            minor: 37,
+        };
         let out = decode_with(Err(reason.clone()), &request);
         assert_eq!(out.failures.len(), 1, "{:?}", out.failures);
         assert_eq!(out.failures[0].index, None);
-        assert_eq!(out.failures[0].message, reason);
+        assert_eq!(out.failures[0].path.as_deref(), Some(request.path));
+        let message = &out.failures[0].message;
+        assert_eq!(*message, reason.to_string());
+        assert!(
+            message.starts_with("video decoding needs FFmpeg"),
+            "{message}"
+        );
+        assert!(
+            message.contains("(libavcodec.so.59 is version 59.18, "),
+            "{message}"
+        );
+        assert!(
+            message.contains("; install them (Debian/Ubuntu: apt install libavcodec"),
+            "{message}"
+        );
         assert!(out.frames.is_empty() && out.thumbnails.is_empty());
         assert_eq!((out.decoded, out.motion_energy), (0, None));
     }

@@ -17,7 +17,7 @@
 //! **Why by hand.** `ffmpeg-next` (safe wrappers) and `ffmpeg-sys-next` (bindgen bindings) link
 //! `FFmpeg` at build time; no maintained crate on crates.io loads it at run time (searched:
 //! `ffmpeg4-ffi`, `ffmpeg-dev`, `rsmpeg`, `ffmpeg-sys`, `avformat-sys` all link, or are
-//! unmaintained). `ffmpeg-sys-next` is kept for its struct layouts and constants only; the 27
+//! unmaintained). `ffmpeg-sys-next` is kept for its struct layouts and constants only; the 30
 //! functions `video.rs` needs are resolved with `libloading` into a table ([`Ffmpeg`]), each
 //! declared with the bindings' own signature, which a test-only compile-time assertion checks
 //! (`signatures_match_the_bindings`). C enums taken from `FFmpeg`'s memory (codec ids, pixel
@@ -33,7 +33,7 @@ use std::ffi::{CStr, CString, c_char, c_int, c_uint};
 use std::fmt;
 use std::path::Path;
 use std::ptr;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use ffi::{
     AVCodec, AVCodecContext, AVCodecParameters, AVDictionary, AVFormatContext, AVFrame,
@@ -73,15 +73,73 @@ impl Sonames {
     }
 }
 
-/// Why video decoding is unavailable, per camera: which libraries, why they did not load (`why`
-/// names the library), and how to install them.
-fn unavailable(why: &str) -> String {
+/// Why `FFmpeg` could not be loaded: which library, and what the loader or the library said.
+///
+/// Every message names the libraries this build needs and the packages to install: that is what
+/// the user can act on, and it is what each video camera's failure says (the same error for
+/// every video of the run, hence `Clone`).
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum FfmpegLoadError {
+    /// The loader cannot open a library (not installed, or one of its own dependencies is
+    /// missing).
+    #[error("{} ({source}); {}", needed(), install())]
+    Open {
+        /// The library's soname (`libavcodec.so.59`).
+        soname: String,
+        /// The loader's error, which names the file ("libavcodec.so.59: cannot open shared
+        /// object file…").
+        source: Arc<libloading::Error>,
+    },
+    /// A library lacks a function roboqc calls (a stripped or patched build).
+    #[error(
+        "{} ({soname} has no function {function}: {source}); {}",
+        needed(),
+        install()
+    )]
+    MissingFunction {
+        /// The library's soname.
+        soname: String,
+        /// The function.
+        function: &'static str,
+        /// The loader's error.
+        source: Arc<libloading::Error>,
+    },
+    /// A library's run-time version is another major, or an older minor, than the headers'.
+    #[error(
+        "{} ({soname} is version {found_major}.{found_minor}, roboqc was built against {major}.{minor} or later within major {major}); {}",
+        needed(),
+        install()
+    )]
+    Version {
+        /// The library's soname.
+        soname: String,
+        /// The run-time major.
+        found_major: u32,
+        /// The run-time minor.
+        found_minor: u32,
+        /// The headers' major.
+        major: i32,
+        /// The headers' minor.
+        minor: i32,
+    },
+}
+
+/// What video decoding needs: the `FFmpeg` release and the sonames of the built majors.
+fn needed() -> String {
     let built = Sonames::built();
     // libavcodec 58 is FFmpeg 4, 59 is 5, … 62 is 8.
     let release = match ffi::LIBAVCODEC_VERSION_MAJOR {
         major @ 58..=62 => format!("FFmpeg {}", major - 54),
         _ => "FFmpeg".to_owned(),
     };
+    format!(
+        "video decoding needs {release}'s {}, {}, {} and {}",
+        built.avcodec, built.avformat, built.swscale, built.avutil
+    )
+}
+
+/// How to install what [`needed`] names.
+fn install() -> String {
     let packages = [
         ("avcodec", ffi::LIBAVCODEC_VERSION_MAJOR),
         ("avformat", ffi::LIBAVFORMAT_VERSION_MAJOR),
@@ -90,10 +148,7 @@ fn unavailable(why: &str) -> String {
     ]
     .map(|(name, major)| format!("lib{name}{major}"))
     .join(" ");
-    format!(
-        "video decoding needs {release}'s {}, {}, {} and {} ({why}); install them (Debian/Ubuntu: apt install {packages})",
-        built.avcodec, built.avformat, built.swscale, built.avutil
-    )
+    format!("install them (Debian/Ubuntu: apt install {packages})")
 }
 
 /// Declares the function table: one field per `FFmpeg` function, its library, and its signature
@@ -107,7 +162,7 @@ macro_rules! functions {
         }
 
         impl Functions {
-            fn resolve(libraries: &Libraries) -> Result<Self, String> {
+            fn resolve(libraries: &Libraries) -> Result<Self, FfmpegLoadError> {
                 Ok(Self {
                     $( $(
                         // SAFETY: the field's type is the function's C signature (checked
@@ -166,6 +221,7 @@ functions! {
             context: *mut AVCodecContext, parameters: *const AVCodecParameters,
         ) -> c_int;
         int_enums fn avcodec_find_decoder(id: c_int) -> *const AVCodec;
+        int_enums fn avcodec_get_name(id: c_int) -> *const c_char;
         same fn avcodec_open2(
             context: *mut AVCodecContext, codec: *const AVCodec, options: *mut *mut AVDictionary,
         ) -> c_int;
@@ -202,12 +258,20 @@ functions! {
 ///
 /// # Safety
 /// `T` must be the function's C signature.
-unsafe fn symbol<T: Copy>(library: &Library, soname: &str, name: &str) -> Result<T, String> {
+unsafe fn symbol<T: Copy>(
+    library: &Library,
+    soname: &str,
+    name: &'static str,
+) -> Result<T, FfmpegLoadError> {
     // SAFETY: the caller guarantees `T`; the pointer stays valid while `library` is loaded, and
     // the libraries are never unloaded (they live in `Ffmpeg`, in a static).
     unsafe { library.get::<T>(name.as_bytes()) }
         .map(|symbol| *symbol)
-        .map_err(|error| unavailable(&format!("{soname} has no function {name}: {error}")))
+        .map_err(|error| FfmpegLoadError::MissingFunction {
+            soname: soname.to_owned(),
+            function: name,
+            source: Arc::new(error),
+        })
 }
 
 /// The opened libraries (kept loaded for the life of the process).
@@ -231,7 +295,7 @@ impl fmt::Debug for Ffmpeg {
     }
 }
 
-fn open(soname: &str) -> Result<Library, String> {
+fn open(soname: &str) -> Result<Library, FfmpegLoadError> {
     #[cfg(unix)]
     let opened = {
         use libloading::os::unix::{Library as UnixLibrary, RTLD_LOCAL, RTLD_NOW};
@@ -244,22 +308,34 @@ fn open(soname: &str) -> Result<Library, String> {
     // SAFETY: as above.
     let opened = unsafe { Library::new(soname) };
     // The loader's message names the file: "libavcodec.so.59: cannot open shared object file…".
-    opened.map_err(|error| unavailable(&error.to_string()))
+    opened.map_err(|error| FfmpegLoadError::Open {
+        soname: soname.to_owned(),
+        source: Arc::new(error),
+    })
 }
 
 /// Checks a library's run-time version (`AV_VERSION_INT`: major << 16 | minor << 8 | micro).
-fn check_version(soname: &str, found: c_uint, major: c_int, minor: c_int) -> Result<(), String> {
+fn check_version(
+    soname: &str,
+    found: c_uint,
+    major: c_int,
+    minor: c_int,
+) -> Result<(), FfmpegLoadError> {
     let (found_major, found_minor) = (found >> 16, (found >> 8) & 0xff);
     if i64::from(found_major) == i64::from(major) && i64::from(found_minor) >= i64::from(minor) {
         return Ok(());
     }
-    Err(unavailable(&format!(
-        "{soname} is version {found_major}.{found_minor}, roboqc was built against {major}.{minor} or later within major {major}"
-    )))
+    Err(FfmpegLoadError::Version {
+        soname: soname.to_owned(),
+        found_major,
+        found_minor,
+        major,
+        minor,
+    })
 }
 
 /// Opens the libraries (dependencies first) and resolves the functions.
-pub(super) fn load_from(sonames: &Sonames) -> Result<Ffmpeg, String> {
+pub(super) fn load_from(sonames: &Sonames) -> Result<Ffmpeg, FfmpegLoadError> {
     let libraries = Libraries {
         avutil: open(&sonames.avutil)?,
         swscale: open(&sonames.swscale)?,
@@ -312,8 +388,8 @@ pub(super) fn load_from(sonames: &Sonames) -> Result<Ffmpeg, String> {
 
 /// `FFmpeg`, loaded on the first call (from any thread); the same reason on every call when it
 /// cannot be loaded.
-pub(super) fn ffmpeg() -> Result<&'static Ffmpeg, String> {
-    static FFMPEG: OnceLock<Result<Ffmpeg, String>> = OnceLock::new();
+pub(super) fn ffmpeg() -> Result<&'static Ffmpeg, FfmpegLoadError> {
+    static FFMPEG: OnceLock<Result<Ffmpeg, FfmpegLoadError>> = OnceLock::new();
     FFMPEG
         .get_or_init(|| load_from(&Sonames::built()))
         .as_ref()
@@ -322,9 +398,16 @@ pub(super) fn ffmpeg() -> Result<&'static Ffmpeg, String> {
 
 /// An `FFmpeg` error code; displays as `FFmpeg`'s own message (`av_strerror`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) struct AvError(c_int);
+pub struct AvError(c_int);
+
+impl std::error::Error for AvError {}
 
 impl AvError {
+    /// The code (a negative `AVERROR` value).
+    pub fn code(self) -> c_int {
+        self.0
+    }
+
     pub(super) fn is_eof(self) -> bool {
         self.0 == ffi::AVERROR_EOF
     }
@@ -501,12 +584,12 @@ pub(super) struct Decoder {
 }
 
 /// Why a decoder did not open.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(super) enum OpenError {
     /// The stream's codec parameters do not fit a codec context.
     Parameters(AvError),
-    /// No decoder for the codec, or it would not open.
-    Decoder(AvError),
+    /// No decoder for the codec (`FFmpeg`'s name for it), or it would not open.
+    Decoder { codec: String, error: AvError },
 }
 
 impl Decoder {
@@ -540,13 +623,27 @@ impl Decoder {
                 ptr::addr_of!((*context).codec_type).cast::<c_int>().read(),
             )
         };
+        // SAFETY: a lookup in FFmpeg's static codec descriptors: a static NUL-terminated
+        // string for any id ("unknown_codec" when it has none), checked for null all the same.
+        let codec_name = unsafe {
+            let name = (ff.functions.avcodec_get_name)(codec_id);
+            if name.is_null() {
+                "unknown_codec".to_owned()
+            } else {
+                CStr::from_ptr(name).to_string_lossy().into_owned()
+            }
+        };
+        let no_decoder = |code: c_int| OpenError::Decoder {
+            codec: codec_name.clone(),
+            error: AvError(code),
+        };
         // SAFETY: a lookup in FFmpeg's static codec list; null when there is none.
         let codec = unsafe { (ff.functions.avcodec_find_decoder)(codec_id) };
         if codec.is_null() {
-            return Err(OpenError::Decoder(AvError(ffi::AVERROR_DECODER_NOT_FOUND)));
+            return Err(no_decoder(ffi::AVERROR_DECODER_NOT_FOUND));
         }
         if codec_type != AVMediaType::AVMEDIA_TYPE_VIDEO as c_int {
-            return Err(OpenError::Decoder(AvError(ffi::AVERROR_INVALIDDATA)));
+            return Err(no_decoder(ffi::AVERROR_INVALIDDATA));
         }
         if let Some(threads) = threads {
             // SAFETY: a valid, not yet opened context; plain integer fields.
@@ -557,7 +654,7 @@ impl Decoder {
         }
         // SAFETY: a valid context and a decoder for its codec.
         check(unsafe { (ff.functions.avcodec_open2)(context, codec, ptr::null_mut()) })
-            .map_err(OpenError::Decoder)?;
+            .map_err(|error| no_decoder(error.0))?;
         Ok(decoder)
     }
 
@@ -839,9 +936,14 @@ mod tests {
     fn a_missing_library_is_a_clean_reason() {
         let mut sonames = Sonames::built();
         sonames.avcodec = "libavcodec.so.0-roboqc-test-absent".to_owned();
-        let Err(message) = load_from(&sonames) else {
+        let Err(error) = load_from(&sonames) else {
             panic!("a library that does not exist loaded");
         };
+        assert!(
+            matches!(&error, FfmpegLoadError::Open { soname, .. } if *soname == sonames.avcodec),
+            "{error:?}"
+        );
+        let message = error.to_string();
         assert!(
             message.starts_with("video decoding needs FFmpeg"),
             "{message}"
@@ -860,8 +962,8 @@ mod tests {
 
     #[test]
     fn the_built_majors_load() {
-        if let Err(message) = ffmpeg() {
-            panic!("FFmpeg's run-time libraries are installed where the tests run: {message}");
+        if let Err(error) = ffmpeg() {
+            panic!("FFmpeg's run-time libraries are installed where the tests run: {error}");
         }
         assert_eq!(AvError(ffi::AVERROR_EOF).to_string(), "End of file");
     }
@@ -871,7 +973,10 @@ mod tests {
         let found = |major: c_uint, minor: c_uint| (major << 16) | (minor << 8);
         assert!(check_version("libavcodec.so.59", found(59, 37), 59, 37).is_ok());
         assert!(check_version("libavcodec.so.59", found(59, 40), 59, 37).is_ok());
-        let older = check_version("libavcodec.so.59", found(59, 18), 59, 37).unwrap_err();
+        let older = check_version("libavcodec.so.59", found(59, 18), 59, 37)
+            .unwrap_err()
+            .to_string();
+        assert!(older.starts_with("video decoding needs FFmpeg"), "{older}");
         assert!(
             older.contains("libavcodec.so.59 is version 59.18"),
             "{older}"
