@@ -15,15 +15,18 @@
 //! exact plan is always used and `decoded_frames` is the number of frames wanted.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Display;
+use std::path::Path;
 
 use image::RgbImage;
 use roboqc_model::{
-    DecodedFrame, EncodedFrame, FrameFailure, FrameImage, FrameReader, FrameSource, LumaImage,
+    DecodedFrame, EncodedFrame, FrameFailure, FrameImage, FrameReadError, FrameReader, FrameSource,
+    LumaImage,
 };
 
 use crate::camera::{DecodeRequest, Decoded};
 use crate::plan::FramePlan;
-use crate::still::{Still, decode_compressed, decode_raw};
+use crate::still::{Still, StillError, decode_compressed, decode_raw};
 use crate::working::{grid_difference, motion_grid};
 
 /// Decodes the planned frames of a stored-frame source through `reader`.
@@ -51,42 +54,40 @@ pub(crate) fn decode(
     let mut seen: BTreeSet<usize> = BTreeSet::new();
     let mut thumbnails: BTreeMap<usize, RgbImage> = BTreeMap::new();
     let mut grids: BTreeMap<usize, Vec<u8>> = BTreeMap::new();
-    let mut visit = |index: usize, frame: Result<EncodedFrame<'_>, String>| {
+    let mut visit = |index: usize, frame: Result<EncodedFrame<'_>, FrameReadError>| {
         if wanted.binary_search(&index).is_err() || !seen.insert(index) {
             return;
         }
         decoded.decoded_frames += 1;
-        match frame.and_then(|frame| decode_frame(frame, depth)) {
-            Ok((image, rgb)) => {
-                if motion
-                    .as_ref()
-                    .is_some_and(|motion| motion.contains(&index))
-                    && let FrameImage::Luma(luma) = &image
-                {
-                    grids.insert(index, motion_grid(luma));
-                }
-                if plan.thumbnails.contains(&index)
-                    && let Some(rgb) = rgb.or_else(|| grey_rgb(&image))
-                {
-                    thumbnails.insert(index, rgb);
-                }
-                if plan.frames.binary_search(&index).is_ok() {
-                    decoded.pixels.frames.push(DecodedFrame { index, image });
-                }
-            }
-            Err(message) => decoded.pixels.failures.push(FrameFailure {
-                index: Some(index),
-                path: Some(path.clone()),
-                message: format!("frame {index}: {message}"),
-            }),
+        // The reader's reason or the decoder's: either is this frame's failure, with the
+        // source's path beside it.
+        let (image, rgb) = match frame.map(|frame| decode_frame(frame, depth)) {
+            Ok(Ok(still)) => still,
+            Ok(Err(error)) => return frame_failed(decoded, index, &path, &error),
+            Err(error) => return frame_failed(decoded, index, &path, &error),
+        };
+        if motion
+            .as_ref()
+            .is_some_and(|motion| motion.contains(&index))
+            && let FrameImage::Luma(luma) = &image
+        {
+            grids.insert(index, motion_grid(luma));
+        }
+        if plan.thumbnails.contains(&index)
+            && let Some(rgb) = rgb.or_else(|| grey_rgb(&image))
+        {
+            thumbnails.insert(index, rgb);
+        }
+        if plan.frames.binary_search(&index).is_ok() {
+            decoded.pixels.frames.push(DecodedFrame { index, image });
         }
     };
     let result = reader.read(source, &wanted, &mut visit);
     match result {
-        Err(message) => decoded.pixels.failures.push(FrameFailure {
+        Err(error) => decoded.pixels.failures.push(FrameFailure {
             index: None,
             path: Some(path.clone()),
-            message: format!("the frames cannot be read: {message}"),
+            message: format!("the frames cannot be read: {error}"),
         }),
         Ok(()) => {
             for &index in plan.frames.iter().filter(|index| !seen.contains(index)) {
@@ -119,9 +120,18 @@ pub(crate) fn decode(
         .collect();
 }
 
+/// Records why one frame was not decoded.
+fn frame_failed(decoded: &mut Decoded, index: usize, path: &Path, error: &dyn Display) {
+    decoded.pixels.failures.push(FrameFailure {
+        index: Some(index),
+        path: Some(path.to_path_buf()),
+        message: format!("frame {index}: {error}"),
+    });
+}
+
 /// One stored frame to the working format. A depth stream's `mono16` is millimetres (`RealSense`
 /// bags publish their depth as `mono16`), as `16UC1` is.
-fn decode_frame(frame: EncodedFrame<'_>, depth: bool) -> Result<Still, String> {
+fn decode_frame(frame: EncodedFrame<'_>, depth: bool) -> Result<Still, StillError> {
     match frame {
         EncodedFrame::Compressed(bytes) => decode_compressed(bytes, depth),
         EncodedFrame::InverseDepthPng {
@@ -156,11 +166,13 @@ fn decode_frame(frame: EncodedFrame<'_>, depth: bool) -> Result<Still, String> {
 
 /// A `32FC1` `compressedDepth` PNG: 16-bit quantised inverse depth, `a / (value - b)` metres, 0
 /// invalid (as `compressed_depth_image_transport` decodes it).
-fn decode_inverse_depth_png(bytes: &[u8], a: f32, b: f32) -> Result<Still, String> {
+fn decode_inverse_depth_png(bytes: &[u8], a: f32, b: f32) -> Result<Still, StillError> {
     let image = image::load_from_memory_with_format(bytes, image::ImageFormat::Png)
-        .map_err(|error| format!("the compressedDepth PNG cannot be decoded: {error}"))?;
+        .map_err(|source| StillError::InverseDepthPng { source })?;
     let image::DynamicImage::ImageLuma16(grey) = image else {
-        return Err("the compressedDepth PNG is not 16-bit grey".to_owned());
+        return Err(StillError::InverseDepthNotGrey16 {
+            color: image.color(),
+        });
     };
     let (width, height) = grey.dimensions();
     let metres = grey
@@ -249,6 +261,11 @@ mod tests {
     use super::*;
     use roboqc_model::FrameVisit;
 
+    /// What a container crate reports for a frame it cannot parse.
+    #[derive(Debug, thiserror::Error)]
+    #[error("truncated message")]
+    struct Truncated;
+
     /// Frames as a reader would store them: PNG bytes per index, `None` for a broken frame.
     struct Fake(Vec<Option<Vec<u8>>>);
 
@@ -262,12 +279,12 @@ mod tests {
             _source: &FrameSource,
             wanted: &[usize],
             visit: &mut FrameVisit<'_>,
-        ) -> Result<(), String> {
+        ) -> Result<(), FrameReadError> {
             // Deliver in reverse, to show that order does not matter.
             for &index in wanted.iter().rev() {
                 match self.0.get(index) {
                     Some(Some(bytes)) => visit(index, Ok(EncodedFrame::Compressed(bytes))),
-                    Some(None) => visit(index, Err("truncated message".to_owned())),
+                    Some(None) => visit(index, Err(FrameReadError::frame(Truncated))),
                     None => {}
                 }
             }
@@ -311,7 +328,10 @@ mod tests {
         assert_eq!(decoded.pixels.frames.len(), plan.frames.len() - 1);
         assert_eq!(decoded.pixels.failures.len(), 1);
         assert_eq!(decoded.pixels.failures[0].index, Some(0));
-        assert!(decoded.pixels.failures[0].message.contains("truncated"));
+        assert_eq!(
+            decoded.pixels.failures[0].message,
+            "frame 0: truncated message"
+        );
         // The first thumbnail failed, the middle and last are there.
         assert_eq!(decoded.thumbnails.len(), 3);
         assert!(decoded.thumbnails[0].is_none() && decoded.thumbnails[2].is_some());
