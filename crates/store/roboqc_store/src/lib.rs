@@ -11,18 +11,22 @@
 //!   `times_checked`); a changed file or spec is a new row, and the old one stays as history.
 //! - **Transactional.** One transaction per episode: a crash or `kill -9` loses nothing already
 //!   written, and a rerun converges on what a clean run would have written.
+//! - **Readable without write access.** [`Store::open_read_only`] neither migrates nor creates
+//!   files, for `roboqc history` on a database in a read-only place.
 //!
 //! What this crate does not do: run checks, read datasets, or format tables.
 
 mod content;
 mod migrate;
+mod open;
 mod query;
 pub mod sql;
 mod write;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 pub use content::{ContentHasher, ResultIdentity};
+pub use migrate::SCHEMA_VERSION;
 pub use query::{
     EpisodeHistory, GroupBy, GroupRow, HistoryFilter, ResultRow, RunRow, StoredFinding,
 };
@@ -62,6 +66,28 @@ pub enum StoreError {
         found: i64,
         /// Newest version this build knows.
         known: i64,
+    },
+    /// A database opened read-only has an older schema than this roboqc reads, or none (an
+    /// empty file, another program's database).
+    #[error(
+        "the quality database {url} has {}, older than this roboqc reads ({known})\nhint: run `roboqc check` with it once (that migrates it), or point --db at another database",
+        if *found == 0 { "no roboqc schema".to_owned() } else { format!("schema version {found}") }
+    )]
+    TooOld {
+        /// The URL, password masked.
+        url: String,
+        /// Version in the database (0: none).
+        found: i64,
+        /// The version this build reads.
+        known: i64,
+    },
+    /// A write on a store opened with [`Store::open_read_only`].
+    #[error(
+        "the quality database {url} is open read-only\nhint: this is a bug in roboqc: the command should have opened it for writing"
+    )]
+    ReadOnly {
+        /// The URL, password masked.
+        url: String,
     },
 }
 
@@ -114,32 +140,68 @@ enum Connection {
     Postgres(Box<postgres::Client>),
 }
 
-/// An open quality database, migrated to the current schema.
+/// An open quality database at the current schema: migrated by [`Store::open`], checked by
+/// [`Store::open_read_only`].
 pub struct Store {
     connection: Connection,
     location: Location,
+    read_only: bool,
 }
 
 impl std::fmt::Debug for Store {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Store")
             .field("location", &self.location.display())
+            .field("read_only", &self.read_only)
             .finish_non_exhaustive()
     }
 }
 
 impl Store {
-    /// Opens (creating a SQLite file and its folder if needed) and migrates.
+    /// Opens (creating a SQLite file and its folder if needed) and migrates. Safe when several
+    /// processes open the same new database at once: one migrates, the others wait for it.
     pub fn open(location: &Location) -> Result<Self, StoreError> {
         let connection = match location {
-            Location::Sqlite(path) => Connection::Sqlite(open_sqlite(path)?),
-            Location::Postgres(url) => Connection::Postgres(Box::new(open_postgres(url)?)),
+            Location::Sqlite(path) => Connection::Sqlite(open::open_sqlite(path)?),
+            Location::Postgres(url) => Connection::Postgres(Box::new(open::open_postgres(url)?)),
         };
         let mut store = Self {
             connection,
             location: location.clone(),
+            read_only: false,
         };
         store.migrate()?;
+        Ok(store)
+    }
+
+    /// Opens an existing database for reading only (`roboqc history`, `show`): no migration, no
+    /// switch to WAL, nothing created (a missing SQLite file is an error, not a new database),
+    /// and every write fails with [`StoreError::ReadOnly`]. Works on a file the process may not
+    /// write, in a folder it may not write. PostgreSQL sessions are made read-only too.
+    ///
+    /// The schema must be the one this build knows: [`StoreError::TooOld`] or
+    /// [`StoreError::TooNew`] otherwise.
+    pub fn open_read_only(location: &Location) -> Result<Self, StoreError> {
+        let connection = match location {
+            Location::Sqlite(path) => Connection::Sqlite(open::open_sqlite_read_only(path)?),
+            Location::Postgres(url) => {
+                let mut client = open::open_postgres(url)?;
+                client
+                    .batch_execute("SET SESSION CHARACTERISTICS AS TRANSACTION READ ONLY")
+                    .map_err(|e| StoreError::Open {
+                        url: mask_password(url),
+                        message: sql::postgres_message(&e),
+                        hint: "check that the server is PostgreSQL 9.6 or newer".to_owned(),
+                    })?;
+                Connection::Postgres(Box::new(client))
+            }
+        };
+        let mut store = Self {
+            connection,
+            location: location.clone(),
+            read_only: true,
+        };
+        store.check_schema()?;
         Ok(store)
     }
 
@@ -153,11 +215,22 @@ impl Store {
         matches!(self.connection, Connection::Postgres(_))
     }
 
-    /// Runs `work` in one transaction: committed when it returns `Ok`, rolled back otherwise.
+    /// Whether this store was opened with [`Store::open_read_only`].
+    pub fn is_read_only(&self) -> bool {
+        self.read_only
+    }
+
+    /// Runs `work` in one transaction: committed when it returns `Ok`, rolled back otherwise
+    /// (also when the process dies before the commit: the engines guarantee that).
     fn transaction<T>(
         &mut self,
         work: impl FnOnce(&mut dyn Sql) -> Result<T, StoreError>,
     ) -> Result<T, StoreError> {
+        if self.read_only {
+            return Err(StoreError::ReadOnly {
+                url: self.location.display(),
+            });
+        }
         match &mut self.connection {
             Connection::Sqlite(connection) => {
                 let mut tx = connection
@@ -176,12 +249,12 @@ impl Store {
             Connection::Postgres(client) => {
                 let mut tx = client.transaction().map_err(|e| StoreError::Sql {
                     statement: "BEGIN".to_owned(),
-                    message: e.to_string(),
+                    message: sql::postgres_message(&e),
                 })?;
                 let value = work(&mut tx)?;
                 tx.commit().map_err(|e| StoreError::Sql {
                     statement: "COMMIT".to_owned(),
-                    message: e.to_string(),
+                    message: sql::postgres_message(&e),
                 })?;
                 Ok(value)
             }
@@ -195,55 +268,6 @@ impl Store {
             Connection::Postgres(client) => client.as_mut(),
         }
     }
-}
-
-fn open_sqlite(path: &Path) -> Result<rusqlite::Connection, StoreError> {
-    let fail = |message: String, hint: &str| StoreError::Open {
-        url: path.display().to_string(),
-        message,
-        hint: hint.to_owned(),
-    };
-    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|e| {
-            fail(
-                format!("cannot create the folder {}: {e}", parent.display()),
-                "give a writable path with --db or ROBOQC_DB, or --no-db to skip the database",
-            )
-        })?;
-    }
-    let connection = rusqlite::Connection::open(path).map_err(|e| {
-        fail(
-            e.to_string(),
-            "give a writable path with --db or ROBOQC_DB, or --no-db to skip the database",
-        )
-    })?;
-    // WAL: readers (`roboqc history`, the watcher's catch-up) never block the writer, and a
-    // killed process leaves every committed transaction intact. NORMAL sync is durable across
-    // a process crash, which is what "kill -9 loses nothing" needs.
-    connection
-        .execute_batch(
-            "PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; PRAGMA foreign_keys = ON;",
-        )
-        .map_err(|e| {
-            fail(
-                e.to_string(),
-                "the file may not be a SQLite database; point --db at another file",
-            )
-        })?;
-    connection
-        .busy_timeout(std::time::Duration::from_secs(30))
-        .map_err(|e| fail(e.to_string(), "point --db at another file"))?;
-    Ok(connection)
-}
-
-fn open_postgres(url: &str) -> Result<postgres::Client, StoreError> {
-    postgres::Client::connect(url, postgres::NoTls).map_err(|e| StoreError::Open {
-        url: mask_password(url),
-        message: e.to_string(),
-        hint: "check that the server runs and the URL's user, password and database are right \
-               (postgres://USER:PASSWORD@HOST:PORT/DATABASE)"
-            .to_owned(),
-    })
 }
 
 /// Now, as RFC 3339 UTC with milliseconds (sorts chronologically as text).

@@ -75,6 +75,19 @@ fn sql_error(sql: &str, error: &impl std::fmt::Display) -> StoreError {
     }
 }
 
+/// A PostgreSQL error with its causes: the client's own text is only the kind ("db error"),
+/// the server's message (and hint) is in the source.
+pub(crate) fn postgres_message(error: &postgres::Error) -> String {
+    let mut message = error.to_string();
+    let mut source = std::error::Error::source(error);
+    while let Some(cause) = source {
+        message.push_str(": ");
+        message.push_str(&cause.to_string());
+        source = cause.source();
+    }
+    message
+}
+
 /// `$12` → `?12`, leaving string literals alone.
 fn sqlite_placeholders(sql: &str) -> String {
     let mut out = String::with_capacity(sql.len());
@@ -218,18 +231,19 @@ macro_rules! impl_pg {
         impl Sql for $ty {
             fn exec(&mut self, sql: &str, params: &[Value]) -> Result<u64, StoreError> {
                 self.execute(sql, &pg_params(params))
-                    .map_err(|e| sql_error(sql, &e))
+                    .map_err(|e| sql_error(sql, &postgres_message(&e)))
             }
             fn query(&mut self, sql: &str, params: &[Value]) -> Result<Vec<Row>, StoreError> {
                 let rows = postgres::GenericClient::query(self, sql, &pg_params(params))
-                    .map_err(|e| sql_error(sql, &e))?;
+                    .map_err(|e| sql_error(sql, &postgres_message(&e)))?;
                 rows.iter()
                     .map(pg_row)
                     .collect::<Result<_, _>>()
-                    .map_err(|e| sql_error(sql, &e))
+                    .map_err(|e| sql_error(sql, &postgres_message(&e)))
             }
             fn batch(&mut self, sql: &str) -> Result<(), StoreError> {
-                self.batch_execute(sql).map_err(|e| sql_error(sql, &e))
+                self.batch_execute(sql)
+                    .map_err(|e| sql_error(sql, &postgres_message(&e)))
             }
         }
     };

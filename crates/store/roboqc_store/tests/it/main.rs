@@ -7,6 +7,9 @@
     reason = "tests and their helpers panic on purpose"
 )]
 
+mod racing;
+mod read_only;
+
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -96,17 +99,36 @@ fn identity(index: u64, content: &str, spec: &str) -> ResultIdentity {
     }
 }
 
+fn new_run() -> NewRun {
+    NewRun {
+        command: "check".to_owned(),
+        roboqc_version: "0.1.0".to_owned(),
+        spec_hash: "spec".to_owned(),
+        checks: "ALL".to_owned(),
+        dataset_path: "/data/ds".to_owned(),
+        dataset_format: "lerobot v2.1".to_owned(),
+    }
+}
+
 fn run(store: &mut Store) -> String {
-    store
-        .begin_run(&NewRun {
-            command: "check".to_owned(),
-            roboqc_version: "0.1.0".to_owned(),
-            spec_hash: "spec".to_owned(),
-            checks: "ALL".to_owned(),
-            dataset_path: "/data/ds".to_owned(),
-            dataset_format: "lerobot v2.1".to_owned(),
-        })
-        .unwrap()
+    store.begin_run(&new_run()).unwrap()
+}
+
+fn record<'a>(
+    identity: &'a ResultIdentity,
+    report: &'a EpisodeReport,
+    operator: &'a str,
+) -> EpisodeRecord<'a> {
+    EpisodeRecord {
+        identity,
+        dataset_format: "lerobot v2.1",
+        report,
+        operator: Some(operator),
+        session: None,
+        success: Some(true),
+        latency_secs: None,
+        amends: false,
+    }
 }
 
 fn write(
@@ -117,20 +139,46 @@ fn write(
     operator: &str,
 ) -> bool {
     store
-        .write_result(
-            run_id,
-            &EpisodeRecord {
-                identity,
-                dataset_format: "lerobot v2.1",
-                report,
-                operator: Some(operator),
-                session: None,
-                success: Some(true),
-                latency_secs: None,
-                amends: false,
-            },
-        )
+        .write_result(run_id, &record(identity, report, operator))
         .unwrap()
+}
+
+/// How many results the database holds.
+fn result_count(store: &mut Store) -> usize {
+    store
+        .content_digest()
+        .unwrap()
+        .iter()
+        .filter(|line| line.starts_with("result "))
+        .count()
+}
+
+/// Runs one `#[ignore]`d test of this binary as a child process, with `env` set; the child
+/// tests do nothing unless [`CHILD_DB`] is set.
+fn child(test: &str, env: &[(&str, String)]) -> std::process::Command {
+    let mut command = std::process::Command::new(std::env::current_exe().unwrap());
+    command.args([
+        "--exact",
+        test,
+        "--ignored",
+        "--nocapture",
+        "--test-threads=1",
+    ]);
+    for (name, value) in env {
+        command.env(name, value);
+    }
+    command
+}
+
+/// The database a child process writes to (a SQLite path or a PostgreSQL URL).
+const CHILD_DB: &str = "ROBOQC_STORE_TEST_CHILD_DB";
+
+/// The `--db` text of a location, for a child process.
+fn location_arg(location: &Location) -> String {
+    match location {
+        Location::Sqlite(path) => path.display().to_string(),
+        Location::Postgres(url) => url.clone(),
+    }
 }
 
 #[test]
@@ -170,10 +218,21 @@ fn the_same_result_twice_updates_instead_of_duplicating() {
             failing.findings.len(),
             "{engine}: not doubled"
         );
-        assert_eq!(
-            history.findings[0].code, failing.findings[0].code,
-            "{engine}"
-        );
+        for (stored, found) in history.findings.iter().zip(&failing.findings) {
+            assert_eq!(
+                (stored.code.as_str(), stored.message.as_str(), &stored.unit),
+                (found.code, found.message.as_str(), &found.unit),
+                "{engine}: in check order"
+            );
+        }
+        let metrics: Vec<(String, f64)> = failing
+            .metrics
+            .iter()
+            .filter(|(_, v)| v.is_finite())
+            .map(|(k, v)| (k.clone(), *v))
+            .collect();
+        assert!(metrics.len() > 1, "several metrics, one statement");
+        assert_eq!(history.metrics, metrics, "{engine}");
         assert_eq!(history.current.verdict, "fail", "{engine}");
         // Also found by index.
         assert!(
