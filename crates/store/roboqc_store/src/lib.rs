@@ -9,8 +9,11 @@
 //!   content hash of its files, the spec hash, the enabled checks and the roboqc version
 //!   ([`ResultIdentity`]). Checking the same thing again updates the row (and counts it in
 //!   `times_checked`); a changed file or spec is a new row, and the old one stays as history.
-//! - **Transactional.** One transaction per episode: a crash or `kill -9` loses nothing already
-//!   written, and a rerun converges on what a clean run would have written.
+//! - **Transactional.** One transaction per call: [`Store::write_result`] commits one episode,
+//!   [`Store::write_results`] a batch of them, all or nothing. A crash or `kill -9` loses only
+//!   the batch being written (the database is as it was before it), and a rerun converges on
+//!   what a clean run would have written. Batches exist because a commit costs more than the
+//!   rows it writes: grouping episodes makes storing them cheap next to checking them.
 //! - **Readable without write access.** [`Store::open_read_only`] neither migrates nor creates
 //!   files, for `roboqc history` on a database in a read-only place.
 //!

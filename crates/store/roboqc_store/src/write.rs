@@ -1,6 +1,15 @@
-//! Writing runs and results. Every episode is one transaction: its result row (inserted, or
-//! updated when the same identity was checked before), its findings and metrics (replaced), and
-//! the link to the run that wrote it.
+//! Writing runs and results. Each episode writes its result row (inserted, or updated when the
+//! same identity was checked before), its findings and metrics (replaced), and the link to the
+//! run that wrote it; [`Store::write_results`] does that for a batch of episodes in one
+//! transaction, [`Store::write_result`] for one.
+//!
+//! Why batches: with one transaction per episode, storing 1,000 small episodes cost several
+//! times what checking them did. Each commit (taking the write lock, appending to the WAL, the
+//! run's episode count) cost as much as the episode's rows; in groups of 64 the same results
+//! are written about four times as fast (`examples/write_bench.rs` measures both). A batch is
+//! exactly the same writes in the same order as one call per record, so the idempotence rules
+//! hold inside a batch too: the same identity twice is one row checked twice (or once, when
+//! the second write amends), and `times_checked` comes out as it would one by one.
 
 use roboqc_findings::Severity;
 use roboqc_report::EpisodeReport;
@@ -142,11 +151,45 @@ impl Store {
         run_id: &str,
         record: &EpisodeRecord<'_>,
     ) -> Result<bool, StoreError> {
-        let report_json = serde_json::to_string(record.report).map_err(|e| StoreError::Sql {
-            statement: "serialise the episode report".to_owned(),
-            message: e.to_string(),
-        })?;
-        self.transaction(|tx| write_in(tx, run_id, record, &report_json))
+        let written = self.write_results(run_id, std::slice::from_ref(record))?;
+        Ok(written.first() == Some(&true))
+    }
+
+    /// Writes several episodes' results for `run_id` in one transaction, in order, exactly as
+    /// that many [`Store::write_result`] calls would. Returns, per record, `true` when its
+    /// result is new and `false` when an existing one (same identity, possibly written earlier
+    /// in the same batch) was updated.
+    ///
+    /// All or nothing: when any record fails, the whole batch is rolled back and the error
+    /// returned, so the caller can retry the batch (writes are idempotent) or report it. A
+    /// process killed during the call leaves the database as it was before the batch.
+    pub fn write_results(
+        &mut self,
+        run_id: &str,
+        records: &[EpisodeRecord<'_>],
+    ) -> Result<Vec<bool>, StoreError> {
+        if records.is_empty() {
+            return Ok(Vec::new());
+        }
+        // Serialised before the transaction, so the write lock is held for SQL only.
+        let reports_json = records
+            .iter()
+            .map(|record| {
+                serde_json::to_string(record.report).map_err(|e| StoreError::Sql {
+                    statement: "serialise the episode report".to_owned(),
+                    message: e.to_string(),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        self.transaction(|tx| {
+            let written = records
+                .iter()
+                .zip(&reports_json)
+                .map(|(record, report_json)| write_in(tx, run_id, record, report_json))
+                .collect::<Result<Vec<_>, _>>()?;
+            count_run_results(tx, run_id)?;
+            Ok(written)
+        })
     }
 }
 
@@ -277,7 +320,7 @@ fn replace_findings_and_metrics(
     Ok(())
 }
 
-/// Records that `run_id` wrote the result, and refreshes the run's count.
+/// Records that `run_id` wrote the result.
 fn link_to_run(
     tx: &mut dyn Sql,
     run_id: &str,
@@ -297,6 +340,12 @@ fn link_to_run(
             Value::Real(latency_secs),
         ],
     )?;
+    Ok(())
+}
+
+/// Refreshes the run's count of results, once per transaction (a count, not an increment, so
+/// that rewriting a result the run already wrote does not count it twice).
+fn count_run_results(tx: &mut dyn Sql, run_id: &str) -> Result<(), StoreError> {
     tx.exec(
         "UPDATE runs SET episodes_written =
              (SELECT COUNT(*) FROM run_results WHERE run_id = $1)

@@ -7,6 +7,7 @@
     reason = "tests and their helpers panic on purpose"
 )]
 
+mod batches;
 mod racing;
 mod read_only;
 
