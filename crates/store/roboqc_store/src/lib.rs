@@ -140,7 +140,7 @@ fn mask_password(url: &str) -> String {
 
 enum Connection {
     Sqlite(rusqlite::Connection),
-    Postgres(Box<postgres::Client>),
+    Postgres(Box<sql::PgConnection>),
 }
 
 /// An open quality database at the current schema: migrated by [`Store::open`], checked by
@@ -166,7 +166,9 @@ impl Store {
     pub fn open(location: &Location) -> Result<Self, StoreError> {
         let connection = match location {
             Location::Sqlite(path) => Connection::Sqlite(open::open_sqlite(path)?),
-            Location::Postgres(url) => Connection::Postgres(Box::new(open::open_postgres(url)?)),
+            Location::Postgres(url) => {
+                Connection::Postgres(Box::new(sql::PgConnection::new(open::open_postgres(url)?)))
+            }
         };
         let mut store = Self {
             connection,
@@ -196,7 +198,7 @@ impl Store {
                         message: sql::postgres_message(&e),
                         hint: "check that the server is PostgreSQL 9.6 or newer".to_owned(),
                     })?;
-                Connection::Postgres(Box::new(client))
+                Connection::Postgres(Box::new(sql::PgConnection::new(client)))
             }
         };
         let mut store = Self {
@@ -249,18 +251,7 @@ impl Store {
                 })?;
                 Ok(value)
             }
-            Connection::Postgres(client) => {
-                let mut tx = client.transaction().map_err(|e| StoreError::Sql {
-                    statement: "BEGIN".to_owned(),
-                    message: sql::postgres_message(&e),
-                })?;
-                let value = work(&mut tx)?;
-                tx.commit().map_err(|e| StoreError::Sql {
-                    statement: "COMMIT".to_owned(),
-                    message: sql::postgres_message(&e),
-                })?;
-                Ok(value)
-            }
+            Connection::Postgres(connection) => connection.transaction(work),
         }
     }
 
@@ -268,7 +259,7 @@ impl Store {
     fn reader(&mut self) -> &mut dyn Sql {
         match &mut self.connection {
             Connection::Sqlite(connection) => connection,
-            Connection::Postgres(client) => client.as_mut(),
+            Connection::Postgres(connection) => connection.as_mut(),
         }
     }
 }

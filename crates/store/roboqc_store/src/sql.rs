@@ -7,6 +7,8 @@
 //! placeholders (PostgreSQL's spelling); for SQLite they are rewritten to `?1…?n`, which SQLite
 //! binds by number.
 
+use std::collections::HashMap;
+
 use crate::StoreError;
 
 /// A bound parameter or a read column. Typed nulls, because PostgreSQL checks a parameter's
@@ -226,31 +228,107 @@ fn pg_row(row: &postgres::Row) -> Result<Row, postgres::Error> {
         .collect()
 }
 
-macro_rules! impl_pg {
-    ($ty:ty) => {
-        impl Sql for $ty {
-            fn exec(&mut self, sql: &str, params: &[Value]) -> Result<u64, StoreError> {
-                self.execute(sql, &pg_params(params))
-                    .map_err(|e| sql_error(sql, &postgres_message(&e)))
-            }
-            fn query(&mut self, sql: &str, params: &[Value]) -> Result<Vec<Row>, StoreError> {
-                let rows = postgres::GenericClient::query(self, sql, &pg_params(params))
-                    .map_err(|e| sql_error(sql, &postgres_message(&e)))?;
-                rows.iter()
-                    .map(pg_row)
-                    .collect::<Result<_, _>>()
-                    .map_err(|e| sql_error(sql, &postgres_message(&e)))
-            }
-            fn batch(&mut self, sql: &str) -> Result<(), StoreError> {
-                self.batch_execute(sql)
-                    .map_err(|e| sql_error(sql, &postgres_message(&e)))
-            }
-        }
-    };
+/// A PostgreSQL connection with the statements it has prepared, by SQL text. `postgres`
+/// prepares a `&str` statement anew at every call (a round trip of its own); cached, a batch of
+/// results sends each statement's text once per connection. Statements live as long as the
+/// session and survive a rolled-back transaction, so the cache needs no invalidation.
+pub(crate) struct PgConnection {
+    client: postgres::Client,
+    statements: HashMap<String, postgres::Statement>,
 }
 
-impl_pg!(postgres::Client);
-impl_pg!(postgres::Transaction<'_>);
+impl PgConnection {
+    pub(crate) fn new(client: postgres::Client) -> Self {
+        Self {
+            client,
+            statements: HashMap::new(),
+        }
+    }
+
+    /// Runs `work` in one transaction: committed when it returns `Ok`, rolled back otherwise.
+    pub(crate) fn transaction<T>(
+        &mut self,
+        work: impl FnOnce(&mut dyn Sql) -> Result<T, StoreError>,
+    ) -> Result<T, StoreError> {
+        let mut tx = self
+            .client
+            .transaction()
+            .map_err(|e| sql_error("BEGIN", &postgres_message(&e)))?;
+        let value = work(&mut PgSession {
+            client: &mut tx,
+            statements: &mut self.statements,
+        })?;
+        tx.commit()
+            .map_err(|e| sql_error("COMMIT", &postgres_message(&e)))?;
+        Ok(value)
+    }
+}
+
+/// A client or a transaction of one [`PgConnection`], with its statement cache.
+struct PgSession<'a, C> {
+    client: &'a mut C,
+    statements: &'a mut HashMap<String, postgres::Statement>,
+}
+
+impl<C: postgres::GenericClient> PgSession<'_, C> {
+    fn statement(&mut self, sql: &str) -> Result<postgres::Statement, StoreError> {
+        if let Some(statement) = self.statements.get(sql) {
+            return Ok(statement.clone());
+        }
+        let statement = self
+            .client
+            .prepare(sql)
+            .map_err(|e| sql_error(sql, &postgres_message(&e)))?;
+        self.statements.insert(sql.to_owned(), statement.clone());
+        Ok(statement)
+    }
+}
+
+impl<C: postgres::GenericClient> Sql for PgSession<'_, C> {
+    fn exec(&mut self, sql: &str, params: &[Value]) -> Result<u64, StoreError> {
+        let statement = self.statement(sql)?;
+        self.client
+            .execute(&statement, &pg_params(params))
+            .map_err(|e| sql_error(sql, &postgres_message(&e)))
+    }
+    fn query(&mut self, sql: &str, params: &[Value]) -> Result<Vec<Row>, StoreError> {
+        let statement = self.statement(sql)?;
+        let rows = self
+            .client
+            .query(&statement, &pg_params(params))
+            .map_err(|e| sql_error(sql, &postgres_message(&e)))?;
+        rows.iter()
+            .map(pg_row)
+            .collect::<Result<_, _>>()
+            .map_err(|e| sql_error(sql, &postgres_message(&e)))
+    }
+    fn batch(&mut self, sql: &str) -> Result<(), StoreError> {
+        self.client
+            .batch_execute(sql)
+            .map_err(|e| sql_error(sql, &postgres_message(&e)))
+    }
+}
+
+impl Sql for PgConnection {
+    fn exec(&mut self, sql: &str, params: &[Value]) -> Result<u64, StoreError> {
+        self.session().exec(sql, params)
+    }
+    fn query(&mut self, sql: &str, params: &[Value]) -> Result<Vec<Row>, StoreError> {
+        self.session().query(sql, params)
+    }
+    fn batch(&mut self, sql: &str) -> Result<(), StoreError> {
+        self.session().batch(sql)
+    }
+}
+
+impl PgConnection {
+    fn session(&mut self) -> PgSession<'_, postgres::Client> {
+        PgSession {
+            client: &mut self.client,
+            statements: &mut self.statements,
+        }
+    }
+}
 
 #[cfg(test)]
 mod tests {

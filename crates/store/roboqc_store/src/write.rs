@@ -11,7 +11,7 @@
 //! hold inside a batch too: the same identity twice is one row checked twice (or once, when
 //! the second write amends), and `times_checked` comes out as it would one by one.
 
-use roboqc_findings::Severity;
+use roboqc_findings::{Finding, Severity};
 use roboqc_report::EpisodeReport;
 
 use crate::sql::{Sql, Value};
@@ -270,33 +270,54 @@ fn write_in(
         ],
     )?;
     let id = Value::text(&result_id);
-    replace_findings_and_metrics(tx, &id, report)?;
+    replace_findings_and_metrics(tx, &id, report, existed)?;
     link_to_run(tx, run_id, &id, &now, record.latency_secs)?;
     Ok(!existed)
 }
 
-/// Replaces the result's findings and metrics with the report's.
+/// Rows per multi-row `INSERT`: a result's findings and metrics go in a few statements, not one
+/// each (a statement is a round trip on PostgreSQL and a VM run on SQLite; ten metrics a result
+/// were most of its statements). Bounded so that few distinct texts reach the statement caches.
+const ROWS_PER_INSERT: usize = 32;
+
+/// `($1, $2, $3), ($1, $4, $5)` for two rows of two values each after the shared `$1`.
+fn values_clause(rows: usize, width: usize) -> String {
+    use std::fmt::Write as _;
+    let mut sql = String::new();
+    for row in 0..rows {
+        sql.push_str(if row == 0 { "($1" } else { ", ($1" });
+        for column in 0..width {
+            let _ = write!(sql, ", ${}", 2 + row * width + column);
+        }
+        sql.push(')');
+    }
+    sql
+}
+
+/// Replaces the result's findings and metrics with the report's (a new result has none to
+/// delete: two statements fewer).
 fn replace_findings_and_metrics(
     tx: &mut dyn Sql,
     id: &Value,
     report: &EpisodeReport,
+    existed: bool,
 ) -> Result<(), StoreError> {
-    tx.exec(
-        "DELETE FROM findings WHERE result_id = $1",
-        std::slice::from_ref(id),
-    )?;
-    tx.exec(
-        "DELETE FROM metrics WHERE result_id = $1",
-        std::slice::from_ref(id),
-    )?;
-    for (seq, finding) in report.findings.iter().enumerate() {
+    if existed {
         tx.exec(
-            "INSERT INTO findings (result_id, seq, code, check_name, severity, stream, value,
-                                   threshold, unit, start_secs, end_secs, message, hint)
-             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13)",
-            &[
-                id.clone(),
-                Value::Int(Some(seq as i64)),
+            "DELETE FROM findings WHERE result_id = $1",
+            std::slice::from_ref(id),
+        )?;
+        tx.exec(
+            "DELETE FROM metrics WHERE result_id = $1",
+            std::slice::from_ref(id),
+        )?;
+    }
+    let findings: Vec<(usize, &Finding)> = report.findings.iter().enumerate().collect();
+    for chunk in findings.chunks(ROWS_PER_INSERT) {
+        let mut params = vec![id.clone()];
+        for (seq, finding) in chunk {
+            params.extend([
+                Value::Int(Some(*seq as i64)),
                 Value::text(finding.code),
                 Value::text(finding.check),
                 Value::text(finding.severity.as_str()),
@@ -308,13 +329,34 @@ fn replace_findings_and_metrics(
                 Value::Real(finding.range.as_ref().map(|r| r.end_secs)),
                 Value::text(&finding.message),
                 Value::text(&finding.hint),
-            ],
+            ]);
+        }
+        tx.exec(
+            &format!(
+                "INSERT INTO findings (result_id, seq, code, check_name, severity, stream, value,
+                                       threshold, unit, start_secs, end_secs, message, hint)
+                 VALUES {}",
+                values_clause(chunk.len(), 12)
+            ),
+            &params,
         )?;
     }
-    for (name, value) in report.metrics.iter().filter(|(_, v)| v.is_finite()) {
+    let metrics: Vec<(&String, &f64)> = report
+        .metrics
+        .iter()
+        .filter(|(_, v)| v.is_finite())
+        .collect();
+    for chunk in metrics.chunks(ROWS_PER_INSERT) {
+        let mut params = vec![id.clone()];
+        for (name, value) in chunk {
+            params.extend([Value::text(*name), Value::Real(Some(**value))]);
+        }
         tx.exec(
-            "INSERT INTO metrics (result_id, name, value) VALUES ($1, $2, $3)",
-            &[id.clone(), Value::text(name), Value::Real(Some(*value))],
+            &format!(
+                "INSERT INTO metrics (result_id, name, value) VALUES {}",
+                values_clause(chunk.len(), 2)
+            ),
+            &params,
         )?;
     }
     Ok(())
@@ -353,4 +395,15 @@ fn count_run_results(tx: &mut dyn Sql, run_id: &str) -> Result<(), StoreError> {
         &[Value::text(run_id)],
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_clauses_share_the_first_parameter() {
+        assert_eq!(values_clause(1, 2), "($1, $2, $3)");
+        assert_eq!(values_clause(2, 2), "($1, $2, $3), ($1, $4, $5)");
+    }
 }
