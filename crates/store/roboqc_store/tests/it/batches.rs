@@ -3,7 +3,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::process::Stdio;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use roboqc_store::{EpisodeRecord, Location, ResultIdentity, RunStatus, Store, StoreError};
 use roboqc_testkit::EpisodeBuilder;
@@ -197,7 +197,46 @@ fn a_failing_record_rolls_the_whole_batch_back() {
 /// Episodes the killed child writes in its first (committed) batch, and in the batch it is
 /// killed in.
 const COMMITTED: u64 = 64;
-const KILLED_BATCH: u64 = 5_000;
+const KILLED_BATCH: u64 = 2_000;
+
+/// Returns once another connection holds a write transaction open on `location`: the child's
+/// batch has begun and has not committed (it takes far longer than this takes to notice).
+fn wait_until_in_a_write_transaction(location: &Location) {
+    let deadline = Instant::now() + Duration::from_mins(1);
+    match location {
+        Location::Sqlite(path) => {
+            let probe = rusqlite::Connection::open(path).unwrap();
+            probe.busy_timeout(Duration::ZERO).unwrap();
+            // Taking the write lock fails exactly while another transaction holds it.
+            while probe.execute_batch("BEGIN IMMEDIATE; ROLLBACK;").is_ok() {
+                assert!(Instant::now() < deadline, "the batch never began");
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            // Past BEGIN IMMEDIATE: let it write some rows (2,000 take far longer).
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        Location::Postgres(url) => {
+            // `backend_xid` is set at a transaction's first write.
+            let mut probe = postgres::Client::connect(url, postgres::NoTls).unwrap();
+            loop {
+                let open: i64 = probe
+                    .query_one(
+                        "SELECT COUNT(*) FROM pg_stat_activity
+                         WHERE datname = current_database() AND pid <> pg_backend_pid()
+                           AND backend_xid IS NOT NULL",
+                        &[],
+                    )
+                    .unwrap()
+                    .get(0);
+                if open > 0 {
+                    break;
+                }
+                assert!(Instant::now() < deadline, "the batch never began");
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+    }
+}
 
 #[test]
 fn a_process_killed_mid_batch_leaves_the_database_as_before_the_batch() {
@@ -226,14 +265,13 @@ fn a_process_killed_mid_batch_leaves_the_database_as_before_the_batch() {
                 .is_some_and(|l| l.ends_with("writing the second batch")),
             "{engine}: the child said {seen:?}"
         );
-        // Well inside the batch: it takes seconds to write.
-        std::thread::sleep(Duration::from_millis(300));
+        wait_until_in_a_write_transaction(&location);
         writer.kill().unwrap(); // SIGKILL: no rollback by us, no destructor runs
         writer.wait().unwrap();
         let rest: Vec<String> = lines.map_while(Result::ok).collect();
         assert!(
             !rest.iter().any(|l| l == "second batch committed"),
-            "{engine}: the batch finished before the kill; make it bigger"
+            "{engine}: the batch committed before the kill"
         );
         let mut store = Store::open(&location).unwrap();
         assert_eq!(
