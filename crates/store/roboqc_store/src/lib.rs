@@ -73,7 +73,7 @@ pub enum StoreError {
     /// A database opened read-only has an older schema than this roboqc reads, or none (an
     /// empty file, another program's database).
     #[error(
-        "the quality database {url} has {}, older than this roboqc reads ({known})\nhint: run `roboqc check` with it once (that migrates it), or point --db at another database",
+        "the quality database {url} has {}, older than this roboqc reads ({known})\nhint: if it is an older roboqc database, one `roboqc check` with it migrates it; otherwise point --db at the quality database",
         if *found == 0 { "no roboqc schema".to_owned() } else { format!("schema version {found}") }
     )]
     TooOld {
@@ -86,7 +86,7 @@ pub enum StoreError {
     },
     /// A write on a store opened with [`Store::open_read_only`].
     #[error(
-        "the quality database {url} is open read-only\nhint: this is a bug in roboqc: the command should have opened it for writing"
+        "the quality database {url} is open read-only\nhint: this is a bug in roboqc: a command that writes must open the database with Store::open"
     )]
     ReadOnly {
         /// The URL, password masked.
@@ -196,7 +196,7 @@ impl Store {
                     .map_err(|e| StoreError::Open {
                         url: mask_password(url),
                         message: sql::postgres_message(&e),
-                        hint: "check that the server is PostgreSQL 9.6 or newer".to_owned(),
+                        hint: "check that the URL names a PostgreSQL server".to_owned(),
                     })?;
                 Connection::Postgres(Box::new(sql::PgConnection::new(client)))
             }
