@@ -1,8 +1,17 @@
-//! Writing runs and results. Every episode is one transaction: its result row (inserted, or
-//! updated when the same identity was checked before), its findings and metrics (replaced), and
-//! the link to the run that wrote it.
+//! Writing runs and results. Each episode writes its result row (inserted, or updated when the
+//! same identity was checked before), its findings and metrics (replaced), and the link to the
+//! run that wrote it; [`Store::write_results`] does that for a batch of episodes in one
+//! transaction, [`Store::write_result`] for one.
+//!
+//! Why batches: with one transaction per episode, storing 1,000 small episodes cost several
+//! times what checking them did. Each commit (taking the write lock, appending to the WAL, the
+//! run's episode count) cost as much as the episode's rows; in groups of 64 the same results
+//! are written about four times as fast (`examples/write_bench.rs` measures both). A batch is
+//! exactly the same writes in the same order as one call per record, so the idempotence rules
+//! hold inside a batch too: the same identity twice is one row checked twice (or once, when
+//! the second write amends), and `times_checked` comes out as it would one by one.
 
-use roboqc_findings::Severity;
+use roboqc_findings::{Finding, Severity};
 use roboqc_report::EpisodeReport;
 
 use crate::sql::{Sql, Value};
@@ -142,11 +151,45 @@ impl Store {
         run_id: &str,
         record: &EpisodeRecord<'_>,
     ) -> Result<bool, StoreError> {
-        let report_json = serde_json::to_string(record.report).map_err(|e| StoreError::Sql {
-            statement: "serialise the episode report".to_owned(),
-            message: e.to_string(),
-        })?;
-        self.transaction(|tx| write_in(tx, run_id, record, &report_json))
+        let written = self.write_results(run_id, std::slice::from_ref(record))?;
+        Ok(written.first() == Some(&true))
+    }
+
+    /// Writes several episodes' results for `run_id` in one transaction, in order, exactly as
+    /// that many [`Store::write_result`] calls would. Returns, per record, `true` when its
+    /// result is new and `false` when an existing one (same identity, possibly written earlier
+    /// in the same batch) was updated.
+    ///
+    /// All or nothing: when any record fails, the whole batch is rolled back and the error
+    /// returned, so the caller can retry the batch (writes are idempotent) or report it. A
+    /// process killed during the call leaves the database as it was before the batch.
+    pub fn write_results(
+        &mut self,
+        run_id: &str,
+        records: &[EpisodeRecord<'_>],
+    ) -> Result<Vec<bool>, StoreError> {
+        if records.is_empty() {
+            return Ok(Vec::new());
+        }
+        // Serialised before the transaction, so the write lock is held for SQL only.
+        let reports_json = records
+            .iter()
+            .map(|record| {
+                serde_json::to_string(record.report).map_err(|e| StoreError::Sql {
+                    statement: "serialise the episode report".to_owned(),
+                    message: e.to_string(),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        self.transaction(|tx| {
+            let written = records
+                .iter()
+                .zip(&reports_json)
+                .map(|(record, report_json)| write_in(tx, run_id, record, report_json))
+                .collect::<Result<Vec<_>, _>>()?;
+            count_run_results(tx, run_id)?;
+            Ok(written)
+        })
     }
 }
 
@@ -227,33 +270,54 @@ fn write_in(
         ],
     )?;
     let id = Value::text(&result_id);
-    replace_findings_and_metrics(tx, &id, report)?;
+    replace_findings_and_metrics(tx, &id, report, existed)?;
     link_to_run(tx, run_id, &id, &now, record.latency_secs)?;
     Ok(!existed)
 }
 
-/// Replaces the result's findings and metrics with the report's.
+/// Rows per multi-row `INSERT`: a result's findings and metrics go in a few statements, not one
+/// each (a statement is a round trip on PostgreSQL and a VM run on SQLite; ten metrics a result
+/// were most of its statements). Bounded so that few distinct texts reach the statement caches.
+const ROWS_PER_INSERT: usize = 32;
+
+/// `($1, $2, $3), ($1, $4, $5)` for two rows of two values each after the shared `$1`.
+fn values_clause(rows: usize, width: usize) -> String {
+    use std::fmt::Write as _;
+    let mut sql = String::new();
+    for row in 0..rows {
+        sql.push_str(if row == 0 { "($1" } else { ", ($1" });
+        for column in 0..width {
+            let _ = write!(sql, ", ${}", 2 + row * width + column);
+        }
+        sql.push(')');
+    }
+    sql
+}
+
+/// Replaces the result's findings and metrics with the report's (a new result has none to
+/// delete: two statements fewer).
 fn replace_findings_and_metrics(
     tx: &mut dyn Sql,
     id: &Value,
     report: &EpisodeReport,
+    existed: bool,
 ) -> Result<(), StoreError> {
-    tx.exec(
-        "DELETE FROM findings WHERE result_id = $1",
-        std::slice::from_ref(id),
-    )?;
-    tx.exec(
-        "DELETE FROM metrics WHERE result_id = $1",
-        std::slice::from_ref(id),
-    )?;
-    for (seq, finding) in report.findings.iter().enumerate() {
+    if existed {
         tx.exec(
-            "INSERT INTO findings (result_id, seq, code, check_name, severity, stream, value,
-                                   threshold, unit, start_secs, end_secs, message, hint)
-             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13)",
-            &[
-                id.clone(),
-                Value::Int(Some(seq as i64)),
+            "DELETE FROM findings WHERE result_id = $1",
+            std::slice::from_ref(id),
+        )?;
+        tx.exec(
+            "DELETE FROM metrics WHERE result_id = $1",
+            std::slice::from_ref(id),
+        )?;
+    }
+    let findings: Vec<(usize, &Finding)> = report.findings.iter().enumerate().collect();
+    for chunk in findings.chunks(ROWS_PER_INSERT) {
+        let mut params = vec![id.clone()];
+        for (seq, finding) in chunk {
+            params.extend([
+                Value::Int(Some(*seq as i64)),
                 Value::text(finding.code),
                 Value::text(finding.check),
                 Value::text(finding.severity.as_str()),
@@ -265,19 +329,40 @@ fn replace_findings_and_metrics(
                 Value::Real(finding.range.as_ref().map(|r| r.end_secs)),
                 Value::text(&finding.message),
                 Value::text(&finding.hint),
-            ],
+            ]);
+        }
+        tx.exec(
+            &format!(
+                "INSERT INTO findings (result_id, seq, code, check_name, severity, stream, value,
+                                       threshold, unit, start_secs, end_secs, message, hint)
+                 VALUES {}",
+                values_clause(chunk.len(), 12)
+            ),
+            &params,
         )?;
     }
-    for (name, value) in report.metrics.iter().filter(|(_, v)| v.is_finite()) {
+    let metrics: Vec<(&String, &f64)> = report
+        .metrics
+        .iter()
+        .filter(|(_, v)| v.is_finite())
+        .collect();
+    for chunk in metrics.chunks(ROWS_PER_INSERT) {
+        let mut params = vec![id.clone()];
+        for (name, value) in chunk {
+            params.extend([Value::text(*name), Value::Real(Some(**value))]);
+        }
         tx.exec(
-            "INSERT INTO metrics (result_id, name, value) VALUES ($1, $2, $3)",
-            &[id.clone(), Value::text(name), Value::Real(Some(*value))],
+            &format!(
+                "INSERT INTO metrics (result_id, name, value) VALUES {}",
+                values_clause(chunk.len(), 2)
+            ),
+            &params,
         )?;
     }
     Ok(())
 }
 
-/// Records that `run_id` wrote the result, and refreshes the run's count.
+/// Records that `run_id` wrote the result.
 fn link_to_run(
     tx: &mut dyn Sql,
     run_id: &str,
@@ -297,6 +382,12 @@ fn link_to_run(
             Value::Real(latency_secs),
         ],
     )?;
+    Ok(())
+}
+
+/// Refreshes the run's count of results, once per transaction (a count, not an increment, so
+/// that rewriting a result the run already wrote does not count it twice).
+fn count_run_results(tx: &mut dyn Sql, run_id: &str) -> Result<(), StoreError> {
     tx.exec(
         "UPDATE runs SET episodes_written =
              (SELECT COUNT(*) FROM run_results WHERE run_id = $1)
@@ -304,4 +395,15 @@ fn link_to_run(
         &[Value::text(run_id)],
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_clauses_share_the_first_parameter() {
+        assert_eq!(values_clause(1, 2), "($1, $2, $3)");
+        assert_eq!(values_clause(2, 2), "($1, $2, $3), ($1, $4, $5)");
+    }
 }
