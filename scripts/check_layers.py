@@ -27,9 +27,11 @@ ALLOWED = {  # crate -> the roboqc crates it may depend on
     # pipeline: read -> check -> store, shared by every command that checks episodes
     "roboqc_pipeline": {"roboqc_model", "roboqc_findings", "roboqc_formats", "roboqc_pixels",
                         "roboqc_checks", "roboqc_report", "roboqc_store"},
-    # app: arguments, rendering, exit codes
+    # app: arguments, rendering, exit codes; and roboqc_hdf5 for its worker-process entry
+    # (`roboqc __hdf5-worker` is this binary re-executed)
     "roboqc": {"roboqc_model", "roboqc_findings", "roboqc_formats", "roboqc_pixels",
-               "roboqc_checks", "roboqc_report", "roboqc_store", "roboqc_pipeline"},
+               "roboqc_checks", "roboqc_report", "roboqc_store", "roboqc_pipeline",
+               "roboqc_hdf5"},
     # support: test builders, used only as dev-dependencies
     "roboqc_testkit": {"roboqc_model"},
 }

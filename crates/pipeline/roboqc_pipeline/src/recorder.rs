@@ -85,7 +85,7 @@ impl DbChoice {
                 hint: "`roboqc check DATASET` or `roboqc watch DIR` writes one; pass --db or set ROBOQC_DB if yours is elsewhere",
             });
         }
-        Ok(Store::open(&location)?)
+        Ok(Store::open_read_only(&location)?)
     }
 }
 
@@ -424,8 +424,6 @@ fn commit(
             )
         })
         .collect();
-    for record in &records {
-        store.write_result(run_id, record)?;
-    }
+    store.write_results(run_id, &records)?;
     Ok(group.iter().filter(|message| !message.amends).count())
 }

@@ -22,9 +22,9 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use roboqc_checks::{Runner, Selection, Settings};
+use roboqc_findings::EpisodeReport;
 use roboqc_findings::score::Weights;
 use roboqc_model::EpisodeEntry;
-use roboqc_report::EpisodeReport;
 use roboqc_store::{EpisodeRecord, Location, NewRun, ResultIdentity, RunStatus, Store};
 use roboqc_testkit::EpisodeBuilder;
 

@@ -11,8 +11,8 @@
 //! hold inside a batch too: the same identity twice is one row checked twice (or once, when
 //! the second write amends), and `times_checked` comes out as it would one by one.
 
+use roboqc_findings::EpisodeReport;
 use roboqc_findings::{Finding, Severity};
-use roboqc_report::EpisodeReport;
 
 use crate::sql::{Sql, Value};
 use crate::{ResultIdentity, Store, StoreError, now_rfc3339};

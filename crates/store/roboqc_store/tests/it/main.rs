@@ -15,9 +15,9 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use roboqc_checks::{Runner, Selection, Settings};
+use roboqc_findings::EpisodeReport;
 use roboqc_findings::score::Weights;
 use roboqc_model::EpisodeEntry;
-use roboqc_report::EpisodeReport;
 use roboqc_store::{
     EpisodeRecord, GroupBy, HistoryFilter, Location, NewRun, ResultIdentity, RunStatus, Store,
     StoreError,

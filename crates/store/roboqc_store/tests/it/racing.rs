@@ -4,7 +4,7 @@
 use std::sync::Barrier;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-use roboqc_report::EpisodeReport;
+use roboqc_findings::EpisodeReport;
 use roboqc_store::{HistoryFilter, Location, RunStatus, Store, StoreError};
 use roboqc_testkit::EpisodeBuilder;
 
