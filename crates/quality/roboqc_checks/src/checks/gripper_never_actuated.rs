@@ -103,7 +103,11 @@ impl Check for GripperNeverActuated {
                         ),
                     )
                     .stream(format!("{}[{dim}]", stream.name))
-                    .measured(travel, Some(required), "travel")
+                    .measured(
+                        travel,
+                        Some(required),
+                        stream.unit.as_deref().unwrap_or("unitless"),
+                    )
                     .hint("likely a failed recording: check the gripper driver and that the right channel was recorded; re-record, or --ignore M002 if the task needs no grasp"),
                 );
             }

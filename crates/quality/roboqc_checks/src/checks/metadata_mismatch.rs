@@ -102,9 +102,13 @@ impl Check for MetadataMismatch {
             }
         }
         for (name, (mins, maxs, source)) in &declared.ranges {
-            let Some(StreamData::Numeric(data)) = episode.stream(name).map(|s| &s.data) else {
+            let Some(stream) = episode.stream(name) else {
                 continue;
             };
+            let StreamData::Numeric(data) = &stream.data else {
+                continue;
+            };
+            let unit = stream.unit.as_deref().unwrap_or("unitless");
             let mut worst: Option<(usize, &str, f64, f64)> = None;
             let mut count = 0;
             let used = data.dims().min(mins.len()).min(maxs.len());
@@ -132,7 +136,7 @@ impl Check for MetadataMismatch {
                         ),
                     )
                     .stream(name)
-                    .measured(actual, Some(stated), "value")
+                    .measured(actual, Some(stated), unit)
                     .hint("recompute the per-episode statistics (LeRobot episodes_stats) from the data"),
                 );
             }

@@ -57,7 +57,7 @@ impl Check for MissingFrameIndex {
                         format!("{} starts at frame_index {first}, not 0", timeline.label()),
                     )
                     .stream(&timeline.stream.name)
-                    .measured(first as f64, Some(0.0), "index")
+                    .measured(first as f64, Some(0.0), "frames")
                     .hint("LeRobot expects each episode's frame_index to start at 0; re-number if this is not intended"),
                 );
             }

@@ -130,7 +130,7 @@ impl Check for RewardDiscountInconsistent {
                         ),
                     )
                     .stream(name)
-                    .measured(worst, Some(if worst > high { high } else { low }), "value")
+                    .measured(worst, Some(if worst > high { high } else { low }), "unitless")
                     .range(frame_range(&nanos, first, last))
                     .hint("a discount is a factor in [0, 1]: regenerate the column from the environment's discount"),
                 );
@@ -159,7 +159,7 @@ impl Check for RewardDiscountInconsistent {
                         ),
                     )
                     .stream(name)
-                    .measured(discount, Some(0.0), "value")
+                    .measured(discount, Some(0.0), "unitless")
                     .range(frame_range(&nanos, first, last))
                     .hint("on termination the discount is 0 (on truncation is_terminal stays false): set the terminal discount to 0, or clear is_terminal if the episode was only cut off"),
                 );

@@ -133,7 +133,7 @@ impl Check for ValueOutOfRange {
                     ),
                 )
                 .stream(format!("{}[{dim}]", stream.name))
-                .measured(excess, Some(margin * span), stream.unit.as_deref().unwrap_or("value"))
+                .measured(excess, Some(margin * span), stream.unit.as_deref().unwrap_or("unitless"))
                 .range(frame_range(&stream.timestamps.nanos, first, last))
                 .hint("check joint order and units (degrees vs radians) against the URDF and recalibrate; if the robot's real limits differ, correct [limits] in roboqc.toml"),
             );
