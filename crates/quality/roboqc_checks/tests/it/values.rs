@@ -365,46 +365,46 @@ fn joint_stream(name: &str, kind: roboqc_model::ColumnKind, values: Vec<f64>) ->
     }
 }
 
-#[test]
-fn v002_velocity_and_effort_columns_never_meet_position_limits() {
-    use roboqc_model::ColumnKind;
-    // joint_1: position within [-1, 1] (URDF), velocity within ±1 rad/s, effort within ±1 N·m.
-    let dir = urdf_dir("v002_kinds");
-    let urdf = Settings::resolve(
+/// A clean episode with extra one-joint streams `(name, kind, values)`.
+fn with_streams(extra: Vec<(&str, roboqc_model::ColumnKind, Vec<f64>)>) -> roboqc_model::Episode {
+    let mut episode = clean().build();
+    for (name, kind, values) in extra {
+        episode.streams.push(joint_stream(name, kind, values));
+    }
+    episode
+}
+
+/// Settings whose joint limits come from the test URDF, as `--urdf` gives them.
+fn urdf_settings(tag: &str) -> Settings {
+    let dir = urdf_dir(tag);
+    Settings::resolve(
         Spec::default(),
         Path::new("."),
         Some(&dir.join("arm.urdf")),
         None,
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn v002_velocity_and_effort_columns_never_meet_position_limits() {
+    use roboqc_model::ColumnKind;
+    // joint_1: position within [-1, 1] (URDF), velocity within ±1 rad/s, effort within ±1 N·m.
+    let urdf = urdf_settings("v002_kinds");
     assert_eq!(urdf.limits.velocity.get("joint_1"), Some(&(-1.0, 1.0)));
-    // A velocity of 0.8 rad/s and an effort of 0.9 N·m are inside their own limits, and a
-    // position of 0.8 too: nothing to report.
-    let mut episode = clean().build();
-    episode.streams.push(joint_stream(
-        "velocity",
-        ColumnKind::JointVelocity,
-        vec![0.8; 301],
-    ));
-    episode.streams.push(joint_stream(
-        "effort",
-        ColumnKind::JointEffort,
-        vec![0.9; 301],
-    ));
+    // A velocity of 0.8 rad/s and an effort of 0.9 N·m are inside their own limits: nothing
+    // to report.
+    let episode = with_streams(vec![
+        ("velocity", ColumnKind::JointVelocity, vec![0.8; 301]),
+        ("effort", ColumnKind::JointEffort, vec![0.9; 301]),
+    ]);
     assert_clean(&run_with(urdf.clone(), "V002", episode), "V002");
     // Position limits of [-0.5, 0.5] in roboqc.toml: a velocity of 0.8 is not a position.
     let tight = settings("[limits]\njoint_1 = [-0.5, 0.5]\n");
-    let mut episode = clean().build();
-    episode.streams.push(joint_stream(
-        "velocity",
-        ColumnKind::JointVelocity,
-        vec![0.8; 301],
-    ));
-    episode.streams.push(joint_stream(
-        "effort",
-        ColumnKind::JointEffort,
-        vec![0.9; 301],
-    ));
+    let episode = with_streams(vec![
+        ("velocity", ColumnKind::JointVelocity, vec![0.8; 301]),
+        ("effort", ColumnKind::JointEffort, vec![0.9; 301]),
+    ]);
     let out = run_with(tight, "V002", episode);
     assert!(
         findings(&out, "V002")
@@ -418,23 +418,15 @@ fn v002_velocity_and_effort_columns_never_meet_position_limits() {
 #[test]
 fn v002_velocity_limits_apply_to_velocities() {
     use roboqc_model::ColumnKind;
-    let dir = urdf_dir("v002_velocity");
-    let urdf = Settings::resolve(
-        Spec::default(),
-        Path::new("."),
-        Some(&dir.join("arm.urdf")),
-        None,
-    )
-    .unwrap();
+    let urdf = urdf_settings("v002_velocity");
     // 1.5 rad/s for rows 100–109 on a joint limited to 1 rad/s by the URDF's velocity="1".
     let mut values = vec![0.2; 301];
     values[100..110].fill(1.5);
-    let mut episode = clean().build();
-    episode.streams.push(joint_stream(
+    let episode = with_streams(vec![(
         "velocity",
         ColumnKind::JointVelocity,
         values.clone(),
-    ));
+    )]);
     let out = run_with(urdf, "V002", episode);
     let finding = single(&out, "V002");
     assert_finding(finding, Severity::Fail, Some("velocity[0]"), 0.5, 1e-9);
@@ -445,21 +437,19 @@ fn v002_velocity_limits_apply_to_velocities() {
     );
     // The spec's [limits.velocity] wins over the URDF.
     let loose = settings("[limits.velocity]\njoint_1 = [-2.0, 2.0]\n");
-    let mut episode = clean().build();
-    episode.streams.push(joint_stream(
+    let episode = with_streams(vec![(
         "velocity",
         ColumnKind::JointVelocity,
         values.clone(),
-    ));
+    )]);
     assert_clean(&run_with(loose, "V002", episode), "V002");
     // [limits.effort] bounds efforts only.
     let effort = settings("[limits.effort]\njoint_1 = [-1.0, 1.0]\n");
-    let mut episode = clean().build();
-    episode.streams.push(joint_stream(
+    let episode = with_streams(vec![(
         "velocity",
         ColumnKind::JointVelocity,
         values.clone(),
-    ));
+    )]);
     episode
         .streams
         .push(joint_stream("effort", ColumnKind::JointEffort, values));
@@ -470,12 +460,11 @@ fn v002_velocity_limits_apply_to_velocities() {
 #[test]
 fn kinds_in_the_spec_override_the_readers() {
     // The reader took the column for a position; the spec says it is a velocity.
-    let mut episode = clean().build();
-    episode.streams.push(joint_stream(
+    let episode = with_streams(vec![(
         "joint_rates",
         roboqc_model::ColumnKind::JointPosition,
         vec![0.8; 301],
-    ));
+    )]);
     let spec = "[limits]\njoint_1 = [-0.5, 0.5]\n[kinds]\n\"joint_rates\" = \"joint_velocity\"\n";
     let out = run_with(settings(spec), "V002", episode.clone());
     assert!(
