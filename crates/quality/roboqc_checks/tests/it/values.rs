@@ -445,14 +445,10 @@ fn v002_velocity_limits_apply_to_velocities() {
     assert_clean(&run_with(loose, "V002", episode), "V002");
     // [limits.effort] bounds efforts only.
     let effort = settings("[limits.effort]\njoint_1 = [-1.0, 1.0]\n");
-    let episode = with_streams(vec![(
-        "velocity",
-        ColumnKind::JointVelocity,
-        values.clone(),
-    )]);
-    episode
-        .streams
-        .push(joint_stream("effort", ColumnKind::JointEffort, values));
+    let episode = with_streams(vec![
+        ("velocity", ColumnKind::JointVelocity, values.clone()),
+        ("effort", ColumnKind::JointEffort, values),
+    ]);
     let out = run_with(effort, "V002", episode);
     assert_eq!(single(&out, "V002").stream.as_deref(), Some("effort[0]"));
 }
