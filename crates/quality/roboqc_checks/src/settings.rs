@@ -1,5 +1,5 @@
 //! A check's settings: the `[checks.<name>]` section of `roboqc.toml`, declared next to the
-//! check with [`check_settings!`], defaults included.
+//! check with `check_settings!`, defaults included.
 //!
 //! The macro records each field's doc comment beside the struct, so that `roboqc spec init`'s
 //! template and `roboqc explain` print the same words as the API docs, and the template's
