@@ -1,9 +1,5 @@
 //! The pipeline in-process: the bundled sample through plan → check → store, with no binary
 //! spawned (the app's tests cover the command line on top of this).
-#![expect(
-    clippy::unwrap_used,
-    reason = "a test should stop at the first surprise, with the value in the message"
-)]
 
 use std::path::{Path, PathBuf};
 
@@ -34,7 +30,7 @@ const EXPECTED: [(u64, Verdict, &[&str]); 12] = [
     (11, Verdict::Pass, &[]),
 ];
 
-/// Numeric and metadata checks only: the pixel checks need FFmpeg, which this crate's tests do
+/// Numeric and metadata checks only: the pixel checks need `FFmpeg`, which this crate's tests do
 /// not require.
 fn numeric() -> CheckOptions {
     CheckOptions {
