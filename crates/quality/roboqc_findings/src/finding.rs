@@ -86,6 +86,32 @@ pub struct Finding {
     pub message: String,
     /// What to do about it.
     pub hint: String,
+    /// A small downsampled piece of the flagged signal around [`Finding::range`], for the HTML
+    /// report's plot. Filled by the pipeline after checking, only when a report that draws it is
+    /// asked for; checks never set it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub excerpt: Option<Excerpt>,
+}
+
+/// A downsampled piece of one numeric stream around a finding: at most a few hundred numbers,
+/// so that a report of many episodes stays small.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Excerpt {
+    /// The stream the values come from (`observation.state`).
+    pub stream: String,
+    /// Time of each point, seconds from the episode start.
+    pub times_secs: Vec<f64>,
+    /// The columns drawn, each with one value per time (non-finite values are `null`).
+    pub columns: Vec<ExcerptColumn>,
+}
+
+/// One column of an [`Excerpt`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExcerptColumn {
+    /// The column's name (`observation.state[25]`, `shoulder_pan`).
+    pub name: String,
+    /// One value per [`Excerpt::times_secs`].
+    pub values: Vec<f64>,
 }
 
 impl Finding {
@@ -103,6 +129,7 @@ impl Finding {
             range: None,
             message: message.into(),
             hint: String::new(),
+            excerpt: None,
         }
     }
 

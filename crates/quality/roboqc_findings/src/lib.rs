@@ -16,5 +16,5 @@ pub mod score;
 
 pub use check_info::{Category, CheckInfo, Scope};
 pub use episode::{EpisodeReport, FAIL_SCORE_CAP};
-pub use finding::{Finding, FrameRange, Severity};
+pub use finding::{Excerpt, ExcerptColumn, Finding, FrameRange, Severity};
 pub use output::{CheckOutput, Verdict};

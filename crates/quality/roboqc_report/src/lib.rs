@@ -8,9 +8,11 @@
 
 mod markdown;
 mod model;
+mod shared;
 mod terminal;
 
 pub use markdown::render_markdown;
 pub use model::{DatasetInfo, Report, SCHEMA_VERSION, Summary, TopAction};
 pub use roboqc_findings::EpisodeReport;
+pub use shared::SharedFinding;
 pub use terminal::render_terminal;

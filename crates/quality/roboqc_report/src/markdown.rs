@@ -10,7 +10,20 @@ fn escape(text: &str) -> String {
     text.replace('|', "\\|").replace('\n', " ")
 }
 
+/// ` — hint`, or nothing.
+fn hint(hint: &str) -> String {
+    if hint.is_empty() {
+        String::new()
+    } else {
+        format!(" — *{}*", escape(hint))
+    }
+}
+
 /// Renders the report as Markdown.
+#[expect(
+    clippy::too_many_lines,
+    reason = "one page, top to bottom: heading, shared findings, action, two tables"
+)]
 pub fn render_markdown(report: &Report) -> String {
     let s = &report.summary;
     let mut out = String::new();
@@ -34,8 +47,34 @@ pub fn render_markdown(report: &Report) -> String {
         report.spec_hash,
         report.roboqc_version
     );
-    if let Some(top) = &s.top_action {
-        let _ = writeln!(out, "> **First:** {}\n", escape(&top.message));
+    let shared: Vec<_> = s
+        .shared_findings
+        .iter()
+        .filter(|group| group.severity >= Severity::Warn)
+        .collect();
+    if shared.is_empty() {
+        if let Some(top) = &s.top_action {
+            let _ = writeln!(out, "> **First:** {}\n", escape(&top.message));
+        }
+    } else {
+        let _ = writeln!(out, "**On most episodes, one cause each:**\n");
+        for group in &shared {
+            let _ = writeln!(
+                out,
+                "- **{}** {} of {} episodes: **{}** `{}`: {}{}",
+                group.severity.as_str().to_uppercase(),
+                group.episodes,
+                group.of,
+                group.code,
+                group.check,
+                escape(&group.message),
+                hint(&group.hint)
+            );
+        }
+        out.push('\n');
+        if let Some(next) = &s.next_action {
+            let _ = writeln!(out, "> **Then:** {}\n", escape(&next.message));
+        }
     }
     if !s.by_check.is_empty() {
         let _ = writeln!(out, "| check | fail | warn | info |\n|---|---:|---:|---:|");
@@ -55,18 +94,36 @@ pub fn render_markdown(report: &Report) -> String {
         .episodes
         .iter()
         .filter(|e| e.verdict != Verdict::Pass)
+        .filter(|e| !report.own_findings(e, Severity::Warn).is_empty())
         .collect();
+    let only_shared = report
+        .episodes
+        .iter()
+        .filter(|e| e.verdict != Verdict::Pass)
+        .count()
+        - flagged.len();
     if !flagged.is_empty() {
         let _ = writeln!(
             out,
             "| episode | verdict | score | findings |\n|---|---|---:|---|"
         );
-        for episode in flagged {
-            let findings: Vec<String> = episode
-                .worst(Severity::Warn)
+        for episode in &flagged {
+            let own = report.own_findings(episode, Severity::Warn);
+            let mut findings: Vec<String> = own
                 .iter()
-                .map(|f| format!("**{}** `{}`: {}", f.code, f.check, escape(&f.message)))
+                .map(|f| {
+                    format!(
+                        "**{}** `{}`: {}{}",
+                        f.code,
+                        f.check,
+                        escape(&f.message),
+                        hint(&f.hint)
+                    )
+                })
                 .collect();
+            if own.len() < episode.worst(Severity::Warn).len() {
+                findings.push("+ the findings on most episodes, above".to_owned());
+            }
             let _ = writeln!(
                 out,
                 "| {} | {} | {} | {} |",
@@ -78,6 +135,12 @@ pub fn render_markdown(report: &Report) -> String {
                 findings.join("<br>")
             );
         }
+    }
+    if only_shared > 0 {
+        let _ = writeln!(
+            out,
+            "\n{only_shared} flagged episodes not listed: their only findings are the ones on most episodes, above."
+        );
     }
     out
 }

@@ -6,6 +6,8 @@ use std::path::PathBuf;
 use roboqc_findings::{EpisodeReport, Finding, Severity, Verdict};
 use serde::Serialize;
 
+use crate::shared::{SharedFinding, shared_findings};
+
 /// Version of the JSON layout. Bumped on any change a consumer could notice; additions of new
 /// optional keys bump the minor part in `docs/report-schema.md`, not this number.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -65,6 +67,14 @@ pub struct Summary {
     pub top_action: Option<TopAction>,
     /// Wall-clock time of the run, seconds.
     pub elapsed_secs: f64,
+    /// Findings most episodes share, with one cause, worst first: shown once at the top of
+    /// the report instead of on every episode (the episodes keep them in JSON).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub shared_findings: Vec<SharedFinding>,
+    /// The most important action among the findings that are not shared, when some shared
+    /// finding is a warning or a failure (else it is `top_action`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub next_action: Option<TopAction>,
 }
 
 /// The most important action: the check that fails (else warns) the most episodes.
@@ -91,64 +101,31 @@ impl Summary {
             .then(|| (scores.iter().sum::<f64>() / scores.len() as f64 * 1000.0).round() / 1000.0);
         let mut by_check: BTreeMap<String, BTreeMap<Severity, usize>> = BTreeMap::new();
         let mut findings: BTreeMap<Severity, usize> = BTreeMap::new();
-        // (code, name) → (episodes at worst severity, that severity, first hint)
-        let mut worst_per_check: BTreeMap<(&str, &str), (Severity, usize, &Finding)> =
-            BTreeMap::new();
         for episode in episodes {
-            let mut seen: BTreeMap<(&str, &str), (Severity, &Finding)> = BTreeMap::new();
+            let mut seen: BTreeMap<&str, Severity> = BTreeMap::new();
             for finding in &episode.findings {
                 *findings.entry(finding.severity).or_default() += 1;
-                let key = (finding.code, finding.check);
-                let slot = seen.entry(key).or_insert((finding.severity, finding));
-                if finding.severity > slot.0 {
-                    *slot = (finding.severity, finding);
-                }
+                let slot = seen.entry(finding.check).or_insert(finding.severity);
+                *slot = (*slot).max(finding.severity);
             }
-            for (key, (severity, finding)) in seen {
+            for (check, severity) in seen {
                 *by_check
-                    .entry(key.1.to_owned())
+                    .entry(check.to_owned())
                     .or_default()
                     .entry(severity)
                     .or_default() += 1;
-                if severity == Severity::Info {
-                    continue;
-                }
-                let slot = worst_per_check.entry(key).or_insert((severity, 0, finding));
-                if severity > slot.0 {
-                    *slot = (severity, 0, finding);
-                }
-                if severity == slot.0 {
-                    slot.1 += 1;
-                }
             }
         }
-        let top_action = worst_per_check
+        let shared_findings = shared_findings(episodes);
+        let next_action = shared_findings
             .iter()
-            .max_by(|a, b| {
-                (a.1.0, a.1.1)
-                    .cmp(&(b.1.0, b.1.1))
-                    .then_with(|| b.0.cmp(a.0))
+            .any(|group| group.severity >= Severity::Warn)
+            .then(|| {
+                top_action(episodes, |episode, finding| {
+                    !is_shared(&shared_findings, episode, finding)
+                })
             })
-            .map(|((code, name), (severity, count, finding))| TopAction {
-                code: (*code).to_owned(),
-                check: (*name).to_owned(),
-                severity: *severity,
-                episodes: *count,
-                message: format!(
-                    "{count} of {} episodes {} {name} ({code}): {}",
-                    episodes.len(),
-                    if *severity == Severity::Fail {
-                        "fail"
-                    } else {
-                        "warn on"
-                    },
-                    if finding.hint.is_empty() {
-                        finding.message.as_str()
-                    } else {
-                        finding.hint.as_str()
-                    }
-                ),
-            });
+            .flatten();
         Self {
             checked: episodes.len(),
             pass: count(Verdict::Pass),
@@ -158,13 +135,104 @@ impl Summary {
             mean_score,
             by_check,
             findings,
-            top_action,
+            top_action: top_action(episodes, |_, _| true),
             elapsed_secs: (elapsed_secs * 1000.0).round() / 1000.0,
+            shared_findings,
+            next_action,
         }
     }
 }
 
+/// Whether `finding` of `episode` belongs to one of the `groups`.
+pub(crate) fn is_shared(
+    groups: &[SharedFinding],
+    episode: &EpisodeReport,
+    finding: &Finding,
+) -> bool {
+    groups
+        .iter()
+        .any(|group| group.matches(finding) && group.episode_ids.contains(&episode.id))
+}
+
+/// The check that fails (else warns) the most episodes, among the findings `keep` keeps.
+fn top_action(
+    episodes: &[EpisodeReport],
+    keep: impl Fn(&EpisodeReport, &Finding) -> bool,
+) -> Option<TopAction> {
+    // (code, name) → (worst severity, episodes at it, its first finding)
+    let mut worst_per_check: BTreeMap<(&str, &str), (Severity, usize, &Finding)> = BTreeMap::new();
+    for episode in episodes {
+        let mut seen: BTreeMap<(&str, &str), (Severity, &Finding)> = BTreeMap::new();
+        for finding in episode.findings.iter().filter(|f| keep(episode, f)) {
+            let slot = seen
+                .entry((finding.code, finding.check))
+                .or_insert((finding.severity, finding));
+            if finding.severity > slot.0 {
+                *slot = (finding.severity, finding);
+            }
+        }
+        for (key, (severity, finding)) in seen {
+            if severity == Severity::Info {
+                continue;
+            }
+            let slot = worst_per_check.entry(key).or_insert((severity, 0, finding));
+            if severity > slot.0 {
+                *slot = (severity, 0, finding);
+            }
+            if severity == slot.0 {
+                slot.1 += 1;
+            }
+        }
+    }
+    worst_per_check
+        .iter()
+        .max_by(|a, b| {
+            (a.1.0, a.1.1)
+                .cmp(&(b.1.0, b.1.1))
+                .then_with(|| b.0.cmp(a.0))
+        })
+        .map(|((code, name), (severity, count, finding))| TopAction {
+            code: (*code).to_owned(),
+            check: (*name).to_owned(),
+            severity: *severity,
+            episodes: *count,
+            message: format!(
+                "{count} of {} episodes {} {name} ({code}): {}",
+                episodes.len(),
+                if *severity == Severity::Fail {
+                    "fail"
+                } else {
+                    "warn on"
+                },
+                if finding.hint.is_empty() {
+                    finding.message.as_str()
+                } else {
+                    finding.hint.as_str()
+                }
+            ),
+        })
+}
+
 impl Report {
+    /// Whether `finding` of `episode` is one of the [`Summary::shared_findings`].
+    pub fn is_shared(&self, episode: &EpisodeReport, finding: &Finding) -> bool {
+        is_shared(&self.summary.shared_findings, episode, finding)
+    }
+
+    /// The episode's findings at or above `severity` that are not shared with most episodes,
+    /// worst first.
+    pub fn own_findings<'a>(
+        &self,
+        episode: &'a EpisodeReport,
+        severity: Severity,
+    ) -> Vec<&'a Finding> {
+        episode
+            .worst(severity)
+            .into_iter()
+            .filter(|finding| !self.is_shared(episode, finding))
+            .collect()
+    }
+
     /// The worst severity among all findings (`None` when there are none).
     pub fn worst_severity(&self) -> Option<Severity> {
         self.episodes
@@ -213,6 +281,7 @@ mod tests {
                 // Quotes, a backslash, a newline and non-ASCII: all escaped or kept in strings.
                 message: format!("line one \"{i}\"\nline two \\ µs → ok"),
                 hint: String::new(),
+                excerpt: None,
             })
             .collect();
         EpisodeReport {

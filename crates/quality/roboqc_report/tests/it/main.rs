@@ -31,7 +31,19 @@ fn finding(code: &'static str, check: &'static str, severity: Severity, message:
         range: None,
         message: message.to_owned(),
         hint: String::new(),
+        excerpt: None,
     }
+}
+
+/// Colour is one switch for the whole process: tests that render for a terminal hold this
+/// lock while they set it and render.
+fn colour(on: bool) -> std::sync::MutexGuard<'static, ()> {
+    static COLOUR: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let guard = COLOUR
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    console::set_colors_enabled(on);
+    guard
 }
 
 fn entry(index: u64) -> EpisodeEntry {
@@ -261,13 +273,13 @@ fn the_report_is_what_the_snapshots_show() {
 #[test]
 fn terminal() {
     // Plain text whatever the terminal the tests run in: as with NO_COLOR or a pipe.
-    console::set_colors_enabled(false);
+    let _colour = colour(false);
     insta::assert_snapshot!(render_terminal(&report(), 100));
 }
 
 #[test]
 fn terminal_narrow() {
-    console::set_colors_enabled(false);
+    let _colour = colour(false);
     insta::assert_snapshot!(render_terminal(&report(), 60));
 }
 
@@ -283,4 +295,111 @@ fn json() {
     let parsed: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(parsed, serde_json::to_value(report()).unwrap());
     insta::assert_snapshot!(text);
+}
+
+/// Six episodes copied without their videos, one of which also has its own glitch: the
+/// missing video is one shared line, the glitch stays on its episode.
+fn shared_report() -> Report {
+    let weights = Weights::default();
+    let episodes: Vec<EpisodeReport> = (0..6u64)
+        .map(|i| {
+            let mut findings = vec![Finding {
+                stream: Some("observation.images.cam_high".to_owned()),
+                hint: "the dataset was copied without this video: download it again".to_owned(),
+                ..finding(
+                    "I001",
+                    "unreadable_episode",
+                    Severity::Fail,
+                    &format!(
+                        "missing file: video for camera observation.images.cam_high is missing: /data/videos/episode_{i:06}.mp4"
+                    ),
+                )
+            }];
+            if i == 4 {
+                findings.push(Finding {
+                    stream: Some("observation.state[25]".to_owned()),
+                    range: Some(FrameRange {
+                        start_frame: 124,
+                        end_frame: 132,
+                        start_secs: 4.133,
+                        end_secs: 4.4,
+                    }),
+                    hint: "trim this window or discard the episode".to_owned(),
+                    ..finding(
+                        "M001",
+                        "excessive_jerk",
+                        Severity::Warn,
+                        "1 teleop glitch window (4.13–4.40 s)",
+                    )
+                });
+            }
+            let output = CheckOutput {
+                findings,
+                components: components(&[(Component::Smoothness, 0.9)]),
+                unavailable: BTreeMap::new(),
+                metrics: BTreeMap::new(),
+            };
+            EpisodeReport::new(&entry(i), None, output, &weights)
+        })
+        .collect();
+    let summary = Summary::of(&episodes, 0, 0.5);
+    Report {
+        schema_version: SCHEMA_VERSION,
+        roboqc_version: "0.0.0-test".to_owned(),
+        spec_hash: "3f9a1c2e".to_owned(),
+        spec_path: None,
+        dataset: DatasetInfo {
+            path: PathBuf::from("/data/g1"),
+            format: "lerobot".to_owned(),
+            format_version: "v2.1".to_owned(),
+            episodes: 6,
+        },
+        episodes,
+        summary,
+    }
+}
+
+#[test]
+fn a_finding_most_episodes_share_is_one_line() {
+    let report = shared_report();
+    let groups = &report.summary.shared_findings;
+    assert_eq!(groups.len(), 1);
+    assert_eq!(groups[0].episodes, 6);
+    assert_eq!(
+        groups[0].message,
+        "missing file: video for camera observation.images.cam_high is missing"
+    );
+    // The glitch is the next thing to do, not the shared failure again.
+    assert_eq!(
+        report.summary.next_action.as_ref().map(|a| a.code.as_str()),
+        Some("M001")
+    );
+    let _colour = colour(false);
+    let text = render_terminal(&report, 100);
+    assert_eq!(text.matches("video for camera").count(), 1, "{text}");
+    assert!(text.lines().all(|line| !line.ends_with(' ')), "{text}");
+    insta::assert_snapshot!("terminal_shared", text);
+    insta::assert_snapshot!("markdown_shared", render_markdown(&report));
+    // JSON keeps every finding and adds the group.
+    let json: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
+    assert_eq!(
+        json["summary"]["shared_findings"][0]["episode_ids"][5],
+        "episode_000005"
+    );
+    assert_eq!(json["episodes"][3]["findings"][0]["code"], "I001");
+}
+
+#[test]
+fn lines_fit_the_width_with_colour_on() {
+    let _colour = colour(true);
+    for width in [60u16, 80, 120] {
+        let text = render_terminal(&report(), width);
+        for line in text.lines() {
+            assert!(
+                console::measure_text_width(line) <= usize::from(width),
+                "{width}: {line}"
+            );
+            assert!(!line.ends_with(' '), "{line:?}");
+        }
+    }
 }
