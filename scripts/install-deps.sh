@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian packages roboqc needs to build, (with --tests) the PostgreSQL server the
-# store tests run against, (with --tools) the lint tools the test script runs (cargo-machete,
+# store tests run against and the headless Chromium the HTML report is opened in, (with --tools) the lint tools the test script runs (cargo-machete,
 # cargo-deny), and (with --python) a small Python venv with the ecosystem writers used to
 # regenerate fixtures and sample data.
 # Safe to run again: apt and pip are no-ops when everything is present.
@@ -9,7 +9,7 @@ SUDO=""
 if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
 PACKAGES=(pkg-config libhdf5-dev build-essential libavcodec-dev libavformat-dev libavutil-dev libswscale-dev libclang-dev)
 for arg in "$@"; do
-  if [ "$arg" = "--tests" ]; then PACKAGES+=(postgresql); fi
+  if [ "$arg" = "--tests" ]; then PACKAGES+=(postgresql chromium chromium-driver); fi
 done
 missing=()
 for p in "${PACKAGES[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done

@@ -28,6 +28,9 @@ const AFTER_HELP: &str = "\
 Examples:
   roboqc check path/to/dataset                    progress bar, summary table, exit 0/1/2
   roboqc check path/to/dataset --format json      the machine-readable report
+  roboqc check path/to/dataset -o report.html     a report to open in a browser
+  roboqc check path/to/dataset --no-media         numeric checks only, videos left alone
+  roboqc check lerobot/pusht                      a Hugging Face dataset in the local cache
   roboqc check ds --episodes 3,7-9 --select T --ignore T004 --fail-on warn
   roboqc spec init > roboqc.toml                  every threshold and weight, commented
   roboqc checks                                   every check: code, name, category, one line
@@ -139,14 +142,20 @@ pub struct SelectionArgs {
 
 /// `roboqc check`.
 #[derive(Debug, Args)]
+#[expect(
+    clippy::struct_excessive_bools,
+    reason = "each bool is one independent command-line flag"
+)]
 pub struct CheckArgs {
     /// The dataset: a LeRobot root folder (holding meta/), an HDF5 file or a folder of them, a
     /// rosbag2 folder, an .mcap or .bag file (or a folder of recordings), or an RLDS folder.
     pub path: PathBuf,
-    /// Output format on stdout.
-    #[arg(long, value_enum, default_value_t = OutputFormat::Table)]
-    pub format: OutputFormat,
-    /// Write the report to this file instead of stdout.
+    /// Report format. Default: from the extension of the `-o` file (.json, .md, .html), else
+    /// the table.
+    #[arg(long, value_enum)]
+    pub format: Option<OutputFormat>,
+    /// Write the report to FILE instead of stdout (`-` is stdout); missing folders are created.
+    /// `-o report.html` writes the HTML report, `-o qc.json` the JSON, `-o qc.md` Markdown.
     #[arg(long, short, value_name = "FILE")]
     pub output: Option<PathBuf>,
     /// Only these episodes, by index: `3,7-9`.
@@ -166,9 +175,14 @@ pub struct CheckArgs {
     #[arg(long)]
     pub all_frames: bool,
     /// Write one thumbnail PNG per episode (first, middle and last frame of every camera) into
-    /// this folder (default with `-o`: a `thumbnails` folder beside the report).
+    /// this folder. The HTML report embeds the thumbnails without it.
     #[arg(long, value_name = "DIR")]
     pub thumbnails: Option<PathBuf>,
+    /// Metadata and numeric streams only: no video is opened for decoding, and missing or
+    /// damaged videos are not findings. Every other check and read problem is reported as usual
+    /// (a dataset copied without its videos, a quick numeric pass).
+    #[arg(long, conflicts_with_all = ["all_frames", "thumbnails"])]
+    pub no_media: bool,
     /// The quality database the results are stored in.
     #[command(flatten)]
     pub db: DbArgs,
@@ -287,6 +301,9 @@ pub enum OutputFormat {
     Json,
     /// Markdown for CI job summaries.
     Markdown,
+    /// One self-contained HTML page: summary, sortable episode table, every finding with its
+    /// hint, thumbnails and a plot of the signal around each flagged window.
+    Html,
 }
 
 /// Formats for `roboqc checks`.

@@ -20,6 +20,7 @@
 pub mod env;
 mod episode;
 mod error;
+mod excerpt;
 mod pixels;
 mod plan;
 mod recorder;

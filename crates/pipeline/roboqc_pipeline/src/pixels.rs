@@ -24,6 +24,12 @@ pub struct PixelOptions {
     pub all_frames: bool,
     /// Where to write one thumbnail strip per episode (`--thumbnails DIR`), if anywhere.
     pub thumbnails: Option<PathBuf>,
+    /// `--no-media`: metadata and numeric streams only. Camera streams are dropped before the
+    /// checks, so nothing is decoded and a missing or damaged video is no finding; every other
+    /// read problem still is.
+    pub no_media: bool,
+    /// Cut a small excerpt of the flagged stream around each finding (for the HTML report).
+    pub excerpts: bool,
 }
 
 impl PixelOptions {
@@ -86,6 +92,34 @@ pub fn check_episode(
     entry: &EpisodeEntry,
     run: &PixelOptions,
 ) -> (CheckOutput, EpisodeSummary) {
+    let (mut output, summary) = decode_and_check(runner, episode, entry, run);
+    if run.excerpts {
+        crate::excerpt::add_excerpts(episode, &mut output.findings);
+    }
+    (output, summary)
+}
+
+/// Drops the camera streams and the read problems of their files (`--no-media`).
+fn drop_media(episode: &mut Episode) {
+    let cameras: Vec<String> = episode.cameras().map(|s| s.name.clone()).collect();
+    episode.streams.retain(|s| !cameras.contains(&s.name));
+    episode.read_issues.retain(|issue| {
+        issue
+            .stream
+            .as_ref()
+            .is_none_or(|stream| !cameras.contains(stream))
+    });
+}
+
+fn decode_and_check(
+    runner: &Runner,
+    episode: &mut Episode,
+    entry: &EpisodeEntry,
+    run: &PixelOptions,
+) -> (CheckOutput, EpisodeSummary) {
+    if run.no_media {
+        drop_media(episode);
+    }
     let settings = runner.settings();
     let (pixel_checks, content_sync) = wants(settings, runner, episode, run);
     if episode.cameras().next().is_none()
@@ -117,7 +151,13 @@ pub fn check_episode(
     };
     let reader = roboqc_formats::StoredFrames::for_episode(episode.meta.episode_index);
     let decoded = roboqc_pixels::decode_episode_with(episode, &request, &reader);
-    if let Some(dir) = &run.thumbnails {
+    // An episode without a single decoded frame gets no thumbnail, and no warning: why its
+    // cameras did not decode is already a finding.
+    let any_frame = decoded
+        .thumbnails
+        .iter()
+        .any(|(_, row)| row.iter().any(Option::is_some));
+    if let (Some(dir), true) = (&run.thumbnails, any_frame) {
         let path = thumbnail_path(dir, entry);
         if let Err(error) = decoded.write_thumbnail(&path) {
             eprintln!("warning: episode {}: {error}", entry.id);

@@ -152,9 +152,17 @@ pub fn config_show(
     Ok(())
 }
 
-/// The terminal's width, or 100 columns when it cannot be told.
+/// The width to render for: the terminal stdout is, else `$COLUMNS`, else the terminal stderr
+/// is (`roboqc check ds | less`), else 100 columns.
 pub fn terminal_width() -> u16 {
     console::Term::stdout()
         .size_checked()
-        .map_or(100, |(_, w)| w.max(60))
+        .map(|(_, w)| w)
+        .or_else(|| {
+            std::env::var("COLUMNS")
+                .ok()
+                .and_then(|c| c.trim().parse::<u16>().ok())
+        })
+        .or_else(|| console::Term::stderr().size_checked().map(|(_, w)| w))
+        .map_or(100, |w| w.max(40))
 }

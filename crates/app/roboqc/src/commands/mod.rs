@@ -2,5 +2,6 @@
 
 pub mod check;
 pub mod history;
+pub mod hub;
 pub mod info;
 pub mod watch;
