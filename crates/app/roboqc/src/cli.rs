@@ -41,7 +41,7 @@ Examples:
 
 /// `roboqc`.
 #[derive(Debug, Parser)]
-#[command(name = "roboqc", version, about = ABOUT, long_about = LONG_ABOUT, after_help = AFTER_HELP)]
+#[command(name = "roboqc", version = env!("ROBOQC_LONG_VERSION"), about = ABOUT, long_about = LONG_ABOUT, after_help = AFTER_HELP)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]
@@ -73,6 +73,17 @@ pub enum Command {
     History(HistoryArgs),
     /// Every finding of one episode, and its earlier results, from the quality database.
     Show(ShowArgs),
+    /// Print a shell completion script: `roboqc completions bash > ~/.local/share/bash-completion/completions/roboqc`
+    /// (scripts/quickstart.sh installs it).
+    #[command(hide = true)]
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+    /// Print the man page (roff), generated from these definitions: `roboqc man | man -l -`.
+    #[command(hide = true)]
+    Man,
     /// Show one check's full documentation (by code or name).
     Explain {
         /// A code such as `T001`, or a name such as `dropped_frames`.

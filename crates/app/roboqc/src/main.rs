@@ -8,7 +8,7 @@ mod commands;
 use std::io::Write;
 use std::process::ExitCode;
 
-use clap::Parser;
+use clap::{CommandFactory, Parser};
 
 use crate::cli::{Cli, Command, ConfigCommand, SpecCommand};
 
@@ -43,6 +43,14 @@ fn main() -> ExitCode {
         Command::Watch(args) => commands::watch::run(args),
         Command::History(args) => commands::history::history(args, &mut stdout).map(|()| false),
         Command::Show(args) => commands::history::show(args, &mut stdout).map(|()| false),
+        Command::Completions { shell } => {
+            clap_complete::generate(*shell, &mut Cli::command(), "roboqc", &mut stdout);
+            Ok(false)
+        }
+        Command::Man => clap_mangen::Man::new(Cli::command())
+            .render(&mut stdout)
+            .map(|()| false)
+            .map_err(anyhow::Error::from),
         Command::Explain { check, spec } => {
             commands::info::explain(check, spec, &mut stdout).map(|()| false)
         }
