@@ -155,16 +155,31 @@ fn output_writes_the_file_and_nothing_to_stdout() {
             .starts_with("## roboqc")
     );
 
-    // A report that cannot be written is an error.
+    // Missing folders are created.
+    let nested = dir.path().join("no/such/dir/r.json");
+    roboqc([
+        OsStr::new("check"),
+        path.as_os_str(),
+        OsStr::new("-o"),
+        nested.as_os_str(),
+        OsStr::new("--episodes"),
+        OsStr::new("0"),
+    ])
+    .expect_code(0);
+    assert!(nested.is_file());
+
+    // A report that cannot be written is an error: here its folder would be a file.
     let run = roboqc([
         OsStr::new("check"),
         path.as_os_str(),
         OsStr::new("-o"),
-        dir.path().join("no/such/dir/r.json").as_os_str(),
+        file.join("r.json").as_os_str(),
+        OsStr::new("--episodes"),
+        OsStr::new("0"),
     ])
     .expect_code(2);
     assert!(
-        run.stderr.contains("cannot write the report"),
+        run.stderr.contains("cannot create the report's folder"),
         "{}",
         run.stderr
     );

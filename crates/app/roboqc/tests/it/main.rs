@@ -17,6 +17,7 @@ mod exit_codes;
 mod json_report;
 mod read_only;
 mod real_data;
+mod reports;
 mod stored_pixels;
 mod watch;
 

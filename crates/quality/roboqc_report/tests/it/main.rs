@@ -403,3 +403,41 @@ fn lines_fit_the_width_with_colour_on() {
         }
     }
 }
+
+#[test]
+fn html() {
+    let mut report = report();
+    // The pipeline's excerpt of the jerk finding: a spike inside the flagged window.
+    let times: Vec<f64> = (130..165).map(|row| f64::from(row) / 30.0).collect();
+    let values: Vec<f64> = (130..165)
+        .map(|row| if (140..=152).contains(&row) { 0.9 } else { 0.3 })
+        .collect();
+    report.episodes[2].findings[0].excerpt = Some(roboqc_report::Excerpt {
+        stream: "observation.state".to_owned(),
+        times_secs: times,
+        columns: vec![roboqc_report::ExcerptColumn {
+            name: "observation.state[3] (wrist_flex)".to_owned(),
+            values,
+        }],
+    });
+    let thumbnails = BTreeMap::from([("episode_000001".to_owned(), b"\x89PNG fake".to_vec())]);
+    let html = roboqc_report::render_html(&report, &thumbnails);
+    assert!(html.starts_with("<!DOCTYPE html>") && html.ends_with("</html>\n"));
+    assert_eq!(html.matches("<svg").count(), 1);
+    assert!(
+        html.contains("data:image/png;base64,iVBORyBmYWtl"),
+        "the PNG, base64"
+    );
+    // Every finding, with its hint.
+    for episode in &report.episodes {
+        for finding in &episode.findings {
+            let message = finding.message.replace('"', "&quot;");
+            assert!(html.contains(&message), "{message}");
+        }
+    }
+    assert!(
+        !html.contains("http://") || html.matches("http://").count() == 1,
+        "no fetches"
+    );
+    insta::assert_snapshot!(html);
+}
