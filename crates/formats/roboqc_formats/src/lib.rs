@@ -70,6 +70,14 @@ pub enum OpenError {
         /// The path.
         path: PathBuf,
     },
+    /// The path is a part of a dataset (its `meta/` folder, one parquet file), not its root.
+    #[error("{} is inside a dataset, not its root: roboqc checks a whole dataset\nhint: did you mean the dataset root? `roboqc check {}` (add `--episodes N` for one episode)", path.display(), root.display())]
+    InsideDataset {
+        /// The path given.
+        path: PathBuf,
+        /// The dataset root found among its parents.
+        root: PathBuf,
+    },
     /// HDF5 support was left out of this build.
     #[error("{} looks like HDF5, but this roboqc was built without HDF5 support\nhint: rebuild with the `hdf5` feature (needs libhdf5-dev)", path.display())]
     Hdf5Disabled {
@@ -122,8 +130,14 @@ pub fn open(
         FormatChoice::Auto if RosbagDataset::looks_like(path) => FormatChoice::Rosbag,
         FormatChoice::Auto if looks_like_hdf5(path) => FormatChoice::Hdf5,
         FormatChoice::Auto => {
-            return Err(OpenError::Unrecognised {
-                path: path.to_owned(),
+            return Err(match dataset_root_above(path) {
+                Some(root) => OpenError::InsideDataset {
+                    path: path.to_owned(),
+                    root,
+                },
+                None => OpenError::Unrecognised {
+                    path: path.to_owned(),
+                },
             });
         }
         explicit => explicit,
@@ -144,6 +158,30 @@ pub fn open(
             path: path.to_owned(),
         }),
     }
+}
+
+/// The nearest parent of `path` (up to four levels: `data/chunk-000/episode.parquet` is three
+/// below its LeRobot root) that is a dataset root by its own marker files: LeRobot's
+/// `meta/info.json`, an RLDS `dataset_info.json` beside its shards, a rosbag2 `metadata.yaml`.
+/// Folders of HDF5 files or of bags are left out: any folder holding one would be one.
+fn dataset_root_above(path: &Path) -> Option<PathBuf> {
+    let absolute = std::path::absolute(path).ok()?;
+    absolute
+        .ancestors()
+        .skip(1)
+        .take(4)
+        .find(|dir| {
+            LeRobotDataset::looks_like(dir)
+                || RldsDataset::looks_like(dir)
+                || dir.join("metadata.yaml").is_file()
+        })
+        .map(|dir| {
+            // Said as the user would type it: relative when the path given was.
+            let relative = path.ancestors().find(|p| {
+                std::path::absolute(p).is_ok_and(|a| a == dir) && !p.as_os_str().is_empty()
+            });
+            relative.map_or_else(|| dir.to_owned(), Path::to_owned)
+        })
 }
 
 #[cfg(feature = "hdf5")]

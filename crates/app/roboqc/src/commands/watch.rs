@@ -291,7 +291,10 @@ impl Watch<'_> {
             return Ok(false);
         }
         let completed_at = newest_mtime(&files);
-        let checked = check_read(&self.prepared.runner, entry, read, &PixelOptions::default());
+        let mut checked = check_read(&self.prepared.runner, entry, read, &PixelOptions::default());
+        if !self.args.once {
+            live_hints(&mut checked.output.findings, self.args.grace_secs);
+        }
         // A file deleted or rewritten while it was being checked: the result describes files
         // that no longer exist. Drop it; the next scan sees the new state.
         if self.hasher.hash_files(&files) != identity.content_hash || !entry.file.exists() {
@@ -321,6 +324,18 @@ impl Watch<'_> {
         self.worst = self.worst.max(worst);
         announce(self.args, &report, &checked.facts, latency);
         Ok(false)
+    }
+}
+
+/// Hints that fit a live recording: a file missing after the grace time is one the recorder has
+/// not written (yet), not one a copy left out, so "`git lfs pull`" is the wrong advice.
+fn live_hints(findings: &mut [roboqc_checks::Finding], grace_secs: f64) {
+    for finding in findings {
+        if finding.code == "I001" && finding.message.starts_with("missing file") {
+            finding.hint = format!(
+                "the recorder had not written this file {grace_secs} s after the rest of the episode: check that it finished (LeRobot encodes the videos after the episode; a crash or a full disk stops it), or give it longer with --grace-secs"
+            );
+        }
     }
 }
 
@@ -437,5 +452,32 @@ fn run_hook(command: &str, report: &EpisodeReport, facts: &EpisodeFacts) {
             });
         }
         Err(error) => eprintln!("warning: cannot run the hook `{command}`: {error}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_late_file_is_not_a_git_lfs_problem() {
+        let info = roboqc_checks::all_checks()
+            .iter()
+            .find(|info| info.code == "I001")
+            .copied();
+        let Some(info) = info else {
+            panic!("no I001 check");
+        };
+        let mut findings = vec![
+            roboqc_checks::Finding::new(
+                info,
+                roboqc_checks::Severity::Fail,
+                "missing file: video for camera cam is missing: videos/episode_000003.mp4",
+            )
+            .hint("download it again (videos are often in Git LFS: `git lfs pull`)"),
+        ];
+        live_hints(&mut findings, 30.0);
+        assert!(!findings[0].hint.contains("lfs"), "{}", findings[0].hint);
+        assert!(findings[0].hint.contains("--grace-secs"));
     }
 }

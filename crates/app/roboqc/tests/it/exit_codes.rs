@@ -245,3 +245,31 @@ fn bad_command_line_exits_2() {
     assert!(run.stderr.contains("xml"), "{}", run.stderr);
     roboqc(["frobnicate"]).expect_code(2);
 }
+
+#[test]
+fn a_part_of_a_dataset_suggests_its_root() {
+    let root = sample();
+    for part in [
+        root.join("meta"),
+        root.join("data/chunk-000/episode_000000.parquet"),
+    ] {
+        let run = roboqc([OsStr::new("check"), part.as_os_str()]);
+        assert_usage_error(
+            run,
+            &[
+                "inside a dataset",
+                "did you mean the dataset root?",
+                "sample_lerobot`",
+            ],
+        );
+    }
+}
+
+#[test]
+fn an_empty_bag_is_not_a_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag = dir.path().join("empty.bag");
+    std::fs::write(&bag, b"").unwrap();
+    let run = roboqc([OsStr::new("check"), bag.as_os_str()]);
+    assert_usage_error(run, &["empty.bag", "not a dataset"]);
+}
