@@ -159,7 +159,9 @@ pub struct SelectionArgs {
 )]
 pub struct CheckArgs {
     /// The dataset: a LeRobot root folder (holding meta/), an HDF5 file or a folder of them, a
-    /// rosbag2 folder, an .mcap or .bag file (or a folder of recordings), or an RLDS folder.
+    /// rosbag2 folder, an .mcap or .bag file (or a folder of recordings), an RLDS folder, or a
+    /// Hugging Face dataset id (`lerobot/pusht`) already in the local cache (`$HF_LEROBOT_HOME`,
+    /// then the `huggingface_hub` cache; nothing is downloaded).
     pub path: PathBuf,
     /// Report format. Default: from the extension of the `-o` file (.json, .md, .html), else
     /// the table.

@@ -37,7 +37,7 @@ code{background:#f3f3f3;padding:0 .25em;border-radius:3px}
 .badge.pass{background:#1a7f37}.badge.warn{background:#bf8700}.badge.fail{background:#cf222e}.badge.info{background:#6e7781}
 table{border-collapse:collapse;width:100%}th,td{border-bottom:1px solid #e5e5e5;padding:.3em .5em;text-align:left;vertical-align:top}
 th{background:#f6f8fa;cursor:pointer;user-select:none;white-space:nowrap}th:after{content:' \\2195';color:#aaa}
-td.num{text-align:right;font-variant-numeric:tabular-nums}
+td.num{text-align:right;font-variant-numeric:tabular-nums}td.task{min-width:10em}
 .action{border-left:4px solid #cf222e;background:#fff5f5;padding:.5em 1em;margin:.5em 0}
 .action.warn{border-color:#bf8700;background:#fffbea}.action.info{border-color:#6e7781;background:#f6f8fa}
 .episode{border:1px solid #ddd;border-radius:6px;padding:.6em 1em;margin:1em 0}
@@ -207,9 +207,17 @@ fn episode_table(out: &mut String, report: &Report) {
     );
     for episode in &report.episodes {
         let own = report.own_findings(episode, Severity::Warn);
-        let worst = own.first().map_or_else(String::new, |f| {
-            format!("<code>{}</code> {}", esc(f.code), esc(&f.message))
-        });
+        let worst = own.first().map_or_else(
+            || {
+                if episode.verdict == Verdict::Pass {
+                    String::new()
+                } else {
+                    "<span class=\"meta\">only the findings on most episodes (above)</span>"
+                        .to_owned()
+                }
+            },
+            |f| format!("<code>{}</code> {}", esc(f.code), esc(&f.message)),
+        );
         let rank = match episode.verdict {
             Verdict::Pass => 0,
             Verdict::Warn => 1,
@@ -218,7 +226,7 @@ fn episode_table(out: &mut String, report: &Report) {
         let class = verdict_class(episode.verdict);
         let _ = writeln!(
             out,
-            "<tr><td data-v=\"{:012}\"><a href=\"#{}\">{}</a></td><td data-v=\"{rank}\"><span class=\"badge {class}\">{}</span></td><td class=\"num\" data-v=\"{}\">{}</td><td class=\"num\">{}</td><td>{worst}</td><td>{}</td></tr>",
+            "<tr><td data-v=\"{:012}\"><a href=\"#{}\">{}</a></td><td data-v=\"{rank}\"><span class=\"badge {class}\">{}</span></td><td class=\"num\" data-v=\"{}\">{}</td><td class=\"num\">{}</td><td>{worst}</td><td class=\"task\">{}</td></tr>",
             episode.episode,
             anchor(&episode.id),
             esc(&episode.id),

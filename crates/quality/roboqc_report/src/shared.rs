@@ -51,6 +51,12 @@ impl SharedFinding {
         key(finding) == self.key
     }
 
+    /// Whether the group is videos a copy left out or cannot be read, which `--no-media` sets
+    /// aside.
+    pub fn is_media(&self) -> bool {
+        self.code == "I001" && (self.message.contains("video") || self.message.contains(".mp4"))
+    }
+
     /// One line: `97 of 100 episodes: I001 unreadable_episode: …`.
     pub fn headline(&self) -> String {
         format!(

@@ -71,6 +71,15 @@ pub fn render_terminal(report: &Report, width: u16) -> String {
             if !group.hint.is_empty() {
                 push_wrapped(&mut out, &format!("→ {}", group.hint), width, 7, 9);
             }
+            if group.is_media() {
+                push_wrapped(
+                    &mut out,
+                    "→ or check everything else without the videos: add --no-media",
+                    width,
+                    7,
+                    9,
+                );
+            }
         }
         out.push('\n');
     }

@@ -164,10 +164,19 @@ fn report_has_schema_version_1_and_every_key() {
             "findings",
             "top_action",
             "elapsed_secs",
+            // The sample's nominal timestamps: one T006 info on all 12 episodes, one cause.
+            "shared_findings",
         ],
         "summary",
     );
     assert_eq!(summary["checked"], 12);
+    let shared = summary["shared_findings"].as_array().unwrap();
+    assert!(
+        shared
+            .iter()
+            .all(|g| g["severity"] == "info" && g["episodes"].as_u64() > Some(6)),
+        "{shared:?}"
+    );
     let total: u64 = ["pass", "warn", "fail"]
         .iter()
         .map(|k| summary[k].as_u64().unwrap())
