@@ -11,10 +11,6 @@ use serde_json::Value;
 
 use crate::{Run, copy_dir, roboqc, roboqc_cmd, sample};
 
-fn args<'a>(items: &'a [&'a OsStr]) -> Vec<&'a OsStr> {
-    items.to_vec()
-}
-
 /// `check` on the sample's episodes 0–4 in one format: stdout and the exit code. Run from the
 /// workspace with the sample's relative path, 100 columns wide, so that neither the checkout's
 /// location nor the terminal moves the snapshot.
@@ -77,7 +73,7 @@ fn output_takes_the_format_from_the_extension() {
     let dir = tempfile::tempdir().unwrap();
     let path = sample();
     let check = |file: &Path| {
-        let run = roboqc(args(&[
+        let run = roboqc([
             OsStr::new("check"),
             path.as_os_str(),
             OsStr::new("--episodes"),
@@ -86,7 +82,7 @@ fn output_takes_the_format_from_the_extension() {
             OsStr::new("--no-db"),
             OsStr::new("-o"),
             file.as_os_str(),
-        ]))
+        ])
         .expect_code(1);
         assert!(run.stdout.is_empty(), "{}", run.stdout);
         assert!(!run.stderr.contains("warning"), "{}", run.stderr);
@@ -110,7 +106,7 @@ fn output_takes_the_format_from_the_extension() {
         assert_eq!(entries.len(), 1, "{folder}: {entries:?}");
     }
     // `-o -` is stdout.
-    let run = roboqc(args(&[
+    let run = roboqc([
         OsStr::new("check"),
         path.as_os_str(),
         OsStr::new("--episodes"),
@@ -120,7 +116,7 @@ fn output_takes_the_format_from_the_extension() {
         OsStr::new("json"),
         OsStr::new("-o"),
         OsStr::new("-"),
-    ]))
+    ])
     .expect_code(0);
     assert_eq!(run.json()["summary"]["checked"], 1);
 }
@@ -138,12 +134,12 @@ fn sample_without_videos() -> tempfile::TempDir {
 fn a_finding_every_episode_shares_is_one_line_and_no_media_drops_it() {
     let copy = sample_without_videos();
     let root = copy.path().join("ds");
-    let run = roboqc(args(&[
+    let run = roboqc([
         OsStr::new("check"),
         root.as_os_str(),
         OsStr::new("--no-db"),
         OsStr::new("--no-progress"),
-    ]))
+    ])
     .expect_code(1);
     let text = &run.stdout;
     assert!(text.contains("ON MOST EPISODES"), "{text}");
