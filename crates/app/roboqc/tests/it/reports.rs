@@ -345,6 +345,53 @@ fn the_html_report_opens_in_chromium_with_every_finding() {
     assert!(size > 10_000, "{size}");
 }
 
+/// The score cells' sort keys of the episode table, in the order the DOM has them.
+fn score_keys(dom: &str) -> Vec<f64> {
+    dom.split("<tr>")
+        .skip(2)
+        .filter_map(|row| {
+            let cell = row.split("<td class=\"num\" data-v=\"").nth(1)?;
+            cell.split('"').next()?.parse().ok()
+        })
+        .collect()
+}
+
+#[test]
+fn clicking_a_column_sorts_the_episode_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("report.html");
+    let path = sample();
+    roboqc([
+        OsStr::new("check"),
+        path.as_os_str(),
+        OsStr::new("--no-db"),
+        OsStr::new("--no-media"),
+        OsStr::new("-o"),
+        file.as_os_str(),
+    ])
+    .expect_code(1);
+    let html = std::fs::read_to_string(&file).unwrap();
+    let (dom, _) = open_in_chromium(&file);
+    let before = score_keys(&dom);
+    assert_eq!(before.len(), 12, "{dom:.3000}");
+    // The page's own script, then one click on the score column, as a reader would.
+    let clicked = html.replace(
+        "</body>",
+        "<script>document.querySelectorAll('table.sortable th')[2].click();</script>\n</body>",
+    );
+    std::fs::write(&file, clicked).unwrap();
+    let (dom, console) = open_in_chromium(&file);
+    assert!(console.is_empty(), "{console:#?}");
+    let after = score_keys(&dom);
+    let mut sorted = before.clone();
+    sorted.sort_by(f64::total_cmp);
+    assert_eq!(after, sorted);
+    assert_ne!(
+        after, before,
+        "the sample's scores are not already in order"
+    );
+}
+
 #[test]
 #[ignore = "real data: set ROBOQC_REAL_DATA_DIR (scripts/test.sh runs it then)"]
 fn g1_leads_with_one_line_for_the_missing_videos() {
