@@ -171,8 +171,10 @@ fn dataset_root_above(path: &Path) -> Option<PathBuf> {
         .skip(1)
         .take(4)
         .find(|dir| {
+            // Markers in the folder itself: RLDS's own detection also searches below it, and
+            // any folder holding a copy of an RLDS dataset would be one.
             LeRobotDataset::looks_like(dir)
-                || RldsDataset::looks_like(dir)
+                || dir.join("dataset_info.json").is_file()
                 || dir.join("metadata.yaml").is_file()
         })
         .map(|dir| {
