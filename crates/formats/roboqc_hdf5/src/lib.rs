@@ -170,12 +170,9 @@ impl Hdf5Dataset {
                 .unwrap_or_else(|| list_file(file, &label));
             match listed {
                 Ok(mut listed) => plans.append(&mut listed),
-                Err(message) if !is_dir => {
-                    return Err(Hdf5Error::Open {
-                        message,
-                        path: file.clone(),
-                    });
-                }
+                // A file that cannot be listed is a finding for its one episode, alone or in
+                // a folder: a corrupt recording is data about the dataset, not "roboqc could
+                // not run".
                 Err(message) => plans.push(Plan {
                     file: file.clone(),
                     layout: Err(message),

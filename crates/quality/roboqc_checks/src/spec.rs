@@ -146,7 +146,7 @@ impl Default for PixelsSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
 pub struct DatasetSpec {
-    /// `auto`, `lerobot`, `hdf5` or `rlds` (also `tfds`, `tfrecord`).
+    /// `auto`, `lerobot`, `hdf5`, `rlds` (also `tfds`, `tfrecord`) or `rosbag`.
     pub format: Option<String>,
     /// Sample rate to assume when the dataset does not declare one, Hz.
     pub fps: Option<f64>,

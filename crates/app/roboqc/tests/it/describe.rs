@@ -261,9 +261,11 @@ fn help_mentions_exit_codes() {
 #[test]
 fn version() {
     let run = roboqc(["--version"]).expect_code(0);
-    assert_eq!(
-        run.stdout.trim(),
-        format!("roboqc {}", env!("CARGO_PKG_VERSION"))
+    let version = run.stdout.trim();
+    assert!(
+        version == format!("roboqc {}", env!("CARGO_PKG_VERSION"))
+            || version.starts_with(&format!("roboqc {} (commit ", env!("CARGO_PKG_VERSION"))),
+        "{version}"
     );
 }
 

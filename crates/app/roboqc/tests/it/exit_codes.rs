@@ -226,10 +226,19 @@ fn unsupported_lerobot_version_exits_2() {
 }
 
 #[test]
-fn hdf5_file_that_cannot_be_opened_exits_2() {
+fn a_corrupt_hdf5_file_alone_is_a_finding_and_exits_1() {
+    // The same rule as for the file inside a folder: a corrupt recording is a finding (exit 1),
+    // exit 2 is for "roboqc could not run".
     let path = hdf5_fixture("truncated.hdf5");
-    let run = roboqc([OsStr::new("check"), path.as_os_str()]);
-    assert_usage_error(run, &["truncated.hdf5"]);
+    let report = check_json(&path, &["--no-db"], 1);
+    let episodes = report["episodes"].as_array().unwrap();
+    assert_eq!(episodes.len(), 1, "{report:#}");
+    let finding = &episodes[0]["findings"][0];
+    assert_eq!(finding["code"], "I001", "{report:#}");
+    assert!(
+        finding["message"].as_str().unwrap().contains("truncated.hdf5"),
+        "{finding:#}"
+    );
 }
 
 #[test]
