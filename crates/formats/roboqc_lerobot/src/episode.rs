@@ -48,7 +48,7 @@ pub(crate) fn read(
         .iter()
         .map(|feature| Request {
             name: &feature.name,
-            dims: Some(feature.shape.iter().product::<usize>().max(1)),
+            dims: Some(feature.declared_dims()),
         })
         .collect();
     for name in ["timestamp", "frame_index", "task_index"] {
@@ -61,13 +61,28 @@ pub(crate) fn read(
         episode: record.index as i64,
         index_range: location.from_index.zip(location.to_index),
     });
-    // A missing file is told apart only once opening it failed: a `stat` first would cost a
-    // path lookup per episode for the rare dataset with a file missing.
+    dataset
+        .confinement
+        .check(&data_path)
+        .map_err(|message| EpisodeReadError {
+            path: data_path.clone(),
+            stream: None,
+            message: format!("the data file of episode {}: {message}", record.index),
+            hint: "replace the symlink with the file itself, inside the dataset's folder"
+                .to_owned(),
+        })?;
+    // A missing file is told apart only once opening it failed.
     let mut table = read_table(&data_path, &requests, selection).map_err(|message| {
         let (message, hint) = if data_path.is_file() {
             (
                 message,
                 "the file is truncated or is not parquet: download or export this episode again",
+            )
+        } else if data_path.exists() {
+            // A FIFO, socket, device or folder where the parquet file should be.
+            (
+                format!("the data file of episode {}: {message}", record.index),
+                "replace it with the episode's parquet file",
             )
         } else {
             (
@@ -425,8 +440,13 @@ fn camera(
             encoding: feature.video.codec.clone(),
         }),
     };
-    let expected = match relative {
-        Ok(relative) => PathBuf::from(relative),
+    let expected = match relative.and_then(|relative| {
+        let relative = PathBuf::from(relative);
+        crate::files::check_relative(&relative)
+            .map(|()| relative)
+            .map_err(|message| format!("`video_path` fills to {message}"))
+    }) {
+        Ok(relative) => relative,
         Err(message) => {
             let path = dataset.root.join("meta/info.json");
             let issue = ReadIssue {
@@ -446,6 +466,30 @@ fn camera(
     let expected_path = dataset.root.join(&expected);
     let (path, issue) = if expected_path.is_file() {
         (expected_path.clone(), None)
+    } else if let Err(error) = crate::files::open_regular(&expected_path)
+        && expected_path.exists()
+    {
+        // A FIFO, socket, device or folder where the video should be: never opened.
+        let issue = ReadIssue {
+            kind: ReadIssueKind::MissingFile,
+            stream: Some(key.to_owned()),
+            path: Some(expected_path.clone()),
+            message: format!(
+                "video for camera {key} is {error}: {}",
+                expected_path.display()
+            ),
+            hint: "replace it with the camera's MP4 file".to_owned(),
+        };
+        return (
+            base(
+                FrameSource::Missing {
+                    path: expected_path,
+                },
+                Vec::new(),
+            ),
+            Some(issue),
+            None,
+        );
     } else if let Some(found) = misplaced_video(&dataset.videos_on_disk, &expected, key) {
         let found_path = dataset.root.join(found);
         let issue = ReadIssue {
@@ -485,6 +529,21 @@ fn camera(
             None,
         );
     };
+    if let Err(message) = dataset.confinement.check(&path) {
+        let issue = ReadIssue {
+            kind: ReadIssueKind::MissingFile,
+            stream: Some(key.to_owned()),
+            path: Some(path.clone()),
+            message: format!("video for camera {key}: {message}"),
+            hint: "replace the symlink with the video itself, inside the dataset's folder"
+                .to_owned(),
+        };
+        return (
+            base(FrameSource::Missing { path }, Vec::new()),
+            Some(issue),
+            None,
+        );
+    }
     let source = FrameSource::Video {
         path: path.clone(),
         from_secs: span.from_secs,

@@ -8,7 +8,6 @@
 //! rows of the image column, through a parquet row selection: the pages are still decompressed,
 //! but no other cell becomes an Arrow value.
 
-use std::fs::File;
 use std::path::Path;
 
 use arrow_array::cast::AsArray;
@@ -36,7 +35,8 @@ pub fn read_image_cells(
     visit: &mut CellVisit<'_>,
 ) -> Result<usize, String> {
     let open = || {
-        let file = File::open(path).map_err(|error| format!("cannot open: {error}"))?;
+        let file =
+            crate::files::open_regular(path).map_err(|error| format!("cannot open: {error}"))?;
         ParquetRecordBatchReaderBuilder::try_new(file)
             .map_err(|error| format!("not a readable parquet file: {error}"))
     };

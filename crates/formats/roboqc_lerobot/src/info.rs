@@ -77,7 +77,18 @@ pub(crate) const BOOKKEEPING: [&str; 5] = [
     "task_index",
 ];
 
+/// The most columns a declared feature shape is taken at its word for.
+pub(crate) const MAX_DECLARED_DIMS: usize = 1 << 16;
+
 impl Feature {
+    /// The product of the declared shape (at least 1), saturating instead of overflowing.
+    pub fn declared_dims(&self) -> usize {
+        self.shape
+            .iter()
+            .fold(1_usize, |product, &dim| product.saturating_mul(dim))
+            .max(1)
+    }
+
     pub fn class(&self) -> FeatureClass {
         let dtype = self.dtype.as_str();
         if dtype == "video" {
@@ -223,7 +234,10 @@ fn parse_feature(name: &str, value: &Value) -> Feature {
         kinds: Vec::new(),
     };
     if feature.class() == FeatureClass::Numeric {
-        let dims = feature.shape.iter().product::<usize>().max(1);
+        // A declared shape is a claim: its kinds are worked out for at most MAX_DECLARED_DIMS
+        // columns (a hostile `[4294967296]` would otherwise allocate 4 GiB here); the data
+        // read later says how many columns there are.
+        let dims = feature.declared_dims().min(MAX_DECLARED_DIMS);
         feature.kinds = column_kinds(&feature.name, &feature.names, dims);
     }
     feature
@@ -299,7 +313,8 @@ pub(crate) fn fill_template(
     Ok(out)
 }
 
-/// `""` → 0, `"03d"` → 3, `"d"` → 0.
+/// `""` → 0, `"03d"` → 3, `"d"` → 0. A width over [`MAX_TEMPLATE_WIDTH`] is refused: `{n:0999999999d}`
+/// would ask the formatter for a gigabyte of zeros (and panics it beyond `u16`).
 fn parse_int_spec(spec: &str) -> Option<usize> {
     if spec.is_empty() {
         return Some(0);
@@ -308,8 +323,21 @@ fn parse_int_spec(spec: &str) -> Option<usize> {
     if digits.is_empty() {
         return Some(0);
     }
-    digits.trim_start_matches('0').parse().ok().or(Some(0))
+    if !digits.bytes().all(|byte| byte.is_ascii_digit()) {
+        return None;
+    }
+    let digits = digits.trim_start_matches('0');
+    if digits.is_empty() {
+        return Some(0);
+    }
+    digits
+        .parse::<usize>()
+        .ok()
+        .filter(|&width| width <= MAX_TEMPLATE_WIDTH)
 }
+
+/// The widest zero-padded number a path template may ask for (LeRobot writes 3 and 6).
+const MAX_TEMPLATE_WIDTH: usize = 32;
 
 #[cfg(test)]
 mod tests {
@@ -351,6 +379,16 @@ mod tests {
     }
 
     #[test]
+    fn declared_shapes_are_claims_not_allocations() {
+        // From a fuzzed info.json: 4 GiB of column kinds, and an overflowing product.
+        for shape in [json!([4_294_967_296_u64]), json!([u64::MAX, 2])] {
+            let feature = parse_feature("action", &json!({"dtype": "float32", "shape": shape}));
+            assert!(feature.kinds.len() <= MAX_DECLARED_DIMS);
+            assert!(feature.declared_dims() >= MAX_DECLARED_DIMS);
+        }
+    }
+
+    #[test]
     fn templates_fill_like_python() {
         let v2 = fill_template(
             "data/chunk-{episode_chunk:03d}/episode_{episode_index:06d}.parquet",
@@ -379,6 +417,12 @@ mod tests {
         assert!(fill_template("a/{missing}.x", &[]).is_err());
         assert!(fill_template("a/{n:>5}.x", &[("n", TemplateValue::Int(7))]).is_err());
         assert!(fill_template("a/{n", &[("n", TemplateValue::Int(7))]).is_err());
+        // A width from a hostile info.json: refused, not a panic or a gigabyte of zeros.
+        for spec in ["0999999999d", "099999999999999999999999d", "033d"] {
+            let template = format!("a/{{n:{spec}}}.x");
+            assert!(fill_template(&template, &[("n", TemplateValue::Int(7))]).is_err());
+        }
+        assert!(fill_template("a/{n:032d}.x", &[("n", TemplateValue::Int(7))]).is_ok());
     }
 
     #[test]

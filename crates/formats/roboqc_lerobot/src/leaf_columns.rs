@@ -72,11 +72,12 @@ pub(crate) fn read<R: ChunkReader + 'static>(
     schema: &Schema,
     requests: &[Request<'_>],
 ) -> Option<Table> {
-    let rows: usize = file
-        .row_groups()
-        .iter()
-        .map(|group| usize::try_from(group.num_rows()).ok())
-        .sum::<Option<usize>>()?;
+    // Row counts come from the footer, which a damaged file may inflate (2^31 rows in a 30 kB
+    // file): summed without overflow, and never trusted for an allocation beyond the file's size.
+    let rows: usize = file.row_groups().iter().try_fold(0_usize, |sum, group| {
+        sum.checked_add(usize::try_from(group.num_rows()).ok()?)
+    })?;
+    let capacity_cap = usize::try_from(reader.len()).unwrap_or(usize::MAX);
     if rows == 0 {
         return None;
     }
@@ -104,7 +105,10 @@ pub(crate) fn read<R: ChunkReader + 'static>(
                         Shape::Scalar => 1,
                         Shape::List { items, .. } => items,
                     },
-                    values: Vec::with_capacity(rows * request.dims.unwrap_or(1)),
+                    values: Vec::with_capacity(
+                        rows.saturating_mul(request.dims.unwrap_or(1))
+                            .min(capacity_cap),
+                    ),
                 }),
                 None => Err("absent".to_owned()),
             };
@@ -247,6 +251,10 @@ fn read_chunk(
     }
 }
 
+/// At most this many records a `read_records` call: the parquet reader sizes its buffers by the
+/// request, and a chunk's row count is the footer's claim, not what the pages hold.
+const RECORDS_PER_CALL: usize = 64 << 10;
+
 /// [`read_chunk`] for one physical type.
 fn read_records<T: ParquetType>(
     mut reader: ColumnReaderImpl<T>,
@@ -267,7 +275,7 @@ where
     while read < rows {
         let (records, _, _) = reader
             .read_records(
-                rows - read,
+                (rows - read).min(RECORDS_PER_CALL),
                 def.as_deref_mut(),
                 rep.as_deref_mut(),
                 &mut values,

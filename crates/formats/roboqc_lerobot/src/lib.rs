@@ -25,6 +25,7 @@
 
 mod column_kinds;
 mod episode;
+mod files;
 mod image_rows;
 mod info;
 mod leaf_columns;
@@ -136,6 +137,8 @@ impl LeRobotError {
 #[derive(Debug)]
 pub struct LeRobotDataset {
     root: PathBuf,
+    /// Every file the dataset names must resolve inside `root`.
+    confinement: files::Confinement,
     name: String,
     info: Info,
     fps: f64,
@@ -157,7 +160,10 @@ impl LeRobotDataset {
     /// Reads `meta/info.json` and the episode list.
     pub fn open(root: &Path, options: &ReadOptions) -> Result<Self, LeRobotError> {
         let info_path = root.join("meta/info.json");
-        if !info_path.is_file() {
+        let confinement = files::Confinement::new(root);
+        // `exists`, not `is_file`: a FIFO or folder named info.json is refused when read, with
+        // that said, rather than called "not a dataset".
+        if !info_path.exists() {
             let legacy = root.join("meta_data/info.json");
             if legacy.is_file() {
                 return Err(LeRobotError::UnsupportedVersion {
@@ -170,8 +176,9 @@ impl LeRobotDataset {
                 path: root.to_path_buf(),
             });
         }
-        let text =
-            std::fs::read_to_string(&info_path).map_err(|source| LeRobotError::ReadInfo {
+        let text = confinement
+            .read_text(&info_path, META_MAX_BYTES)
+            .map_err(|source| LeRobotError::ReadInfo {
                 path: info_path.clone(),
                 source,
             })?;
@@ -209,10 +216,14 @@ impl LeRobotDataset {
 
         let (records, tasks) = match info.layout {
             Layout::V2 => {
-                let tasks = meta::read_v2_tasks(root);
-                (meta::read_v2(root, &info.ranged_features(), &tasks), tasks)
+                let tasks = meta::read_v2_tasks(root, &confinement);
+                let records = meta::read_v2(root, &confinement, &info.ranged_features(), &tasks);
+                (records, tasks)
             }
-            Layout::V3 => (meta::read_v3(root), meta::read_v3_tasks(root)),
+            Layout::V3 => (
+                meta::read_v3(root, &confinement),
+                meta::read_v3_tasks(root, &confinement),
+            ),
         };
         let mut records = records.map_err(|(path, message)| LeRobotError::Meta {
             path,
@@ -224,6 +235,7 @@ impl LeRobotDataset {
 
         let mut dataset = Self {
             root: root.to_path_buf(),
+            confinement,
             name: root.file_name().map_or_else(
                 || root.to_string_lossy().into_owned(),
                 |name| name.to_string_lossy().into_owned(),
@@ -322,6 +334,9 @@ impl LeRobotDataset {
                 ],
             )?,
         };
+        let relative = PathBuf::from(relative);
+        files::check_relative(&relative)
+            .map_err(|message| format!("`data_path` fills to {message}"))?;
         Ok(self.root.join(relative))
     }
 
@@ -334,6 +349,10 @@ impl LeRobotDataset {
         })
     }
 }
+
+/// The largest meta file read (`info.json`, `episodes.jsonl`, …): a million-episode
+/// `episodes.jsonl` is a few hundred megabytes.
+pub(crate) const META_MAX_BYTES: u64 = 1 << 30;
 
 /// LeRobot's own episode naming (`episode_000042`).
 fn episode_id(index: u64) -> String {

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use serde_json::Value;
 
+use crate::files::Confinement;
 use crate::table::{cell_numbers, cell_strings, cell_text, primitive_f64, read_batches};
 
 /// Feature → per-dimension (min, max), as declared by the stats.
@@ -68,13 +69,14 @@ pub(crate) type MetaProblem = (PathBuf, String);
 /// dataset-wide `stats.json`), keeping the ranges of the `wanted` features only.
 pub(crate) fn read_v2(
     root: &Path,
+    confinement: &Confinement,
     wanted: &[&str],
     tasks: &BTreeMap<u64, String>,
 ) -> Result<Vec<EpisodeRecord>, MetaProblem> {
     let episodes_path = root.join("meta/episodes.jsonl");
     // Each line becomes its record on the worker that parsed it: the `Value` trees are built
     // and dropped there, not one after the other on the opening thread.
-    let mut records = read_jsonl_with(&episodes_path, |row| {
+    let mut records = read_jsonl_with(confinement, &episodes_path, |row| {
         record_of_v2_row(&row, tasks)
             .ok_or_else(|| format!("a line has no integer `episode_index`: {row}"))
     })?;
@@ -82,7 +84,7 @@ pub(crate) fn read_v2(
     if stats_path.is_file() {
         // Stats are declarations to compare with, not needed to read: a broken stats file
         // leaves the ranges empty instead of failing the dataset.
-        let mut by_episode = read_v2_stats(&stats_path, wanted).unwrap_or_default();
+        let mut by_episode = read_v2_stats(confinement, &stats_path, wanted).unwrap_or_default();
         for record in &mut records {
             if let Some(ranges) = by_episode.remove(&record.index) {
                 record.ranges = ranges;
@@ -125,7 +127,10 @@ fn record_of_v2_row(row: &Value, tasks: &BTreeMap<u64, String>) -> Option<Episod
 }
 
 /// Reads every `meta/episodes/chunk-*/file-*.parquet` in order.
-pub(crate) fn read_v3(root: &Path) -> Result<Vec<EpisodeRecord>, MetaProblem> {
+pub(crate) fn read_v3(
+    root: &Path,
+    confinement: &Confinement,
+) -> Result<Vec<EpisodeRecord>, MetaProblem> {
     let files = episodes_files(root);
     if files.is_empty() {
         return Err((
@@ -136,6 +141,9 @@ pub(crate) fn read_v3(root: &Path) -> Result<Vec<EpisodeRecord>, MetaProblem> {
     let mut records = Vec::new();
     for path in files {
         let relative = relative_text(root, &path);
+        confinement
+            .check(&path)
+            .map_err(|message| (path.clone(), message))?;
         let batches = read_batches(&path).map_err(|message| (path.clone(), message))?;
         for batch in batches {
             let schema = batch.schema();
@@ -216,8 +224,9 @@ pub(crate) fn read_v3(root: &Path) -> Result<Vec<EpisodeRecord>, MetaProblem> {
 
 /// `meta/tasks.parquet`: task index → task. LeRobot writes it from a pandas frame indexed by
 /// the task text, so the text is in `__index_level_0__` (or `task` in other writers).
-pub(crate) fn read_v3_tasks(root: &Path) -> BTreeMap<u64, String> {
-    let Ok(batches) = read_batches(&root.join("meta/tasks.parquet")) else {
+pub(crate) fn read_v3_tasks(root: &Path, confinement: &Confinement) -> BTreeMap<u64, String> {
+    let path = root.join("meta/tasks.parquet");
+    let Ok(batches) = confinement.check(&path).and_then(|()| read_batches(&path)) else {
         return BTreeMap::new();
     };
     let mut tasks = BTreeMap::new();
@@ -243,8 +252,8 @@ pub(crate) fn read_v3_tasks(root: &Path) -> BTreeMap<u64, String> {
 }
 
 /// `meta/tasks.jsonl`: task index → task (v2).
-pub(crate) fn read_v2_tasks(root: &Path) -> BTreeMap<u64, String> {
-    read_jsonl(&root.join("meta/tasks.jsonl"))
+pub(crate) fn read_v2_tasks(root: &Path, confinement: &Confinement) -> BTreeMap<u64, String> {
+    read_jsonl(confinement, &root.join("meta/tasks.jsonl"))
         .unwrap_or_default()
         .into_iter()
         .filter_map(|task| {
@@ -287,17 +296,19 @@ pub(crate) fn relative_text(root: &Path, path: &Path) -> String {
 
 /// Lines are parsed in parallel (a 1000-episode dataset's meta files are megabytes of JSON
 /// read before any episode can be checked), and kept in file order.
-fn read_jsonl(path: &Path) -> Result<Vec<Value>, MetaProblem> {
-    read_jsonl_with(path, Ok)
+fn read_jsonl(confinement: &Confinement, path: &Path) -> Result<Vec<Value>, MetaProblem> {
+    read_jsonl_with(confinement, path, Ok)
 }
 
 /// Each line parsed and turned into a `T` by `convert` in parallel, kept in file order. The
 /// error is the first bad line's, in file order.
 fn read_jsonl_with<T: Send>(
+    confinement: &Confinement,
     path: &Path,
     convert: impl Fn(Value) -> Result<T, String> + Sync,
 ) -> Result<Vec<T>, MetaProblem> {
-    let text = std::fs::read_to_string(path)
+    let text = confinement
+        .read_text(path, crate::META_MAX_BYTES)
         .map_err(|error| (path.to_path_buf(), format!("cannot read: {error}")))?;
     let lines: Vec<(usize, &str)> = text
         .lines()
@@ -321,8 +332,12 @@ fn read_jsonl_with<T: Send>(
 /// `meta/episodes_stats.jsonl`: episode → ranges of the `wanted` features (a later line for the
 /// same episode replaces an earlier one). `None` when the file cannot be read or a line is not
 /// JSON. Lines are parsed in parallel, then applied in file order.
-fn read_v2_stats(path: &Path, wanted: &[&str]) -> Option<BTreeMap<u64, Ranges>> {
-    let text = std::fs::read_to_string(path).ok()?;
+fn read_v2_stats(
+    confinement: &Confinement,
+    path: &Path,
+    wanted: &[&str],
+) -> Option<BTreeMap<u64, Ranges>> {
+    let text = confinement.read_text(path, crate::META_MAX_BYTES).ok()?;
     let lines: Vec<&str> = text
         .lines()
         .filter(|line| !line.trim().is_empty())

@@ -1,6 +1,5 @@
 //! Reading LeRobot parquet tables into `f64` columns, and Arrow cells into text.
 
-use std::fs::File;
 use std::io::Read as _;
 use std::path::Path;
 use std::sync::Arc;
@@ -93,7 +92,8 @@ pub(crate) fn read_table(
     requests: &[Request<'_>],
     selection: Option<Selection>,
 ) -> Result<Table, String> {
-    let mut file = File::open(path).map_err(|error| format!("cannot open: {error}"))?;
+    let mut file =
+        crate::files::open_regular(path).map_err(|error| format!("cannot open: {error}"))?;
     let length = file.metadata().map_or(u64::MAX, |metadata| metadata.len());
     if selection.is_none() && length <= IN_MEMORY_MAX_BYTES {
         // Exactly the length just read, in one `read`: `read_to_end` would ask the size again
@@ -601,7 +601,7 @@ pub(crate) fn cell_numbers(array: &dyn Array, row: usize) -> Option<Vec<f64>> {
 
 /// Reads a whole (small) metadata parquet file into record batches.
 pub(crate) fn read_batches(path: &Path) -> Result<Vec<RecordBatch>, String> {
-    let file = File::open(path).map_err(|error| format!("cannot open: {error}"))?;
+    let file = crate::files::open_regular(path).map_err(|error| format!("cannot open: {error}"))?;
     let reader = ParquetRecordBatchReaderBuilder::try_new(file)
         .and_then(ParquetRecordBatchReaderBuilder::build)
         .map_err(|error| format!("not a readable parquet file: {error}"))?;

@@ -7,4 +7,5 @@
 )]
 
 mod fixtures;
+mod hostile;
 mod real_data;
