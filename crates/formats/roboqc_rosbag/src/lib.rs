@@ -37,6 +37,7 @@
 mod bag;
 mod container;
 mod episode;
+mod files;
 mod kinds;
 pub mod msg;
 
@@ -169,6 +170,7 @@ impl RosbagDataset {
         })?;
         let split = split_of(options)?;
         let single = meta.is_file() || path.join("metadata.yaml").is_file();
+        let confinement = files::Confinement::new(path);
         let found = if single {
             vec![path.to_path_buf()]
         } else {
@@ -199,7 +201,10 @@ impl RosbagDataset {
                     .to_string_lossy()
                     .into_owned()
             };
-            let bag = open_bag(&bag_path, label);
+            let bag = match confinement.check(&bag_path) {
+                Ok(()) => open_bag(&bag_path, label),
+                Err(message) => refused_bag(&bag_path, label, message),
+            };
             if single && let Some(reason) = &bag.refused {
                 return Err(RosbagError::Open {
                     message: reason.clone(),
@@ -225,6 +230,10 @@ impl RosbagDataset {
             || path.display().to_string(),
             |stem| stem.to_string_lossy().into_owned(),
         );
+        let mut parts_of_bag: BTreeMap<usize, usize> = BTreeMap::new();
+        for plan in &plans {
+            *parts_of_bag.entry(plan.bag).or_default() += 1;
+        }
         let entries = plans
             .iter()
             .enumerate()
@@ -237,7 +246,7 @@ impl RosbagDataset {
                         bag.label.clone()
                     }
                 });
-                let parts = plans.iter().filter(|other| other.bag == plan.bag).count();
+                let parts = parts_of_bag.get(&plan.bag).copied().unwrap_or(1);
                 let id = if parts > 1 {
                     let part = plans
                         .iter()
@@ -788,6 +797,9 @@ fn refusal_hint(reason: &str) -> String {
     }
 }
 
+/// The largest `metadata.yaml` read (the recorder writes a few kilobytes).
+const METADATA_MAX_BYTES: u64 = 64 << 20;
+
 fn is_bag_file(path: &Path) -> bool {
     (has_extension(path, "mcap") || has_extension(path, "bag") || has_extension(path, "db3"))
         && (container::mcap_file::has_magic(path)
@@ -797,14 +809,33 @@ fn is_bag_file(path: &Path) -> bool {
 
 /// Bags under `dir`: folders with a `metadata.yaml` (not descended), bag files, and folders of
 /// rosbag2 storage files without metadata (split files `x_0`, `x_1`, … together as one bag).
+///
+/// A symlink loop is walked once ([`files::Visited`]); a symlink leading out of `dir` is listed
+/// so that opening it is refused with a message saying where it leads.
 fn find_bags(dir: &Path) -> Vec<PathBuf> {
     let mut found = Vec::new();
-    walk(dir, 0, &mut found);
+    let confinement = files::Confinement::new(dir);
+    let mut visited = files::Visited::default();
+    walk(dir, 0, &mut found, &confinement, &mut visited);
     found.sort();
+    found.dedup();
     found
 }
 
-fn walk(dir: &Path, depth: usize, found: &mut Vec<PathBuf>) {
+fn walk(
+    dir: &Path,
+    depth: usize,
+    found: &mut Vec<PathBuf>,
+    confinement: &files::Confinement,
+    visited: &mut files::Visited,
+) {
+    if confinement.check(dir).is_err() {
+        found.push(dir.to_path_buf());
+        return;
+    }
+    if !visited.enter(dir) {
+        return;
+    }
     if dir.join("metadata.yaml").is_file() {
         found.push(dir.to_path_buf());
         return;
@@ -827,8 +858,24 @@ fn walk(dir: &Path, depth: usize, found: &mut Vec<PathBuf>) {
     for child in children {
         if child.is_dir() {
             if depth < MAX_DEPTH {
-                walk(&child, depth + 1, found);
+                walk(&child, depth + 1, found, confinement, visited);
             }
+        } else if confinement.check(&child).is_err() {
+            if has_extension(&child, "mcap")
+                || has_extension(&child, "bag")
+                || has_extension(&child, "db3")
+            {
+                found.push(child);
+            }
+        } else if !child.is_file()
+            && child.exists()
+            && (has_extension(&child, "mcap")
+                || has_extension(&child, "bag")
+                || has_extension(&child, "db3"))
+        {
+            // A FIFO, socket or device named like a bag: listed, so that opening it is refused
+            // with that said (it is never opened).
+            found.push(child);
         } else if is_bag_file(&child) {
             match split_prefix(&child) {
                 Some(prefix) if split_groups.get(&prefix).copied().unwrap_or(0) > 1 => {
@@ -855,6 +902,18 @@ fn split_prefix(path: &Path) -> Option<String> {
         .filter(|_| !number.is_empty())
 }
 
+/// A bag that is not opened, and why.
+fn refused_bag(path: &Path, label: String, message: String) -> Bag {
+    Bag {
+        root: path.to_path_buf(),
+        label,
+        kind: BagKind::Mcap,
+        info: None,
+        files: Vec::new(),
+        refused: Some(message),
+    }
+}
+
 #[expect(
     clippy::too_many_lines,
     reason = "the three kinds of bag folder, each a short branch"
@@ -868,7 +927,9 @@ fn open_bag(path: &Path, label: String) -> Bag {
         files: Vec::new(),
         refused: None,
     };
-    if path.is_file() {
+    // Not `is_file`: a FIFO or device named like a bag goes to `StorageFile::open`, which
+    // refuses it without opening it.
+    if !path.is_dir() {
         bag.kind = if container::ros1::has_magic(path) {
             BagKind::Ros1
         } else if has_extension(path, "db3") {
@@ -885,7 +946,7 @@ fn open_bag(path: &Path, label: String) -> Bag {
     let metadata_path = path.join("metadata.yaml");
     bag.kind = BagKind::Rosbag2;
     let file_names: Vec<PathBuf> = if metadata_path.is_file() {
-        let parsed = std::fs::read_to_string(&metadata_path)
+        let parsed = files::read_regular_text(&metadata_path, METADATA_MAX_BYTES)
             .map_err(|error| error.to_string())
             .and_then(|text| metadata::parse(&text));
         match parsed {
@@ -925,7 +986,29 @@ fn open_bag(path: &Path, label: String) -> Bag {
                     ));
                 }
                 bag.info = Some(info);
-                names.iter().map(|name| path.join(name)).collect()
+                let confinement = files::Confinement::new(path);
+                let mut inside = Vec::new();
+                for name in &names {
+                    let file = path.join(name);
+                    match files::check_relative(Path::new(name))
+                        .and_then(|()| confinement.check(&file))
+                    {
+                        Ok(()) => inside.push(file),
+                        Err(message) => bag.files.push(Err((
+                            file,
+                            format!(
+                                "metadata.yaml lists a storage file outside the bag: {message}"
+                            ),
+                        ))),
+                    }
+                }
+                if inside.is_empty() && !names.is_empty() && bag.refused.is_none() {
+                    bag.refused = Some(format!(
+                        "every storage file metadata.yaml lists is outside the bag folder ({}); refused",
+                        names.join(", ")
+                    ));
+                }
+                inside
             }
             Err(message) => {
                 bag.refused = Some(format!("metadata.yaml does not parse: {message}"));

@@ -20,6 +20,10 @@
 //!   declared sizes checked for plausibility before anything is allocated, decompressed and
 //!   CRC-checked here, and the records inside walked by [`for_each_record`], so one bad chunk
 //!   costs its own messages and the pass goes on.
+//! - **Length prefixes inside records.** `parse_record` (through `binrw`) reserves a string's or
+//!   byte array's declared length before reading it: a flipped length in a Schema record asked
+//!   for 3.5 GB. Every record is handed to it through [`parse_record`] here, which first walks
+//!   the record's fields and refuses a length prefix beyond the bytes left in the record.
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
@@ -72,7 +76,7 @@ pub struct ChunkSpan {
 /// Whether the file starts with the MCAP magic.
 pub fn has_magic(path: &Path) -> bool {
     let mut magic = [0_u8; 8];
-    File::open(path)
+    crate::files::open_regular(path)
         .and_then(|mut file| file.read_exact(&mut magic))
         .is_ok()
         && &magic == MAGIC
@@ -81,7 +85,7 @@ pub fn has_magic(path: &Path) -> bool {
 /// Reads the header and the summary section. Errors only when the file cannot be read or is
 /// not MCAP; a missing or damaged summary is [`McapSummary::missing`].
 pub fn read_summary(path: &Path) -> Result<McapSummary, String> {
-    let mut file = File::open(path).map_err(|error| error.to_string())?;
+    let mut file = crate::files::open_regular(path).map_err(|error| error.to_string())?;
     let len = file.metadata().map_err(|error| error.to_string())?.len();
     let mut summary = McapSummary::default();
     // The header is the first record after the magic.
@@ -94,8 +98,7 @@ pub fn read_summary(path: &Path) -> Result<McapSummary, String> {
     let mut first_record = false;
     let started = pump(&mut file, &mut reader, |opcode, body| {
         first_record = true;
-        if let (op::HEADER, Ok(Record::Header(header))) = (opcode, mcap::parse_record(opcode, body))
-        {
+        if let (op::HEADER, Ok(Record::Header(header))) = (opcode, parse_record(opcode, body)) {
             summary.profile = header.profile;
             summary.library = header.library;
         }
@@ -139,9 +142,9 @@ fn summary_start(file: &mut File, len: u64) -> Result<u64, String> {
         .map_err(|error| error.to_string())?;
     let (record, magic) = tail.split_at(tail.len() - MAGIC.len());
     let footer = match record.split_first() {
-        Some((&op::FOOTER, rest)) if magic == MAGIC => rest
-            .get(8..)
-            .map(|body| mcap::parse_record(op::FOOTER, body)),
+        Some((&op::FOOTER, rest)) if magic == MAGIC => {
+            rest.get(8..).map(|body| parse_record(op::FOOTER, body))
+        }
         _ => None,
     };
     let Some(Ok(Record::Footer(footer))) = footer else {
@@ -193,7 +196,7 @@ fn read_summary_section(
         ) {
             return true;
         }
-        match mcap::parse_record(opcode, body) {
+        match parse_record(opcode, body) {
             Ok(Record::Schema { header, data }) => {
                 schemas.insert(
                     header.id,
@@ -457,6 +460,86 @@ impl Pass<'_, '_> {
     }
 }
 
+/// One field of a record, for [`check_lengths`].
+#[derive(Clone, Copy)]
+enum Field {
+    Fixed(usize),
+    /// A `u32` length, then that many bytes (strings, schema data, maps).
+    Prefixed32,
+    /// A `u64` length, then that many bytes (chunk records).
+    Prefixed64,
+    /// A `u32` byte length, then `(string, string)` pairs filling it.
+    StringMap,
+    /// Whatever is left (message data).
+    Rest,
+}
+
+/// The fields of the record kinds this module parses, after the MCAP specification.
+fn layout(opcode: u8) -> Option<&'static [Field]> {
+    use Field::{Fixed, Prefixed32, Prefixed64, Rest, StringMap};
+    Some(match opcode {
+        op::HEADER => &[Prefixed32, Prefixed32],
+        op::FOOTER => &[Fixed(20)],
+        op::SCHEMA => &[Fixed(2), Prefixed32, Prefixed32, Prefixed32],
+        op::CHANNEL => &[Fixed(4), Prefixed32, Prefixed32, StringMap],
+        op::MESSAGE => &[Fixed(22), Rest],
+        op::CHUNK => &[Fixed(28), Prefixed32, Prefixed64],
+        op::METADATA => &[Prefixed32, StringMap],
+        op::STATISTICS => &[Fixed(42), Prefixed32],
+        op::CHUNK_INDEX => &[Fixed(32), Prefixed32, Fixed(8), Prefixed32, Fixed(16)],
+        _ => return None,
+    })
+}
+
+/// Walks a record's length prefixes; `Err` names the first that reaches past the record.
+fn check_lengths(opcode: u8, body: &[u8]) -> Result<(), String> {
+    let Some(fields) = layout(opcode) else {
+        return Ok(());
+    };
+    let mut rest = body;
+    for field in fields {
+        rest = match *field {
+            Field::Fixed(length) => rest.get(length..),
+            Field::Prefixed32 => take_prefixed(rest, 4),
+            Field::Prefixed64 => take_prefixed(rest, 8),
+            Field::StringMap => take_prefixed(rest, 4).and_then(|after| {
+                let map = rest.get(4..rest.len() - after.len())?;
+                let mut entries = map;
+                while !entries.is_empty() {
+                    entries =
+                        take_prefixed(entries, 4).and_then(|value| take_prefixed(value, 4))?;
+                }
+                Some(after)
+            }),
+            Field::Rest => Some(&[][..]),
+        }
+        .ok_or_else(|| {
+            format!(
+                "record 0x{opcode:02x} of {} bytes declares a field longer than the record",
+                body.len()
+            )
+        })?;
+    }
+    Ok(())
+}
+
+/// `bytes` after a little-endian length of `width` bytes and that many bytes; `None` when the
+/// length reaches past the end.
+fn take_prefixed(bytes: &[u8], width: usize) -> Option<&[u8]> {
+    let prefix = bytes.get(..width)?;
+    let mut buffer = [0_u8; 8];
+    buffer.get_mut(..width)?.copy_from_slice(prefix);
+    let length = usize::try_from(u64::from_le_bytes(buffer)).ok()?;
+    bytes.get(width..)?.get(length..)
+}
+
+/// `mcap::parse_record` behind [`check_lengths`], so that a damaged length prefix is an error and
+/// not an allocation of what it claims.
+fn parse_record(opcode: u8, body: &[u8]) -> mcap::McapResult<Record<'_>> {
+    check_lengths(opcode, body).map_err(|_| McapError::UnexpectedEoc)?;
+    mcap::parse_record(opcode, body)
+}
+
 /// The record, parsed, when it is one a pass uses (schemas, channels, messages, chunks,
 /// metadata); `None` for the rest, which are skipped unparsed: the crate's parser panics on some
 /// malformed records (an attachment whose body ends inside its CRC slices out of bounds).
@@ -465,7 +548,7 @@ fn parse_used(opcode: u8, body: &[u8]) -> Option<mcap::McapResult<Record<'_>>> {
         opcode,
         op::SCHEMA | op::CHANNEL | op::MESSAGE | op::CHUNK | op::METADATA
     )
-    .then(|| mcap::parse_record(opcode, body))
+    .then(|| parse_record(opcode, body))
 }
 
 /// A corrupt header could make decompression reserve any size: sizes no writer produces (over
@@ -600,7 +683,7 @@ pub fn read_some(
             return pass.integrity;
         }
     }
-    let file = match File::open(path) {
+    let file = match crate::files::open_regular(path) {
         Ok(file) => file,
         Err(error) => {
             pass.integrity.defect(
@@ -689,7 +772,7 @@ pub fn read_some(
 /// file. The summary's channels are already in `pass`.
 fn read_indexed(pass: &mut Pass<'_, '_>, chunks: &[ChunkSpan], times: &[i64]) {
     let hint = "the file is corrupt; re-record or re-copy it";
-    let mut file = match File::open(pass.path) {
+    let mut file = match crate::files::open_regular(pass.path) {
         Ok(file) => file,
         Err(error) => {
             pass.integrity
@@ -716,7 +799,7 @@ fn read_indexed(pass: &mut Pass<'_, '_>, chunks: &[ChunkSpan], times: &[i64]) {
             .split_first()
             .filter(|(opcode, _)| read && **opcode == op::CHUNK)
             .and_then(|(_, rest)| rest.get(8..))
-            .map(|body| mcap::parse_record(op::CHUNK, body));
+            .map(|body| parse_record(op::CHUNK, body));
         match parsed {
             Some(Ok(Record::Chunk { header, data })) => pass.chunk(&header, &data),
             _ => pass.integrity.defect(
@@ -872,6 +955,34 @@ mod tests {
             runs - read - missing
         );
         assert!(read > 0 && missing > 0);
+    }
+
+    #[test]
+    fn length_prefixes_past_the_record_are_refused_before_parsing() {
+        // From fuzzing: a Schema whose name length says 3.5 GB made binrw reserve it.
+        let mut schema = 1_u16.to_le_bytes().to_vec();
+        schema.extend(0xD5FF_FFF0_u32.to_le_bytes());
+        schema.extend(b"sensor_msgs/msg/JointState");
+        assert!(check_lengths(op::SCHEMA, &schema).is_err());
+        assert!(parse_record(op::SCHEMA, &schema).is_err());
+        // A well-formed one passes.
+        let mut schema = 1_u16.to_le_bytes().to_vec();
+        for field in [&b"pkg/T"[..], b"ros2msg", b"int32 x"] {
+            schema.extend((field.len() as u32).to_le_bytes());
+            schema.extend(field);
+        }
+        assert!(check_lengths(op::SCHEMA, &schema).is_ok());
+        assert!(parse_record(op::SCHEMA, &schema).is_ok());
+        // A channel whose metadata map holds a string longer than the map.
+        let mut channel = [1_u16.to_le_bytes(), 1_u16.to_le_bytes()].concat();
+        for field in [&b"/t"[..], b"cdr"] {
+            channel.extend((field.len() as u32).to_le_bytes());
+            channel.extend(field);
+        }
+        channel.extend(8_u32.to_le_bytes());
+        channel.extend(u32::MAX.to_le_bytes());
+        channel.extend(0_u32.to_le_bytes());
+        assert!(check_lengths(op::CHANNEL, &channel).is_err());
     }
 
     #[test]

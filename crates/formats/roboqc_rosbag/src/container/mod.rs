@@ -39,6 +39,9 @@ pub enum StorageFile {
 impl StorageFile {
     /// Opens `path` by its content (magic bytes) or, for SQLite, its extension.
     pub fn open(path: &Path) -> Result<Self, String> {
+        // A FIFO, socket or device is never opened: `open(2)` on a FIFO blocks until a writer
+        // comes, and SQLite and the magic-byte sniffing would open it.
+        crate::files::open_regular(path).map_err(|error| error.to_string())?;
         if mcap_file::has_magic(path) {
             return mcap_file::read_summary(path).map(|summary| Self::Mcap {
                 path: path.to_path_buf(),

@@ -116,7 +116,7 @@ pub struct Ros1Index {
 /// Whether the file starts with the ROS 1 bag magic.
 pub fn has_magic(path: &Path) -> bool {
     let mut magic = [0_u8; 13];
-    File::open(path)
+    crate::files::open_regular(path)
         .and_then(|mut file| file.read_exact(&mut magic))
         .is_ok()
         && &magic == MAGIC
@@ -199,7 +199,7 @@ fn connection_of(header: &Fields<'_>, data: &[u8]) -> Option<(u32, Connection)> 
 
 /// Reads the bag header and, when it points at one, the index section.
 pub fn read_index(path: &Path) -> Result<Ros1Index, String> {
-    let mut file = File::open(path).map_err(|error| error.to_string())?;
+    let mut file = crate::files::open_regular(path).map_err(|error| error.to_string())?;
     let len = file.metadata().map_err(|error| error.to_string())?.len();
     let mut magic = [0_u8; 13];
     if read_full(&mut file, &mut magic) != 13 || &magic != MAGIC {
@@ -438,7 +438,8 @@ pub fn read_some(
         chunks: 0,
         integrity: Integrity::default(),
     };
-    let opened = File::open(path).and_then(|file| Ok((file.metadata()?.len(), file)));
+    let opened =
+        crate::files::open_regular(path).and_then(|file| Ok((file.metadata()?.len(), file)));
     let (len, file) = match opened {
         Ok(opened) => opened,
         Err(error) => {

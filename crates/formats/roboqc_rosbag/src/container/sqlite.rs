@@ -27,6 +27,7 @@ pub struct Db3Topics {
 }
 
 fn open(path: &Path) -> Result<Db, String> {
+    crate::files::open_regular(path).map_err(|error| error.to_string())?;
     Db::open_with_flags(
         read_only_uri(path),
         OpenFlags::SQLITE_OPEN_READ_ONLY

@@ -24,6 +24,8 @@ use super::value::{Struct, Value};
 
 /// Nesting deeper than this is a cyclic or hostile definition.
 const MAX_DEPTH: usize = 64;
+/// The most elements of zero bytes (empty messages) one array may hold.
+const MAX_EMPTY_ELEMENTS: usize = 1 << 16;
 
 /// The serialisation of a message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -134,6 +136,13 @@ impl<'a> Reader<'a> {
     /// only capped, to bound the work a hostile length can cause).
     fn count(&mut self, field: &str, min_element: usize) -> Result<usize, DecodeError> {
         let count = self.u32(field)? as usize;
+        self.fits(field, count, min_element)
+    }
+
+    /// `count` when `count` elements of at least `min_element` bytes fit in what is left (an
+    /// element of 0 bytes, a message that may be empty, is bounded by a fixed cap instead): a
+    /// count read from the bytes or the definition is never trusted beyond them.
+    fn fits(&self, field: &str, count: usize, min_element: usize) -> Result<usize, DecodeError> {
         let left = self.left();
         let fits = if min_element == 0 {
             count <= left.max(1 << 16)
@@ -281,7 +290,7 @@ fn message<'a>(
                     BaseType::Message(_) => 0,
                 };
                 let count = match arity {
-                    Arity::Fixed(count) => count,
+                    Arity::Fixed(count) => reader.fits(name, count, min_element)?,
                     _ => reader.count(name, min_element)?,
                 };
                 match base {
@@ -296,9 +305,23 @@ fn message<'a>(
                         Value::Array(items)
                     }
                     BaseType::Message(inner) => {
+                        // Elements that take no bytes (`pkg/Empty[4000000000]`) cannot be
+                        // bounded by the bytes left: at most MAX_EMPTY_ELEMENTS of them.
                         let mut items = Vec::with_capacity(count.min(reader.left()));
+                        let mut empty = 0_usize;
                         for _ in 0..count {
+                            let before = reader.left();
                             items.push(Value::Struct(message(set, inner, reader, depth + 1)?));
+                            if reader.left() == before {
+                                empty += 1;
+                                if empty > MAX_EMPTY_ELEMENTS {
+                                    return Err(DecodeError::BadLength {
+                                        field: name.to_owned(),
+                                        count: count as u64,
+                                        left: reader.left(),
+                                    });
+                                }
+                            }
                         }
                         Value::Array(items)
                     }
@@ -439,5 +462,22 @@ mod tests {
         assert_eq!(msg.get("k").unwrap().floats(), [1.5, 2.5]);
         assert_eq!(msg.get("data").unwrap().as_bytes(), Some(&[7_u8, 8, 9][..]));
         assert_eq!(msg.get("tail").unwrap().as_f64(), Some(42.0));
+    }
+
+    #[test]
+    fn array_bounds_are_bounded_by_the_bytes_left() {
+        // From fuzzing: `pkg/Empty[4000000000]` passed 6 GiB (ROS 1 and MCAP). A fixed array of
+        // empty messages is capped; one of primitives needs its bytes.
+        for text in [
+            "Empty[4000000000] e\n===\nMSG: p/Empty\n",
+            "Empty[70000] e\n===\nMSG: p/Empty\n",
+            "float64[4000000000] x\n",
+            "Empty[] e\n===\nMSG: p/Empty\n",
+        ] {
+            let set = parse("p/T", text).unwrap();
+            // A sequence count of 2^32 - 1 for the last one; nothing for the fixed ones.
+            let data = u32::MAX.to_le_bytes();
+            assert!(decode(&set, Wire::Ros1, &data).is_err(), "{text}");
+        }
     }
 }

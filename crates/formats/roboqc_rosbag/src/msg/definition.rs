@@ -277,26 +277,33 @@ fn resolve(
     root_name: &str,
     mut sections: Vec<(String, Vec<RawField>)>,
 ) -> Result<MessageSet, DefinitionError> {
-    // Names used but not defined that have a well-known definition are added.
+    // Every lookup goes through `Names` (hash maps, built once): a definition with 100k
+    // sections resolved by scanning the section list per field took 40 s.
+    let mut names = Names::default();
+    for (index, (name, _)) in sections.iter().enumerate() {
+        names.add(name, index);
+    }
+    // Names used but not defined that have a well-known definition are added (only two exist,
+    // so this runs at most three passes).
     loop {
-        let defined: Vec<String> = sections.iter().map(|(name, _)| name.clone()).collect();
-        let mut added = false;
         let mut wanted = Vec::new();
         for (owner, fields) in &sections {
             for field in fields {
                 if Primitive::parse(&field.type_name).is_none() {
                     let full = qualify(&field.type_name, owner);
-                    if find(&defined, &full, &field.type_name).is_none() {
+                    if names.find(&full, &field.type_name).is_none() {
                         wanted.push(full);
                     }
                 }
             }
         }
+        let mut added = false;
         for name in wanted {
-            if sections.iter().any(|(defined, _)| *defined == name) {
+            if names.full.contains_key(&name) {
                 continue;
             }
             if let Some(fields) = builtin_section(&name) {
+                names.add(&name, sections.len());
                 sections.push((name, fields));
                 added = true;
             }
@@ -305,7 +312,6 @@ fn resolve(
             break;
         }
     }
-    let names: Vec<String> = sections.iter().map(|(name, _)| name.clone()).collect();
     let mut defs = Vec::with_capacity(sections.len());
     for (owner, raw_fields) in sections {
         let mut fields = Vec::with_capacity(raw_fields.len());
@@ -314,7 +320,7 @@ fn resolve(
                 BaseType::Primitive(primitive)
             } else {
                 let full = qualify(&raw.type_name, &owner);
-                let index = find(&names, &full, &raw.type_name).ok_or_else(|| {
+                let index = names.find(&full, &raw.type_name).ok_or_else(|| {
                     DefinitionError::MissingType {
                         message: owner.clone(),
                         missing: full.clone(),
@@ -333,11 +339,41 @@ fn resolve(
             fields,
         });
     }
-    let root = defs
-        .iter()
-        .position(|def| def.name == root_name)
-        .unwrap_or(0);
+    let root = names.full.get(root_name).copied().unwrap_or(0);
     Ok(MessageSet { defs, root })
+}
+
+/// Section names → index: by full name (the first section of a name wins), and by short name
+/// when exactly one section has it.
+#[derive(Default)]
+struct Names {
+    full: std::collections::HashMap<String, usize>,
+    /// `None`: more than one section has this short name.
+    short: std::collections::HashMap<String, Option<usize>>,
+}
+
+impl Names {
+    fn add(&mut self, name: &str, index: usize) {
+        if self.full.contains_key(name) {
+            return;
+        }
+        self.full.insert(name.to_owned(), index);
+        let short = name.rsplit('/').next().unwrap_or(name);
+        self.short
+            .entry(short.to_owned())
+            .and_modify(|slot| *slot = None)
+            .or_insert(Some(index));
+    }
+
+    /// Finds a definition by its full name, else by its short name when only one section has it
+    /// (some writers qualify dependencies differently from the fields that use them).
+    fn find(&self, full: &str, short: &str) -> Option<usize> {
+        if let Some(&index) = self.full.get(full) {
+            return Some(index);
+        }
+        let short = short.rsplit('/').next().unwrap_or(short);
+        self.short.get(short).copied().flatten()
+    }
 }
 
 /// `Header` → `std_msgs/Header` (ROS 1's special case); `Point` inside `geometry_msgs/Pose` →
@@ -352,23 +388,6 @@ fn qualify(type_name: &str, owner: &str) -> String {
     match owner.split_once('/') {
         Some((package, _)) => format!("{package}/{type_name}"),
         None => type_name.to_owned(),
-    }
-}
-
-/// Finds a definition by its full name, else by its short name when only one section has it
-/// (some writers qualify dependencies differently from the fields that use them).
-fn find(names: &[String], full: &str, short: &str) -> Option<usize> {
-    if let Some(index) = names.iter().position(|name| name == full) {
-        return Some(index);
-    }
-    let short = short.rsplit('/').next().unwrap_or(short);
-    let mut matching = names
-        .iter()
-        .enumerate()
-        .filter(|(_, name)| name.rsplit('/').next() == Some(short));
-    match (matching.next(), matching.next()) {
-        (Some((index, _)), None) => Some(index),
-        _ => None,
     }
 }
 
@@ -437,5 +456,20 @@ mod tests {
         // Time is filled in when a writer leaves it out.
         let set = parse("a/B", "builtin_interfaces/Time t\n").unwrap();
         assert_eq!(set.defs.len(), 2);
+    }
+
+    #[test]
+    fn a_hundred_thousand_sections_resolve_in_linear_time() {
+        // From fuzzing: resolving scanned every section per field (40 s for 100k sections).
+        // Each section uses the next one, so every lookup is a hit.
+        use std::fmt::Write as _;
+        let count = 100_000;
+        let mut text = String::from("T0 next\n");
+        for index in 0..count {
+            write!(text, "===\nMSG: p/T{index}\nT{} next\nint32 x\n", index + 1).unwrap();
+        }
+        write!(text, "===\nMSG: p/T{count}\nint32 x\n").unwrap();
+        let set = parse("p/Root", &text).unwrap();
+        assert_eq!(set.defs.len(), count + 2);
     }
 }

@@ -10,6 +10,7 @@
 
 mod damage;
 mod fixtures;
+mod hostile;
 mod read_only;
 mod real_data;
 
