@@ -36,7 +36,8 @@ pub fn read_frames(
     wanted: &[usize],
     visit: &mut dyn FnMut(usize, &[u8]),
 ) -> Result<usize, String> {
-    let file = File::open(path).map_err(|error| format!("cannot open the shard: {error}"))?;
+    let file = crate::files::open_regular(path)
+        .map_err(|error| format!("cannot open the shard: {error}"))?;
     let mut input = Walker {
         input: BufReader::with_capacity(64 << 10, file),
         position: offset,

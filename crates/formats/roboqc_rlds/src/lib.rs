@@ -32,6 +32,7 @@
 mod episode;
 mod example;
 mod features;
+mod files;
 mod frames;
 mod kinds;
 mod tfrecord;
@@ -153,6 +154,8 @@ enum Location {
 #[derive(Debug)]
 pub struct RldsDataset {
     root: PathBuf,
+    /// Every shard read must resolve inside the folder the user named.
+    confinement: files::Confinement,
     name: String,
     version: String,
     features: FeatureTree,
@@ -198,8 +201,9 @@ impl RldsDataset {
                 }
             }
         };
-        let info = read_json(&root.join("dataset_info.json"))?;
-        let features = read_json(&root.join("features.json"))?
+        let confinement = files::Confinement::new(if only_file.is_some() { &root } else { path });
+        let info = read_json(&confinement, &root.join("dataset_info.json"))?;
+        let features = read_json(&confinement, &root.join("features.json"))?
             .map(|json| parse_features(&json))
             .unwrap_or_default();
         let info = info.unwrap_or(serde_json::Value::Null);
@@ -223,7 +227,9 @@ impl RldsDataset {
                 })?
                 .flatten()
                 .map(|entry| entry.path())
-                .filter(|p| p.is_file() && is_shard_name(p))
+                // Not `is_file`: a FIFO or device named like a shard is listed, then refused
+                // without being opened (its entry says so).
+                .filter(|p| !p.is_dir() && is_shard_name(p))
                 .collect(),
         };
         files.sort();
@@ -232,6 +238,7 @@ impl RldsDataset {
         }
         let mut dataset = Self {
             root,
+            confinement,
             name,
             version,
             features,
@@ -364,7 +371,11 @@ impl RldsDataset {
             split: shard.split.clone(),
         });
         let display = file_name(&shard.path);
-        let index = match index_shard(&shard.path) {
+        let confined = self
+            .confinement
+            .check(&shard.path)
+            .map_err(|message| std::io::Error::new(std::io::ErrorKind::PermissionDenied, message));
+        let index = match confined.and_then(|()| index_shard(&shard.path)) {
             Ok(index) => index,
             Err(error) => {
                 let id = self.next_id(&shard.split, within_split);
@@ -591,14 +602,22 @@ fn json_u64(value: &serde_json::Value) -> Option<u64> {
         .or_else(|| value.as_str().and_then(|s| s.trim().parse().ok()))
 }
 
-fn read_json(path: &Path) -> Result<Option<serde_json::Value>, RldsError> {
+/// The largest `dataset_info.json` / `features.json` read (TFDS writes kilobytes).
+const JSON_MAX_BYTES: u64 = 64 << 20;
+
+fn read_json(
+    confinement: &files::Confinement,
+    path: &Path,
+) -> Result<Option<serde_json::Value>, RldsError> {
     if !path.is_file() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(path).map_err(|source| RldsError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = confinement
+        .read_text(path, JSON_MAX_BYTES)
+        .map_err(|source| RldsError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
     serde_json::from_str(&text)
         .map(Some)
         .map_err(|source| RldsError::Parse {

@@ -73,7 +73,7 @@ pub(crate) struct ShardIndex {
 
 /// Reads the headers of every record in a shard.
 pub(crate) fn index_shard(path: &Path) -> std::io::Result<ShardIndex> {
-    let file = File::open(path)?;
+    let file = crate::files::open_regular(path)?;
     let size = file.metadata()?.len();
     let mut reader = BufReader::with_capacity(64 * 1024, file);
     let mut index = ShardIndex::default();
@@ -189,7 +189,7 @@ pub(crate) struct RecordData {
 
 /// Reads one indexed record (each call opens the file, so calls may run on several threads).
 pub(crate) fn read_record(path: &Path, span: &RecordSpan) -> std::io::Result<RecordData> {
-    let mut file = File::open(path)?;
+    let mut file = crate::files::open_regular(path)?;
     file.seek(SeekFrom::Start(span.data_offset))?;
     let len = usize::try_from(span.len).map_err(|_| {
         std::io::Error::new(

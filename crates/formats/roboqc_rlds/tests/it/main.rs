@@ -8,4 +8,5 @@
 
 mod checks;
 mod fixtures;
+mod hostile;
 mod real_data;

@@ -1,0 +1,98 @@
+//! Opening what a dataset names: only regular files, and only inside the dataset's root.
+//!
+//! A dataset is untrusted input. Opening a FIFO where a parquet file should be blocks forever
+//! (`open(2)` waits for a writer), a device can be read without end, and a path template, a
+//! `..` component or a symlink can point anywhere on the machine. So every file a dataset names
+//! is `stat`ed before it is opened (a FIFO, socket, device or folder is refused without an
+//! `open`) and resolved (`canonicalize`) and compared with the dataset's canonical root: a path
+//! that leads outside is refused with a message saying where it pointed. A spec or URDF the user
+//! names on the command line is not a path the dataset names and is not confined.
+//!
+//! The same few functions are in `roboqc_lerobot` and `roboqc_rosbag` (format crates depend on
+//! the model only); they belong in `roboqc_model` once that crate takes I/O helpers.
+
+use std::fs::File;
+use std::io::{self, Read as _};
+use std::path::{Path, PathBuf};
+
+/// Opens `path` for reading if it is a regular file (after following symlinks); anything else
+/// is an `InvalidInput` error and is never opened.
+pub(crate) fn open_regular(path: &Path) -> io::Result<File> {
+    let metadata = std::fs::metadata(path)?;
+    if !metadata.file_type().is_file() {
+        return Err(not_regular(&metadata));
+    }
+    File::open(path)
+}
+
+/// Reads a whole regular file of at most `max_bytes` (meta files: a bigger one is not what the
+/// format writes and would only cost memory).
+pub(crate) fn read_regular(path: &Path, max_bytes: u64) -> io::Result<Vec<u8>> {
+    let file = open_regular(path)?;
+    let length = file.metadata()?.len();
+    if length > max_bytes {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("the file is {length} bytes, more than the {max_bytes} roboqc reads"),
+        ));
+    }
+    let mut bytes = Vec::with_capacity(length as usize);
+    file.take(max_bytes).read_to_end(&mut bytes)?;
+    Ok(bytes)
+}
+
+/// [`read_regular`] as UTF-8 text.
+pub(crate) fn read_regular_text(path: &Path, max_bytes: u64) -> io::Result<String> {
+    String::from_utf8(read_regular(path, max_bytes)?)
+        .map_err(|error| io::Error::new(io::ErrorKind::InvalidData, error))
+}
+
+fn not_regular(metadata: &std::fs::Metadata) -> io::Error {
+    let kind = metadata.file_type();
+    let what = if kind.is_dir() {
+        "a folder"
+    } else {
+        "not a regular file (a FIFO, socket or device)"
+    };
+    io::Error::new(
+        io::ErrorKind::InvalidInput,
+        format!("{what}; refused without opening it"),
+    )
+}
+
+/// The dataset's root, resolved once, that every path it names must resolve inside.
+#[derive(Debug, Clone)]
+pub(crate) struct Confinement {
+    canonical_root: PathBuf,
+}
+
+impl Confinement {
+    /// `root` resolved; a root that cannot be resolved confines to itself as given.
+    pub(crate) fn new(root: &Path) -> Self {
+        Self {
+            canonical_root: root.canonicalize().unwrap_or_else(|_| root.to_path_buf()),
+        }
+    }
+
+    /// `Ok` when `path` resolves inside the root, or does not exist (opening it will fail and
+    /// say so); `Err` says where it leads.
+    pub(crate) fn check(&self, path: &Path) -> Result<(), String> {
+        match path.canonicalize() {
+            Ok(resolved) if resolved.starts_with(&self.canonical_root) => Ok(()),
+            Ok(resolved) => Err(format!(
+                "{} resolves to {}, outside the dataset ({}); refused without reading it",
+                path.display(),
+                resolved.display(),
+                self.canonical_root.display()
+            )),
+            Err(_) => Ok(()),
+        }
+    }
+
+    /// [`Self::check`], then [`read_regular_text`].
+    pub(crate) fn read_text(&self, path: &Path, max_bytes: u64) -> io::Result<String> {
+        self.check(path)
+            .map_err(|message| io::Error::new(io::ErrorKind::PermissionDenied, message))?;
+        read_regular_text(path, max_bytes)
+    }
+}
