@@ -199,7 +199,7 @@ pub(crate) fn read(
         }
     }
     source_files.push(dataset.root.join("meta/info.json"));
-    source_files.push(dataset.root.join(&record.meta_source));
+    source_files.push(dataset.root.join(&*record.meta_source));
 
     let task = dataset.task_of(record).or_else(|| {
         // v2.0 exports without `tasks` in episodes.jsonl: the first row's task_index says.
@@ -597,7 +597,7 @@ fn declared(dataset: &LeRobotDataset, record: &EpisodeRecord) -> Declared {
     let mut declared = Declared {
         length: record
             .length
-            .map(|length| (length, record.meta_source.clone())),
+            .map(|length| (length, record.meta_source.to_string())),
         ..Declared::default()
     };
     for feature in &dataset.info.features {
@@ -619,7 +619,7 @@ fn declared(dataset: &LeRobotDataset, record: &EpisodeRecord) -> Declared {
         {
             declared.ranges.insert(
                 feature.name.clone(),
-                (min.clone(), max.clone(), record.ranges_source.clone()),
+                (min.clone(), max.clone(), record.ranges_source.to_string()),
             );
         }
     }

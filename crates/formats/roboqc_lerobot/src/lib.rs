@@ -296,21 +296,24 @@ impl LeRobotDataset {
     /// The entries of `records`, in their order; the error is the first bad `data_path`'s.
     /// In parallel: a path template filled, an id and a task per episode, ~4,000 instructions
     /// each, were the largest part of opening left on one thread.
+    ///
+    /// Collected straight into the result (not a `Vec` of `Result`s converted afterwards, which
+    /// held every entry twice); the first record is tried alone first so that a bad template is
+    /// reported for it, whichever thread would have met an error first.
     fn entries_of(&self, records: &[EpisodeRecord]) -> Result<Vec<EpisodeEntry>, String> {
-        let entries: Vec<Result<EpisodeEntry, String>> = records
-            .par_iter()
-            .with_min_len(64)
-            .map(|record| {
-                Ok(EpisodeEntry {
-                    index: record.index,
-                    id: episode_id(record.index),
-                    task: self.task_of(record),
-                    declared_length: record.length,
-                    file: self.data_path(record)?,
-                })
+        let entry = |record: &EpisodeRecord| {
+            Ok(EpisodeEntry {
+                index: record.index,
+                id: episode_id(record.index),
+                task: self.task_of(record),
+                declared_length: record.length,
+                file: self.data_path(record)?,
             })
-            .collect();
-        entries.into_iter().collect()
+        };
+        if let Some(first) = records.first() {
+            entry(first)?;
+        }
+        records.par_iter().with_min_len(64).map(entry).collect()
     }
 
     /// The episode's data file, from `data_path`.

@@ -2,7 +2,9 @@
 //! `meta/episodes/chunk-*/file-*.parquet` (+ `tasks.parquet`) in v3.
 
 use std::collections::BTreeMap;
+use std::io::Read as _;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use rayon::prelude::*;
 use serde_json::Value;
@@ -23,12 +25,14 @@ pub(crate) struct EpisodeRecord {
     pub extra: Vec<(String, String)>,
     /// Feature → per-dimension (min, max).
     pub ranges: Ranges,
-    /// The file the row came from, relative to the root (`meta/episodes.jsonl`).
-    pub meta_source: String,
-    /// The file the ranges came from.
-    pub ranges_source: String,
-    /// v3 only: where the episode's rows and videos are.
-    pub v3: Option<V3Location>,
+    /// The file the row came from, relative to the root (`meta/episodes.jsonl`): one text
+    /// shared by all the records of a file (a million-episode dataset kept a million copies).
+    pub meta_source: Arc<str>,
+    /// The file the ranges came from (shared likewise; empty without ranges).
+    pub ranges_source: Arc<str>,
+    /// v3 only: where the episode's rows and videos are (boxed: a v2 record does not pay for
+    /// it).
+    pub v3: Option<Box<V3Location>>,
 }
 
 /// Where a v3 episode lives inside the shared files.
@@ -76,8 +80,9 @@ pub(crate) fn read_v2(
     let episodes_path = root.join("meta/episodes.jsonl");
     // Each line becomes its record on the worker that parsed it: the `Value` trees are built
     // and dropped there, not one after the other on the opening thread.
+    let source: Arc<str> = Arc::from("meta/episodes.jsonl");
     let mut records = read_jsonl_with(confinement, &episodes_path, |row| {
-        record_of_v2_row(&row, tasks)
+        record_of_v2_row(&row, tasks, &source)
             .ok_or_else(|| format!("a line has no integer `episode_index`: {row}"))
     })?;
     let stats_path = root.join("meta/episodes_stats.jsonl");
@@ -85,10 +90,11 @@ pub(crate) fn read_v2(
         // Stats are declarations to compare with, not needed to read: a broken stats file
         // leaves the ranges empty instead of failing the dataset.
         let mut by_episode = read_v2_stats(confinement, &stats_path, wanted).unwrap_or_default();
+        let source: Arc<str> = Arc::from("meta/episodes_stats.jsonl");
         for record in &mut records {
             if let Some(ranges) = by_episode.remove(&record.index) {
                 record.ranges = ranges;
-                "meta/episodes_stats.jsonl".clone_into(&mut record.ranges_source);
+                record.ranges_source = Arc::clone(&source);
             }
         }
     }
@@ -96,7 +102,11 @@ pub(crate) fn read_v2(
 }
 
 /// One `meta/episodes.jsonl` row as a record (`None`: it has no integer `episode_index`).
-fn record_of_v2_row(row: &Value, tasks: &BTreeMap<u64, String>) -> Option<EpisodeRecord> {
+fn record_of_v2_row(
+    row: &Value,
+    tasks: &BTreeMap<u64, String>,
+    source: &Arc<str>,
+) -> Option<EpisodeRecord> {
     let index = row.get("episode_index").and_then(Value::as_u64)?;
     let task = match row.get("tasks") {
         Some(Value::Array(items)) => items.first().and_then(Value::as_str).map(str::to_owned),
@@ -121,7 +131,7 @@ fn record_of_v2_row(row: &Value, tasks: &BTreeMap<u64, String>) -> Option<Episod
         task,
         length: row.get("length").and_then(Value::as_u64),
         extra,
-        meta_source: "meta/episodes.jsonl".to_owned(),
+        meta_source: Arc::clone(source),
         ..EpisodeRecord::default()
     })
 }
@@ -140,7 +150,7 @@ pub(crate) fn read_v3(
     }
     let mut records = Vec::new();
     for path in files {
-        let relative = relative_text(root, &path);
+        let relative: Arc<str> = Arc::from(relative_text(root, &path));
         confinement
             .check(&path)
             .map_err(|message| (path.clone(), message))?;
@@ -174,7 +184,7 @@ pub(crate) fn read_v3(
                     task: column("tasks")
                         .and_then(|tasks| cell_strings(tasks, row).into_iter().next()),
                     length: number("length", row).map(|length| length as u64),
-                    meta_source: relative.clone(),
+                    meta_source: Arc::clone(&relative),
                     ..EpisodeRecord::default()
                 };
                 let mut location = V3Location {
@@ -196,7 +206,7 @@ pub(crate) fn read_v3(
                         },
                     );
                 }
-                record.v3 = Some(location);
+                record.v3 = Some(Box::new(location));
                 for (field, array) in schema.fields().iter().zip(batch.columns()) {
                     let name = field.name();
                     if let Some(stat) = name.strip_prefix("stats/") {
@@ -207,7 +217,7 @@ pub(crate) fn read_v3(
                             .and_then(|max| cell_numbers(max, row));
                         if let (Some(min), Some(max)) = (cell_numbers(array.as_ref(), row), max) {
                             record.ranges.insert(feature.to_owned(), (min, max));
-                            record.ranges_source.clone_from(&relative);
+                            record.ranges_source = Arc::clone(&relative);
                         }
                     } else if !is_bookkeeping_key(name)
                         && let Some(text) = cell_text(array.as_ref(), row)
@@ -307,26 +317,76 @@ fn read_jsonl_with<T: Send>(
     path: &Path,
     convert: impl Fn(Value) -> Result<T, String> + Sync,
 ) -> Result<Vec<T>, MetaProblem> {
-    let text = confinement
-        .read_text(path, crate::META_MAX_BYTES)
-        .map_err(|error| (path.to_path_buf(), format!("cannot read: {error}")))?;
-    let lines: Vec<(usize, &str)> = text
-        .lines()
-        .enumerate()
-        .filter(|(_, line)| !line.trim().is_empty())
-        .collect();
-    let converted: Vec<Result<T, String>> = lines
-        .par_iter()
-        .map(|&(number, line)| {
-            let value = serde_json::from_str(line)
-                .map_err(|error| format!("line {} is not JSON: {error}", number + 1))?;
-            convert(value)
-        })
-        .collect();
-    converted
-        .into_iter()
-        .collect::<Result<_, _>>()
-        .map_err(|message| (path.to_path_buf(), message))
+    // The file is read in blocks of JSONL_BLOCK_BYTES cut at a line end, each block's lines
+    // converted in parallel and appended: one block of text and its lines are held at a time,
+    // never the whole file (a million-episode `episodes.jsonl` is over 100 MB).
+    let problem = |message: String| (path.to_path_buf(), message);
+    confinement.check(path).map_err(problem)?;
+    let file = crate::files::open_regular(path)
+        .map_err(|error| problem(format!("cannot read: {error}")))?;
+    let mut input = file.take(crate::META_MAX_BYTES);
+    let mut out = Vec::new();
+    let mut block: Vec<u8> = Vec::new();
+    let mut first_line = 0_usize;
+    loop {
+        let kept = block.len();
+        block.resize(kept + JSONL_BLOCK_BYTES, 0);
+        let read = read_full(&mut input, block.get_mut(kept..).unwrap_or_default())
+            .map_err(|error| problem(format!("cannot read: {error}")))?;
+        block.truncate(kept + read);
+        let at_end = read == 0;
+        // Whole lines only; a partial last line waits for the next block.
+        let cut = if at_end {
+            block.len()
+        } else {
+            match block.iter().rposition(|&byte| byte == b'\n') {
+                Some(newline) => newline + 1,
+                None => continue,
+            }
+        };
+        let text = std::str::from_utf8(block.get(..cut).unwrap_or_default())
+            .map_err(|error| problem(format!("not UTF-8 text: {error}")))?;
+        let lines: Vec<(usize, &str)> = text
+            .lines()
+            .enumerate()
+            .filter(|(_, line)| !line.trim().is_empty())
+            .collect();
+        let line_count = text.lines().count();
+        let converted: Vec<Result<T, String>> = lines
+            .par_iter()
+            .map(|&(number, line)| {
+                let value = serde_json::from_str(line).map_err(|error| {
+                    format!("line {} is not JSON: {error}", first_line + number + 1)
+                })?;
+                convert(value)
+            })
+            .collect();
+        for item in converted {
+            out.push(item.map_err(problem)?);
+        }
+        first_line += line_count;
+        block.drain(..cut);
+        if at_end {
+            return Ok(out);
+        }
+    }
+}
+
+/// Text read per block by [`read_jsonl_with`].
+const JSONL_BLOCK_BYTES: usize = 4 << 20;
+
+/// Fills `buffer` as far as the input allows; fewer bytes only at the end.
+fn read_full(input: &mut impl std::io::Read, buffer: &mut [u8]) -> std::io::Result<usize> {
+    let mut filled = 0;
+    while let Some(rest) = buffer.get_mut(filled..).filter(|rest| !rest.is_empty()) {
+        match input.read(rest) {
+            Ok(0) => break,
+            Ok(read) => filled += read,
+            Err(error) if error.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(error) => return Err(error),
+        }
+    }
+    Ok(filled)
 }
 
 /// `meta/episodes_stats.jsonl`: episode → ranges of the `wanted` features (a later line for the
@@ -368,6 +428,35 @@ fn scalar_text(value: &Value) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn jsonl_is_read_in_blocks_with_lines_across_their_ends() {
+        // More than one block, so lines straddle the cuts; line numbers count across blocks.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("episodes.jsonl");
+        let line = |index: usize| {
+            format!(
+                "{{\"episode_index\": {index}, \"pad\": \"{}\"}}\n",
+                "x".repeat(index % 97)
+            )
+        };
+        let count = 3 * JSONL_BLOCK_BYTES / 60;
+        let mut text: String = (0..count).map(line).collect();
+        std::fs::write(&path, &text).unwrap();
+        let confinement = Confinement::new(dir.path());
+        let rows = read_jsonl(&confinement, &path).unwrap();
+        assert_eq!(rows.len(), count);
+        for (index, row) in rows.iter().enumerate() {
+            assert_eq!(row["episode_index"].as_u64(), Some(index as u64));
+        }
+        text.push_str("not json\n");
+        std::fs::write(&path, &text).unwrap();
+        let (_, message) = read_jsonl(&confinement, &path).unwrap_err();
+        assert!(
+            message.contains(&format!("line {}", count + 1)),
+            "{message}"
+        );
+    }
 
     #[test]
     fn bookkeeping_keys_are_not_metadata() {
