@@ -349,6 +349,75 @@ mod tests {
         assert_eq!(select_span(times, 0.0, None).len(), 6);
     }
 
+    /// A box of `kind` around `body` (32-bit size).
+    fn boxed(kind: [u8; 4], body: &[u8]) -> Vec<u8> {
+        let mut out = ((body.len() + 8) as u32).to_be_bytes().to_vec();
+        out.extend(kind);
+        out.extend(body);
+        out
+    }
+
+    fn check(bytes: &[u8]) -> Result<(), String> {
+        check_boxes(&mut std::io::Cursor::new(bytes), bytes.len() as u64)
+    }
+
+    #[test]
+    fn box_sizes_are_checked_before_re_mp4_sees_them() {
+        let ftyp = boxed(*b"ftyp", b"isom\0\0\x02\0");
+        let udta = boxed(*b"udta", &boxed(*b"free", b"1234"));
+        let moov = boxed(
+            *b"moov",
+            &[boxed(*b"mvhd", &[0; 100]), udta.clone()].concat(),
+        );
+        assert_eq!(check(&[ftyp.clone(), moov.clone()].concat()), Ok(()));
+
+        // A 64-bit largesize is read: a valid one passes, one under 16 does not.
+        let mut large = 1_u32.to_be_bytes().to_vec();
+        large.extend(b"mdat");
+        large.extend(24_u64.to_be_bytes());
+        large.extend([0; 8]);
+        assert_eq!(
+            check(&[ftyp.clone(), large.clone(), moov.clone()].concat()),
+            Ok(())
+        );
+        large[8..16].copy_from_slice(&8_u64.to_be_bytes());
+        assert!(
+            check(&[ftyp.clone(), large].concat())
+                .unwrap_err()
+                .contains("64-bit size of 8")
+        );
+
+        // Size 0, 1 without room for a largesize, and 7, inside moov; a child past its parent.
+        for size in [0_u32, 7] {
+            let mut bad = moov.clone();
+            bad[8..12].copy_from_slice(&size.to_be_bytes());
+            let error = check(&[ftyp.clone(), bad].concat()).unwrap_err();
+            assert!(
+                error.contains("`moov/mvhd`") || error.contains("mvhd"),
+                "{error}"
+            );
+        }
+        let mut past = moov.clone();
+        past[8..12].copy_from_slice(&200_u32.to_be_bytes());
+        assert!(check(&past).unwrap_err().contains("only"));
+
+        // Nesting a thousand deep is refused before re_mp4 recurses into it.
+        let mut deep = boxed(*b"free", b"");
+        for _ in 0..1000 {
+            deep = boxed(*b"trak", &deep);
+        }
+        assert!(check(&boxed(*b"moov", &deep)).unwrap_err().contains("nest"));
+
+        // Sample tables re_mp4 would panic on.
+        let stss = boxed(*b"stss", &[0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0]);
+        let stbl = boxed(*b"stbl", &stss);
+        let nested = boxed(
+            *b"moov",
+            &boxed(*b"trak", &boxed(*b"mdia", &boxed(*b"minf", &stbl))),
+        );
+        assert!(check(&nested).unwrap_err().contains("sync sample"));
+    }
+
     #[test]
     fn garbage_is_an_error_not_a_panic() {
         let dir = std::env::temp_dir().join(format!("roboqc_lerobot_mp4_{}", std::process::id()));
