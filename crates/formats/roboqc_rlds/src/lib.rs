@@ -644,9 +644,10 @@ fn folder_name(root: &Path) -> String {
 }
 
 /// `…tfrecord-00000-of-00004` or `….tfrecord`.
+/// Lossy, so a non-UTF-8 byte elsewhere in the name does not hide the shard.
 fn is_shard_name(path: &Path) -> bool {
     path.file_name()
-        .and_then(|n| n.to_str())
+        .map(|n| n.to_string_lossy())
         .is_some_and(|n| n.contains(".tfrecord") || n.ends_with(".tfrecords"))
 }
 

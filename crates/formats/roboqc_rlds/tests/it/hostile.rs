@@ -79,6 +79,20 @@ fn a_fifo_named_like_a_shard_is_refused_without_blocking() {
 }
 
 #[test]
+fn a_non_utf8_shard_name_is_read() {
+    use std::os::unix::ffi::OsStrExt as _;
+    let (_tmp, root, _outside) = workspace();
+    let (entries, _) = read_all(&root);
+    let renamed = root.join(std::ffi::OsStr::from_bytes(
+        b"toy_rlds-val.tfrecord-00000-of-00001-\xff",
+    ));
+    std::fs::rename(root.join(SHARD), &renamed).unwrap();
+    let (after, errors) = read_all(&root);
+    assert_eq!(after, entries);
+    assert!(errors.is_empty(), "{errors:?}");
+}
+
+#[test]
 fn metadata_linked_out_of_the_dataset_is_refused() {
     let (_tmp, root, outside) = workspace();
     let info = root.join("dataset_info.json");

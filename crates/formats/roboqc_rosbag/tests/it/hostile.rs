@@ -100,6 +100,30 @@ fn symlink_loops_are_walked_once() {
 }
 
 #[test]
+fn non_utf8_names_are_read() {
+    use std::os::unix::ffi::OsStrExt as _;
+    let (_tmp, root, _outside) = workspace();
+    let folder = root.join(std::ffi::OsStr::from_bytes(b"take-\xff"));
+    std::fs::create_dir_all(&folder).unwrap();
+    std::fs::copy(
+        fixture("panda.mcap"),
+        folder.join(std::ffi::OsStr::from_bytes(b"\xfe_0.mcap")),
+    )
+    .unwrap();
+    std::fs::copy(
+        fixture("control.bag"),
+        root.join(std::ffi::OsStr::from_bytes(b"\xff.bag")),
+    )
+    .unwrap();
+    let dataset = RosbagDataset::open(&root, &ReadOptions::default()).unwrap();
+    assert_eq!(dataset.entries().len(), 2);
+    for entry in dataset.entries() {
+        dataset.read_episode(entry).unwrap();
+        assert!(entry.id.contains('\u{fffd}'), "{}", entry.id);
+    }
+}
+
+#[test]
 fn a_fifo_named_like_a_bag_is_refused_without_blocking() {
     let (_tmp, root, _outside) = workspace();
     std::fs::copy(fixture("panda.mcap"), root.join("a.mcap")).unwrap();
