@@ -46,8 +46,9 @@ pub fn read_image_cells(
         .index_of(column)
         .map_err(|_| format!("the table has no column `{column}`"))?;
     let total = usize::try_from(builder.metadata().file_metadata().num_rows()).unwrap_or(0);
-    // The episode's rows, in file order.
-    let rows: Vec<usize> = match (schema.index_of("episode_index").ok(), episode_index) {
+    // The episode's rows, in file order; `None`: every row of the file. Not a `Vec` of every
+    // row then: the count is the footer's claim (a damaged one said 2^31 rows).
+    let rows: Option<Vec<usize>> = match (schema.index_of("episode_index").ok(), episode_index) {
         (Some(index), Some(episode)) => {
             let mask = ProjectionMask::roots(builder.parquet_schema(), [index]);
             let reader = builder
@@ -72,16 +73,20 @@ pub fn read_image_cells(
                 );
                 offset += batch.num_rows();
             }
-            rows
+            Some(rows)
         }
-        _ => (0..total).collect(),
+        _ => None,
     };
+    let row_count = rows.as_ref().map_or(total, Vec::len);
     let targets: Vec<(usize, usize)> = wanted
         .iter()
-        .filter_map(|&frame| rows.get(frame).map(|&row| (frame, row)))
+        .filter_map(|&frame| match &rows {
+            Some(rows) => rows.get(frame).map(|&row| (frame, row)),
+            None => (frame < total).then_some((frame, frame)),
+        })
         .collect();
     if targets.is_empty() {
-        return Ok(rows.len());
+        return Ok(row_count);
     }
     let mut selectors = Vec::new();
     let mut next = 0;
@@ -107,7 +112,7 @@ pub fn read_image_cells(
         };
         for row in 0..batch.num_rows() {
             let Some(frame) = frames.next() else {
-                return Ok(rows.len());
+                return Ok(row_count);
             };
             match cell_bytes(array, row) {
                 Ok(bytes) => visit(frame, Ok(bytes)),
@@ -115,7 +120,7 @@ pub fn read_image_cells(
             }
         }
     }
-    Ok(rows.len())
+    Ok(row_count)
 }
 
 /// The image bytes of one cell: a `struct {bytes, path}` (what LeRobot writes) or plain binary.
