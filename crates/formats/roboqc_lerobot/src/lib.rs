@@ -42,6 +42,16 @@ use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOpti
 
 pub use crate::image_rows::{CellVisit, read_image_cells};
 
+/// Entry points for the fuzz targets in `fuzz/` (feature `fuzzing`, off by default): the
+/// parsers that are otherwise only reached through a whole dataset.
+#[cfg(feature = "fuzzing")]
+pub mod fuzzing {
+    /// The MP4 index of `bytes`: the box walk, then `re_mp4`'s sample tables.
+    pub fn mp4_index(bytes: &[u8]) -> Result<Vec<f64>, String> {
+        crate::video::index_times(std::io::Cursor::new(bytes), bytes.len() as u64)
+    }
+}
+
 use crate::info::{Info, InfoProblem, Layout, TemplateValue, fill_template, parse_info};
 use crate::meta::EpisodeRecord;
 

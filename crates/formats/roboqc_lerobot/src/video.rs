@@ -26,20 +26,28 @@ pub(crate) fn frame_times(
     from_secs: f64,
     to_secs: Option<f64>,
 ) -> Result<Vec<f64>, String> {
-    let mut file =
-        crate::files::open_regular(path).map_err(|error| format!("cannot open: {error}"))?;
+    let file = crate::files::open_regular(path).map_err(|error| format!("cannot open: {error}"))?;
     let size = file
         .metadata()
         .map_err(|error| format!("cannot stat: {error}"))?
         .len();
-    check_boxes(&mut file, size)
+    let times = index_times(BufReader::new(file), size)?;
+    Ok(select_span(times, from_secs, to_secs))
+}
+
+/// The presentation times of the first video track of the MP4 `input` of `size` bytes, in
+/// sample order; what [`frame_times`] reads, on any reader (the `mp4_index` fuzz target calls it
+/// on bytes in memory).
+pub(crate) fn index_times<R: Read + Seek>(mut input: R, size: u64) -> Result<Vec<f64>, String> {
+    check_boxes(&mut input, size)
         .map_err(|problem| format!("the MP4 index is damaged: {problem}"))?;
-    file.seek(SeekFrom::Start(0))
+    input
+        .seek(SeekFrom::Start(0))
         .map_err(|error| format!("cannot read: {error}"))?;
     // re_mp4 indexes into box contents and has `unreachable!`s; a crafted or truncated file
     // must become a read issue for this camera, not take the whole run down.
     let parsed = catch_unwind(AssertUnwindSafe(|| {
-        re_mp4::Mp4::read(BufReader::new(file), size).map(|mp4| {
+        re_mp4::Mp4::read(input, size).map(|mp4| {
             mp4.tracks()
                 .values()
                 // `kind` comes from the sample description, which re_mp4 leaves unknown for
@@ -63,13 +71,12 @@ pub(crate) fn frame_times(
                 })
         })
     }));
-    let times = match parsed {
-        Ok(Ok(Some(times))) => times,
-        Ok(Ok(None)) => return Err("the file has no video track".to_owned()),
-        Ok(Err(error)) => return Err(format!("the MP4 index cannot be parsed: {error}")),
-        Err(_) => return Err("the MP4 index cannot be parsed (the parser gave up)".to_owned()),
-    };
-    Ok(select_span(times, from_secs, to_secs))
+    match parsed {
+        Ok(Ok(Some(times))) => Ok(times),
+        Ok(Ok(None)) => Err("the file has no video track".to_owned()),
+        Ok(Err(error)) => Err(format!("the MP4 index cannot be parsed: {error}")),
+        Err(_) => Err("the MP4 index cannot be parsed (the parser gave up)".to_owned()),
+    }
 }
 
 /// The largest `moov` (or `moof`) box read into memory to be checked: a one-hour 30 fps video's
