@@ -236,7 +236,9 @@ fn check_children(content: &[u8], offset: u64, path: &str, depth: usize) -> Resu
         at += size;
     }
     if path.ends_with("/stbl") {
-        check_ctts(content, &format!("{path} at offset {offset}"))?;
+        let place = format!("{path} at offset {offset}");
+        check_ctts(content, &place)?;
+        check_chunks(content, &place)?;
     }
     Ok(())
 }
@@ -284,6 +286,98 @@ fn check_ctts(stbl: &[u8], path: &str) -> Result<(), String> {
     if covered < samples {
         return Err(format!(
             "`ctts` in {path} covers {covered} samples but `stsz` declares {samples}"
+        ));
+    }
+    Ok(())
+}
+
+/// `re_mp4` walks samples through `stsc` runs into `stco`/`co64` chunk offsets and through
+/// `stts` runs, indexing all three without a bound: an empty `stsc`, a run of 0 samples per
+/// chunk, fewer chunk offsets than the runs need or `stts` runs covering fewer samples than
+/// `stsz` declares make it index past a table and panic. Checked here, in one pass over the runs.
+fn check_chunks(stbl: &[u8], path: &str) -> Result<(), String> {
+    let Some(stsz) = find_child(stbl, *b"stsz") else {
+        return Ok(());
+    };
+    let samples = u64::from(read_u32(stsz, 8).unwrap_or(0));
+    if samples == 0 {
+        return Ok(());
+    }
+    let refuse = |what: String| Err(format!("{what} in {path}"));
+    if let Some(stts) = find_child(stbl, *b"stts") {
+        let runs = read_u32(stts, 4).unwrap_or(0) as usize;
+        let mut covered = 0_u64;
+        for run in 0..runs {
+            covered += u64::from(read_u32(stts, 8 + 8 * run).unwrap_or(0));
+        }
+        if covered < samples {
+            return refuse(format!(
+                "`stts` covers {covered} samples but `stsz` declares {samples}"
+            ));
+        }
+    }
+    let chunks = find_child(stbl, *b"stco")
+        .or_else(|| find_child(stbl, *b"co64"))
+        .map_or(0, |table| u64::from(read_u32(table, 4).unwrap_or(0)));
+    let Some(stsc) = find_child(stbl, *b"stsc") else {
+        return refuse("no `stsc` sample-to-chunk table".to_owned());
+    };
+    let runs: Vec<(u64, u64)> = (0..read_u32(stsc, 4).unwrap_or(0) as usize)
+        .map_while(|run| {
+            Some((
+                u64::from(read_u32(stsc, 8 + 12 * run)?),
+                u64::from(read_u32(stsc, 12 + 12 * run)?),
+            ))
+        })
+        .collect();
+    // The chunk (1-based) holding the last sample, run by run.
+    let mut remaining = samples;
+    let mut needed = 0_u64;
+    for (position, &(first_chunk, per_chunk)) in runs.iter().enumerate() {
+        if first_chunk == 0 {
+            return refuse("an `stsc` run starts at chunk 0 (chunks count from 1)".to_owned());
+        }
+        let next = runs.get(position + 1).map(|&(next, _)| next);
+        let run_chunks = match next {
+            Some(next) if next <= first_chunk => {
+                return refuse(format!(
+                    "`stsc` runs are not in chunk order ({first_chunk} then {next})"
+                ));
+            }
+            Some(next) => next - first_chunk,
+            None => u64::MAX,
+        };
+        if per_chunk == 0 {
+            if next.is_none() {
+                return refuse("the last `stsc` run has 0 samples per chunk".to_owned());
+            }
+            // re_mp4 moves on a chunk per sample here: count it as one sample a chunk.
+            let taken = remaining.min(run_chunks);
+            remaining -= taken;
+            needed = first_chunk - 1 + taken;
+        } else {
+            let capacity = run_chunks.saturating_mul(per_chunk);
+            if remaining <= capacity {
+                needed = first_chunk - 1 + remaining.div_ceil(per_chunk);
+                remaining = 0;
+            } else {
+                remaining -= capacity;
+                needed = first_chunk - 1 + run_chunks;
+            }
+        }
+        if remaining == 0 {
+            break;
+        }
+    }
+    if remaining > 0 || runs.is_empty() {
+        return refuse(format!(
+            "`stsc` places {} of the {samples} samples `stsz` declares",
+            samples - remaining
+        ));
+    }
+    if needed > chunks {
+        return refuse(format!(
+            "the samples need {needed} chunks but the chunk offset table holds {chunks}"
         ));
     }
     Ok(())

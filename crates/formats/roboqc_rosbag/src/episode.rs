@@ -333,10 +333,12 @@ fn report_topic(
     integrity: &Integrity,
 ) -> Option<String> {
     let mut not_ros = None;
+    // In f64: log times from a damaged bag can be i64::MIN and i64::MAX (their difference
+    // overflowed; found by the db3 fuzz target).
     let rate = if topic.count >= 2 && topic.last_log > topic.first_log {
         format!(
             ", {:.2} Hz",
-            (topic.count - 1) as f64 * 1e9 / (topic.last_log - topic.first_log) as f64
+            (topic.count - 1) as f64 * 1e9 / (topic.last_log as f64 - topic.first_log as f64)
         )
     } else {
         String::new()
