@@ -305,11 +305,13 @@ fn check_chunks(stbl: &[u8], path: &str) -> Result<(), String> {
     }
     let refuse = |what: String| Err(format!("{what} in {path}"));
     if let Some(stts) = find_child(stbl, *b"stts") {
-        let runs = read_u32(stts, 4).unwrap_or(0) as usize;
-        let mut covered = 0_u64;
-        for run in 0..runs {
-            covered += u64::from(read_u32(stts, 8 + 8 * run).unwrap_or(0));
-        }
+        // The declared run count is bounded by the runs the box holds (a flipped count of 2^32
+        // spun here: found by the mp4_index fuzz target).
+        let runs = (read_u32(stts, 4).unwrap_or(0) as usize).min(stts.len().saturating_sub(8) / 8);
+        let covered: u64 = (0..runs)
+            .filter_map(|run| read_u32(stts, 8 + 8 * run))
+            .map(u64::from)
+            .sum();
         if covered < samples {
             return refuse(format!(
                 "`stts` covers {covered} samples but `stsz` declares {samples}"
