@@ -25,6 +25,7 @@
 
 mod column_kinds;
 mod episode;
+mod files;
 mod image_rows;
 mod info;
 mod leaf_columns;
@@ -40,6 +41,16 @@ use rayon::prelude::*;
 use roboqc_model::{Episode, EpisodeEntry, EpisodeReadError, FormatInfo, ReadOptions};
 
 pub use crate::image_rows::{CellVisit, read_image_cells};
+
+/// Entry points for the fuzz targets in `fuzz/` (feature `fuzzing`, off by default): the
+/// parsers that are otherwise only reached through a whole dataset.
+#[cfg(feature = "fuzzing")]
+pub mod fuzzing {
+    /// The MP4 index of `bytes`: the box walk, then `re_mp4`'s sample tables.
+    pub fn mp4_index(bytes: &[u8]) -> Result<Vec<f64>, String> {
+        crate::video::index_times(std::io::Cursor::new(bytes), bytes.len() as u64)
+    }
+}
 
 use crate::info::{Info, InfoProblem, Layout, TemplateValue, fill_template, parse_info};
 use crate::meta::EpisodeRecord;
@@ -136,6 +147,8 @@ impl LeRobotError {
 #[derive(Debug)]
 pub struct LeRobotDataset {
     root: PathBuf,
+    /// Every file the dataset names must resolve inside `root`.
+    confinement: files::Confinement,
     name: String,
     info: Info,
     fps: f64,
@@ -157,7 +170,10 @@ impl LeRobotDataset {
     /// Reads `meta/info.json` and the episode list.
     pub fn open(root: &Path, options: &ReadOptions) -> Result<Self, LeRobotError> {
         let info_path = root.join("meta/info.json");
-        if !info_path.is_file() {
+        let confinement = files::Confinement::new(root);
+        // `exists`, not `is_file`: a FIFO or folder named info.json is refused when read, with
+        // that said, rather than called "not a dataset".
+        if !info_path.exists() {
             let legacy = root.join("meta_data/info.json");
             if legacy.is_file() {
                 return Err(LeRobotError::UnsupportedVersion {
@@ -170,8 +186,9 @@ impl LeRobotDataset {
                 path: root.to_path_buf(),
             });
         }
-        let text =
-            std::fs::read_to_string(&info_path).map_err(|source| LeRobotError::ReadInfo {
+        let text = confinement
+            .read_text(&info_path, META_MAX_BYTES)
+            .map_err(|source| LeRobotError::ReadInfo {
                 path: info_path.clone(),
                 source,
             })?;
@@ -209,10 +226,14 @@ impl LeRobotDataset {
 
         let (records, tasks) = match info.layout {
             Layout::V2 => {
-                let tasks = meta::read_v2_tasks(root);
-                (meta::read_v2(root, &info.ranged_features(), &tasks), tasks)
+                let tasks = meta::read_v2_tasks(root, &confinement);
+                let records = meta::read_v2(root, &confinement, &info.ranged_features(), &tasks);
+                (records, tasks)
             }
-            Layout::V3 => (meta::read_v3(root), meta::read_v3_tasks(root)),
+            Layout::V3 => (
+                meta::read_v3(root, &confinement),
+                meta::read_v3_tasks(root, &confinement),
+            ),
         };
         let mut records = records.map_err(|(path, message)| LeRobotError::Meta {
             path,
@@ -224,6 +245,7 @@ impl LeRobotDataset {
 
         let mut dataset = Self {
             root: root.to_path_buf(),
+            confinement,
             name: root.file_name().map_or_else(
                 || root.to_string_lossy().into_owned(),
                 |name| name.to_string_lossy().into_owned(),
@@ -284,21 +306,24 @@ impl LeRobotDataset {
     /// The entries of `records`, in their order; the error is the first bad `data_path`'s.
     /// In parallel: a path template filled, an id and a task per episode, ~4,000 instructions
     /// each, were the largest part of opening left on one thread.
+    ///
+    /// Collected straight into the result (not a `Vec` of `Result`s converted afterwards, which
+    /// held every entry twice); the first record is tried alone first so that a bad template is
+    /// reported for it, whichever thread would have met an error first.
     fn entries_of(&self, records: &[EpisodeRecord]) -> Result<Vec<EpisodeEntry>, String> {
-        let entries: Vec<Result<EpisodeEntry, String>> = records
-            .par_iter()
-            .with_min_len(64)
-            .map(|record| {
-                Ok(EpisodeEntry {
-                    index: record.index,
-                    id: episode_id(record.index),
-                    task: self.task_of(record),
-                    declared_length: record.length,
-                    file: self.data_path(record)?,
-                })
+        let entry = |record: &EpisodeRecord| {
+            Ok(EpisodeEntry {
+                index: record.index,
+                id: episode_id(record.index),
+                task: self.task_of(record),
+                declared_length: record.length,
+                file: self.data_path(record)?,
             })
-            .collect();
-        entries.into_iter().collect()
+        };
+        if let Some(first) = records.first() {
+            entry(first)?;
+        }
+        records.par_iter().with_min_len(64).map(entry).collect()
     }
 
     /// The episode's data file, from `data_path`.
@@ -322,6 +347,9 @@ impl LeRobotDataset {
                 ],
             )?,
         };
+        let relative = PathBuf::from(relative);
+        files::check_relative(&relative)
+            .map_err(|message| format!("`data_path` fills to {message}"))?;
         Ok(self.root.join(relative))
     }
 
@@ -334,6 +362,10 @@ impl LeRobotDataset {
         })
     }
 }
+
+/// The largest meta file read (`info.json`, `episodes.jsonl`, …): a million-episode
+/// `episodes.jsonl` is a few hundred megabytes.
+pub(crate) const META_MAX_BYTES: u64 = 1 << 30;
 
 /// LeRobot's own episode naming (`episode_000042`).
 fn episode_id(index: u64) -> String {
