@@ -236,7 +236,10 @@ fn a_corrupt_hdf5_file_alone_is_a_finding_and_exits_1() {
     let finding = &episodes[0]["findings"][0];
     assert_eq!(finding["code"], "I001", "{report:#}");
     assert!(
-        finding["message"].as_str().unwrap().contains("truncated.hdf5"),
+        finding["message"]
+            .as_str()
+            .unwrap()
+            .contains("truncated.hdf5"),
         "{finding:#}"
     );
 }

@@ -506,12 +506,13 @@ fn directory_dataset_keeps_unreadable_file_as_entry() {
 }
 
 #[test]
-fn single_unreadable_file_fails_open() {
+fn a_single_unreadable_file_is_one_unreadable_episode() {
+    // Alone or in a folder, a corrupt file is a finding for its episode, not an open error.
     let path = fixtures_dir().join("truncated.hdf5");
-    match Hdf5Dataset::open(&path, &ReadOptions::default()) {
-        Err(Hdf5Error::Open { path: failed, .. }) => assert_eq!(failed, path),
-        other => panic!("expected an open error, got {other:?}"),
-    }
+    let dataset = Hdf5Dataset::open(&path, &ReadOptions::default()).unwrap();
+    assert_eq!(dataset.entries().len(), 1);
+    let error = dataset.read_episode(&dataset.entries()[0]).unwrap_err();
+    assert_eq!(error.path, path);
     let missing = fixtures_dir().join("nope.hdf5");
     assert!(matches!(
         Hdf5Dataset::open(&missing, &ReadOptions::default()),

@@ -267,16 +267,17 @@ fn a_read_that_outlives_its_budget_is_stopped() {
 }
 
 #[test]
-fn a_single_file_that_hangs_while_listed_fails_to_open() {
+fn a_single_file_that_hangs_while_listed_is_one_unreadable_episode() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("stuck.hdf5");
     make_fifo(&path);
-    let error = Hdf5Dataset::open_with(
+    let dataset = Hdf5Dataset::open_with(
         &path,
         &ReadOptions::default(),
         Some(workers("list", 1, Duration::from_secs(1))),
     )
-    .unwrap_err();
+    .unwrap();
+    let error = dataset.read_episode(&dataset.entries()[0]).unwrap_err();
     let text = error.to_string();
     assert!(
         text.contains("reading stopped after 1 s") && text.contains("stuck.hdf5"),
