@@ -41,12 +41,12 @@ fi
 log="$(mktemp)"
 trap 'rm -f "$log"; [ -n "${pg_started:-}" ] && scripts/start-postgres.sh --stop' EXIT
 cargo test --workspace --locked "${real[@]}" 2>&1 | tee "$log"
+echo "== mutation harness: damaged copies of the fixtures (and real sets) never hang or crash roboqc" >&2
+python3 scripts/mutate.py --binary "${CARGO_TARGET_DIR:-target}/debug/roboqc" --per-input 3 --seed 7 --jobs 2 >&2
 echo "== --no-default-features (no HDF5, no FFmpeg): the binary builds, the libraries' tests pass" >&2
 # The app's own tests assume the default build (they check HDF5 fixtures and decoded video).
 cargo build -p roboqc --locked --no-default-features
 cargo test --workspace --locked --no-default-features --exclude roboqc "${real[@]}" 2>&1 | tee -a "$log"
-echo "== mutation harness: damaged copies of the fixtures (and real sets) never hang or crash roboqc" >&2
-python3 scripts/mutate.py --binary "${CARGO_TARGET_DIR:-target}/debug/roboqc" --per-input 3 --seed 7 --jobs 2 >&2
 # One closing line for the whole suite (cargo prints one per test binary, the last often a
 # doc-test run with 0 tests).
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1); if ($i ~ /^ignored;?$/) s += $(i-1) } }

@@ -64,6 +64,12 @@ pub enum OpenError {
         /// The path.
         path: PathBuf,
     },
+    /// The path is an empty file: nothing was ever written to it.
+    #[error("{} is an empty file (0 bytes): nothing was recorded into it\nhint: the recorder stopped before writing (a crash, a full disk, a killed process): record the episode again, or delete the file", path.display())]
+    EmptyFile {
+        /// The path.
+        path: PathBuf,
+    },
     /// No reader recognises the path.
     #[error("{} is not a dataset roboqc recognises (no meta/info.json, no .tfrecord shards, no .hdf5/.h5 files, no ROS bag)\nhint: roboqc reads LeRobot folders, RLDS/TFDS folders, HDF5 (robomimic, robosuite, ALOHA) and ROS bags (rosbag2, MCAP, ROS 1); pass --dataset-format to force one", path.display())]
     Unrecognised {
@@ -121,6 +127,11 @@ pub fn open(
 ) -> Result<Dataset, OpenError> {
     if !path.exists() {
         return Err(OpenError::NotFound {
+            path: path.to_owned(),
+        });
+    }
+    if std::fs::metadata(path).is_ok_and(|meta| meta.is_file() && meta.len() == 0) {
+        return Err(OpenError::EmptyFile {
             path: path.to_owned(),
         });
     }
@@ -302,6 +313,18 @@ mod tests {
             assert!(matches!(dataset, Dataset::Rosbag(_)), "{name}");
             let episode = dataset.read_episode(&dataset.entries()[0]).unwrap();
             assert!(episode.stream("/joint_states/position").is_some(), "{name}");
+        }
+    }
+
+    #[test]
+    fn an_empty_file_is_said_to_be_empty() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["take.bag", "take.mcap", "demo.hdf5"] {
+            let path = dir.path().join(name);
+            std::fs::write(&path, b"").unwrap();
+            let error = open(&path, FormatChoice::Auto, &ReadOptions::default()).unwrap_err();
+            assert!(matches!(error, OpenError::EmptyFile { .. }), "{name}: {error}");
+            assert!(error.to_string().contains("empty file (0 bytes)"), "{error}");
         }
     }
 
