@@ -323,8 +323,14 @@ mod tests {
             let path = dir.path().join(name);
             std::fs::write(&path, b"").unwrap();
             let error = open(&path, FormatChoice::Auto, &ReadOptions::default()).unwrap_err();
-            assert!(matches!(error, OpenError::EmptyFile { .. }), "{name}: {error}");
-            assert!(error.to_string().contains("empty file (0 bytes)"), "{error}");
+            assert!(
+                matches!(error, OpenError::EmptyFile { .. }),
+                "{name}: {error}"
+            );
+            assert!(
+                error.to_string().contains("empty file (0 bytes)"),
+                "{error}"
+            );
         }
     }
 
