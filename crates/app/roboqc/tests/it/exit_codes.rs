@@ -278,12 +278,12 @@ fn a_part_of_a_dataset_suggests_its_root() {
 }
 
 #[test]
-fn an_empty_bag_is_not_a_dataset() {
+fn an_empty_bag_says_it_is_empty() {
     // Not under /tmp: what other programs leave there would make /tmp itself look like a
     // folder of datasets.
     let dir = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
     let bag = dir.path().join("empty.bag");
     std::fs::write(&bag, b"").unwrap();
     let run = roboqc([OsStr::new("check"), bag.as_os_str()]);
-    assert_usage_error(run, &["empty.bag", "not a dataset"]);
+    assert_usage_error(run, &["empty.bag", "empty file (0 bytes)"]);
 }
