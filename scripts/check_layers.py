@@ -13,7 +13,9 @@ FORMATS = {"roboqc_lerobot", "roboqc_hdf5", "roboqc_rlds", "roboqc_rosbag"}
 ALLOWED = {  # crate -> the roboqc crates it may depend on
     "roboqc_model": set(),
     # formats: one crate per format family, and the dispatching crate over them
-    **{name: {"roboqc_model"} for name in FORMATS},
+    # opening only regular files inside a dataset, for every reader
+    "roboqc_files": set(),
+    **{name: {"roboqc_model", "roboqc_files"} for name in FORMATS},
     "roboqc_formats": {"roboqc_model"} | FORMATS,
     # media: decoding pixels, beside the formats (frames inside containers come through the
     # model's FrameReader contract, not through the format crates)

@@ -25,7 +25,6 @@
 
 mod column_kinds;
 mod episode;
-mod files;
 mod image_rows;
 mod info;
 mod leaf_columns;
@@ -34,6 +33,8 @@ mod stats;
 mod table;
 mod video;
 
+// Opening only regular files inside the dataset (shared by every reader).
+use roboqc_files as files;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

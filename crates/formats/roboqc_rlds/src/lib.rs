@@ -32,11 +32,12 @@
 mod episode;
 mod example;
 mod features;
-mod files;
 mod frames;
 mod kinds;
 mod tfrecord;
 
+// Opening only regular files inside the dataset (shared by every reader).
+use roboqc_files as files;
 use std::path::{Path, PathBuf};
 
 use prost::Message;

@@ -37,10 +37,11 @@
 mod bag;
 mod container;
 mod episode;
-mod files;
 mod kinds;
 pub mod msg;
 
+// Opening only regular files inside the dataset (shared by every reader).
+use roboqc_files as files;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -8,16 +8,20 @@
 //! that leads outside is refused with a message saying where it pointed. A spec or URDF the user
 //! names on the command line is not a path the dataset names and is not confined.
 //!
-//! The same few functions are in `roboqc_rosbag` and `roboqc_rlds` (format crates depend on
-//! the model only); they belong in `roboqc_model` once that crate takes I/O helpers.
+//! Folders are walked once each by canonical path ([`Visited`]), so a symlink loop does not
+//! list the same files again under every name it can be reached by.
+//!
+//! Its own crate because every format reader needs it and the model does no I/O; it depends on
+//! nothing.
 
+use std::collections::HashSet;
 use std::fs::File;
 use std::io::{self, Read as _};
 use std::path::{Component, Path, PathBuf};
 
 /// Opens `path` for reading if it is a regular file (after following symlinks); anything else
 /// is an `InvalidInput` error and is never opened.
-pub(crate) fn open_regular(path: &Path) -> io::Result<File> {
+pub fn open_regular(path: &Path) -> io::Result<File> {
     let metadata = std::fs::metadata(path)?;
     if !metadata.file_type().is_file() {
         return Err(not_regular(&metadata));
@@ -27,7 +31,7 @@ pub(crate) fn open_regular(path: &Path) -> io::Result<File> {
 
 /// Reads a whole regular file of at most `max_bytes` (meta files: a bigger one is not what the
 /// format writes and would only cost memory).
-pub(crate) fn read_regular(path: &Path, max_bytes: u64) -> io::Result<Vec<u8>> {
+pub fn read_regular(path: &Path, max_bytes: u64) -> io::Result<Vec<u8>> {
     let file = open_regular(path)?;
     let length = file.metadata()?.len();
     if length > max_bytes {
@@ -42,7 +46,7 @@ pub(crate) fn read_regular(path: &Path, max_bytes: u64) -> io::Result<Vec<u8>> {
 }
 
 /// [`read_regular`] as UTF-8 text.
-pub(crate) fn read_regular_text(path: &Path, max_bytes: u64) -> io::Result<String> {
+pub fn read_regular_text(path: &Path, max_bytes: u64) -> io::Result<String> {
     String::from_utf8(read_regular(path, max_bytes)?)
         .map_err(|error| io::Error::new(io::ErrorKind::InvalidData, error))
 }
@@ -63,7 +67,7 @@ fn not_regular(metadata: &std::fs::Metadata) -> io::Error {
 /// Checks that a relative path the dataset's metadata gives (a filled path template, a
 /// `relative_file_paths` entry) stays inside the folder it is relative to, without touching the
 /// disk: no root, no drive prefix, no `..`.
-pub(crate) fn check_relative(relative: &Path) -> Result<(), String> {
+pub fn check_relative(relative: &Path) -> Result<(), String> {
     for component in relative.components() {
         match component {
             Component::Normal(_) | Component::CurDir => {}
@@ -86,13 +90,13 @@ pub(crate) fn check_relative(relative: &Path) -> Result<(), String> {
 
 /// The dataset's root, resolved once, that every path it names must resolve inside.
 #[derive(Debug, Clone)]
-pub(crate) struct Confinement {
+pub struct Confinement {
     canonical_root: PathBuf,
 }
 
 impl Confinement {
     /// `root` resolved; a root that cannot be resolved confines to itself as given.
-    pub(crate) fn new(root: &Path) -> Self {
+    pub fn new(root: &Path) -> Self {
         Self {
             canonical_root: root.canonicalize().unwrap_or_else(|_| root.to_path_buf()),
         }
@@ -100,7 +104,7 @@ impl Confinement {
 
     /// `Ok` when `path` resolves inside the root, or does not exist (opening it will fail and
     /// say so); `Err` says where it leads.
-    pub(crate) fn check(&self, path: &Path) -> Result<(), String> {
+    pub fn check(&self, path: &Path) -> Result<(), String> {
         match path.canonicalize() {
             Ok(resolved) if resolved.starts_with(&self.canonical_root) => Ok(()),
             Ok(resolved) => Err(format!(
@@ -114,10 +118,22 @@ impl Confinement {
     }
 
     /// [`Self::check`], then [`read_regular_text`].
-    pub(crate) fn read_text(&self, path: &Path, max_bytes: u64) -> io::Result<String> {
+    pub fn read_text(&self, path: &Path, max_bytes: u64) -> io::Result<String> {
         self.check(path)
             .map_err(|message| io::Error::new(io::ErrorKind::PermissionDenied, message))?;
         read_regular_text(path, max_bytes)
+    }
+}
+
+/// Folders already walked, by canonical path, so that a symlink loop is walked once.
+#[derive(Debug, Default)]
+pub struct Visited(HashSet<PathBuf>);
+
+impl Visited {
+    /// Whether `dir` has not been walked yet; marks it walked.
+    pub fn enter(&mut self, dir: &Path) -> bool {
+        dir.canonicalize()
+            .is_ok_and(|resolved| self.0.insert(resolved))
     }
 }
 
